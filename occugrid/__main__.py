@@ -1,0 +1,9 @@
+"""`python -m occugrid` is the `occugrid` command."""
+
+from __future__ import annotations
+
+import sys
+
+from occugrid.cli import main
+
+sys.exit(main())

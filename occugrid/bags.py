@@ -1,0 +1,194 @@
+"""Read any ROS1 or ROS2 bag into occugrid messages; write ROS1 `.bag` and ROS2 mcap.
+
+Reading goes through rosbags' AnyReader (ROS1 `.bag`, ROS2 directories with mcap or sqlite3
+storage, or a bare `.mcap` file). Every failure a user can cause becomes a `BagError` naming the
+file and what is wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Writer2
+
+from occugrid.errors import BagError, MessageError
+from occugrid.msgs import ROS1_STORE, ROS2_STORE, from_rosbags, normalize_msgtype, to_rosbags
+
+BagFormat = Literal["ros1", "mcap"]
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One message of a bag: its topic, the recording time in nanoseconds and the message."""
+
+    topic: str
+    timestamp: int
+    msgtype: str
+    msg: Any
+
+
+def _open(path: Path) -> AnyReader:
+    if not path.exists():
+        msg = f"{path}: no such bag"
+        raise BagError(msg)
+    if path.is_dir() and not (path / "metadata.yaml").exists():
+        msg = f"{path}: a directory without metadata.yaml is not a ROS2 bag"
+        raise BagError(msg)
+    reader = AnyReader([path], default_typestore=ROS2_STORE)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises many kinds on a file that is not a bag
+        raise BagError(f"{path}: not a readable bag ({_reason(exc)})") from exc
+    return reader
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0][:200]
+
+
+def topics(path: str | Path) -> dict[str, str]:
+    """The topics of a bag and their message types (`pkg/msg/Name`)."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        return {name: info.msgtype or "" for name, info in reader.topics.items()}
+    finally:
+        reader.close()
+
+
+def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
+    """Raise a `BagError` unless the bag has each required topic with the given type."""
+    path = Path(path)
+    present = topics(path)
+    listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
+    for topic, msgtype in required.items():
+        if topic not in present:
+            msg = f"{path}: topic {topic} is missing; the bag has: {listing}"
+            raise BagError(msg)
+        if present[topic] != normalize_msgtype(msgtype):
+            msg = (
+                f"{path}: topic {topic} carries {present[topic]}, "
+                f"expected {normalize_msgtype(msgtype)}"
+            )
+            raise BagError(msg)
+
+
+def read_messages(path: str | Path, topic_names: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """The bag's messages (optionally only some topics), as occugrid messages in time order."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        wanted = set(topic_names) if topic_names is not None else None
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        try:
+            for conn, timestamp, raw in reader.messages(connections=conns):
+                obj = reader.deserialize(raw, conn.msgtype)
+                yield BagMessage(conn.topic, timestamp, conn.msgtype, from_rosbags(obj))
+        except BagError:
+            raise
+        except Exception as exc:  # rosbags raises many kinds on a damaged bag
+            raise BagError(f"{path}: the bag is corrupt or truncated ({_reason(exc)})") from exc
+    finally:
+        reader.close()
+
+
+def write_bag(
+    path: str | Path,
+    records: Iterable[tuple[str, int, Any]],
+    fmt: BagFormat = "ros1",
+    *,
+    latched: Iterable[str] = (),
+) -> Path:
+    """Write `(topic, timestamp_ns, message)` records to a new ROS1 `.bag` or ROS2 mcap bag.
+
+    `fmt="mcap"` writes a ROS2 bag directory (metadata.yaml plus one .mcap file). Topics in
+    `latched` are marked latched (ROS1) or transient-local (ROS2), as `/tf_static` is.
+    """
+    path = Path(path)
+    if path.exists():
+        msg = f"{path}: exists already; remove it or choose another output path"
+        raise BagError(msg)
+    latched = set(latched)
+    if fmt == "ros1":
+        return _write_ros1(path, records, latched)
+    if fmt == "mcap":
+        return _write_mcap(path, records, latched)
+    msg = f"unknown bag format {fmt!r}; use 'ros1' or 'mcap'"
+    raise BagError(msg)
+
+
+def _write_ros1(path: Path, records: Iterable[tuple[str, int, Any]], latched: set[str]) -> Path:
+    with Writer1(path) as writer:
+        conns: dict[str, Any] = {}
+        for topic, timestamp, message in records:
+            conn = conns.get(topic)
+            if conn is None:
+                conn = writer.add_connection(
+                    topic,
+                    message.__msgtype__,
+                    typestore=ROS1_STORE,
+                    callerid="/occugrid_sim",
+                    latching=1 if topic in latched else None,
+                )
+                conns[topic] = conn
+            _check_type(topic, conn.msgtype, message)
+            data = ROS1_STORE.serialize_ros1(to_rosbags(message, ROS1_STORE), conn.msgtype)
+            writer.write(conn, timestamp, data)
+    return path
+
+
+def _write_mcap(path: Path, records: Iterable[tuple[str, int, Any]], latched: set[str]) -> Path:
+    with Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns: dict[str, Any] = {}
+        for topic, timestamp, message in records:
+            conn = conns.get(topic)
+            if conn is None:
+                conn = writer.add_connection(
+                    topic,
+                    message.__msgtype__,
+                    typestore=ROS2_STORE,
+                    offered_qos_profiles=_latched_profiles() if topic in latched else (),
+                )
+                conns[topic] = conn
+            _check_type(topic, conn.msgtype, message)
+            data = ROS2_STORE.serialize_cdr(to_rosbags(message, ROS2_STORE), conn.msgtype)
+            writer.write(conn, timestamp, data)
+    return path
+
+
+def _latched_profiles() -> tuple[Any, ...]:
+    forever = QosTime(sec=2147483647, nsec=4294967295)
+    return (
+        Qos(
+            history=QosHistory.KEEP_LAST,
+            depth=1,
+            reliability=QosReliability.RELIABLE,
+            durability=QosDurability.TRANSIENT_LOCAL,
+            deadline=forever,
+            lifespan=forever,
+            liveliness=QosLiveliness.AUTOMATIC,
+            liveliness_lease_duration=forever,
+            avoid_ros_namespace_conventions=False,
+        ),
+    )
+
+
+def _check_type(topic: str, msgtype: str, message: Any) -> None:
+    if message.__msgtype__ != msgtype:
+        msg = f"topic {topic} was started with {msgtype}, got a {message.__msgtype__}"
+        raise MessageError(msg)

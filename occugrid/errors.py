@@ -1,0 +1,19 @@
+"""The exceptions a user of occugrid can meet, each with a message that says what to do."""
+
+from __future__ import annotations
+
+
+class OccugridError(Exception):
+    """Base of every error occugrid raises on purpose; the command line prints its message."""
+
+
+class BagError(OccugridError):
+    """A bag is missing, unreadable, corrupt, or lacks a topic the lab needs."""
+
+
+class MessageError(OccugridError):
+    """A message has a field of the wrong type or a type occugrid does not know."""
+
+
+class SubmissionError(OccugridError):
+    """A submission cannot be loaded or does not have the API the lab asks for."""
