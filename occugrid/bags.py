@@ -88,13 +88,17 @@ def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
             raise BagError(msg)
 
 
-def read_messages(path: str | Path, topic_names: Iterable[str] | None = None) -> Iterator[BagMessage]:
+def read_messages(
+    path: str | Path, topic_names: Iterable[str] | None = None
+) -> Iterator[BagMessage]:
     """The bag's messages (optionally only some topics), as occugrid messages in time order."""
     path = Path(path)
     reader = _open(path)
     try:
         wanted = set(topic_names) if topic_names is not None else None
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        if not conns:
+            return  # rosbags reads every topic when given no connection
         try:
             for conn, timestamp, raw in reader.messages(connections=conns):
                 obj = reader.deserialize(raw, conn.msgtype)

@@ -76,13 +76,13 @@ ROS2_STORE = _make_store(Stores.ROS2_HUMBLE, _MISSING_ROS2)
 class _TVal:
     """A rospy time value: whole seconds and nanoseconds, normalised so 0 <= nsecs < 1e9."""
 
-    __slots__ = ("secs", "nsecs")
+    __slots__ = ("nsecs", "secs")
     __msgtype__: ClassVar[str]
 
     def __init__(self, secs: int | float = 0, nsecs: int = 0) -> None:
         if isinstance(secs, float):
             whole = math.floor(secs)
-            nsecs += int(round((secs - whole) * 1e9))
+            nsecs += round((secs - whole) * 1e9)
             secs = whole
         total = int(secs) * 1_000_000_000 + int(nsecs)
         self.secs, self.nsecs = divmod(total, 1_000_000_000)
@@ -149,7 +149,7 @@ class Duration(_TVal):
         return Duration(0, -self.to_nsec())
 
     def __mul__(self, factor: float) -> Duration:
-        return Duration(0, int(round(self.to_nsec() * factor)))
+        return Duration(0, round(self.to_nsec() * factor))
 
     __rmul__ = __mul__
 
@@ -195,7 +195,9 @@ class Message:
             raise TypeError(msg)
         unknown = set(kwds) - set(self.__slots__)
         if unknown:
-            msg = f"{self._type} has no field {sorted(unknown)[0]!r}; fields: {list(self.__slots__)}"
+            msg = (
+                f"{self._type} has no field {sorted(unknown)[0]!r}; fields: {list(self.__slots__)}"
+            )
             raise TypeError(msg)
         given = dict(zip(self.__slots__, args, strict=False)) | kwds
         for name, node in self._fields:

@@ -1,0 +1,193 @@
+"""The DD2410 "Mapping" lab: load a `mapping.py`, replay a bag through it as the course's node did.
+
+For each `/scan` paired with the nearest `/odom` (none within 0.01 s: skipped), the node calls
+`update_map(grid_map, pose, scan)` and keeps the map and the update it returns. At the end it
+inflates a copy of the final map with `inflate_map`, once: the course inflated a copy after every
+scan with update data, which gives the same final inflated map at a fraction of the time.
+
+This module runs the solution in the current process; it never grades.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib.util
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from occugrid import bags
+from occugrid.errors import SubmissionError
+from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap
+from occugrid.msgs import PoseStamped
+from occugrid.replay import nearest_within, progress, stamp_ns
+from occugrid.ros import SITE_DIR
+
+SCAN_TOPIC = "/scan"
+ODOM_TOPIC = "/odom"
+REQUIRED_TOPICS = {SCAN_TOPIC: "sensor_msgs/msg/LaserScan", ODOM_TOPIC: "nav_msgs/msg/Odometry"}
+PAIRING_TOLERANCE_NS = 10_000_000  # 0.01 s, as the course's exported data shows
+
+
+@dataclass
+class Update:
+    """One scan's OccupancyGridUpdate as the solution returned it (data empty at E level)."""
+
+    scan_index: int
+    x: int
+    y: int
+    width: int
+    height: int
+    data: np.ndarray
+
+
+@dataclass
+class KthRun:
+    """What one replay produced: the final map, its inflation, every update, and the timings."""
+
+    grid: np.ndarray
+    inflated: np.ndarray | None
+    updates: list[Update] = field(default_factory=list)
+    scans: int = 0
+    skipped_scans: int = 0
+    callback_seconds: float = 0.0
+    replay_seconds: float = 0.0
+
+    @property
+    def inflation_changed_map(self) -> bool:
+        return self.inflated is not None and not np.array_equal(self.inflated, self.grid)
+
+    def stats(self) -> dict[str, Any]:
+        return {
+            "scans": self.scans,
+            "skipped_scans": self.skipped_scans,
+            "updates_with_data": sum(1 for u in self.updates if u.data.size),
+            "callback_seconds": round(self.callback_seconds, 6),
+            "replay_seconds": round(self.replay_seconds, 6),
+        }
+
+
+def load_solution(path: str | Path) -> ModuleType:
+    """Import a course-style `mapping.py` with the course's modules (`local.*`, `grid_map`)
+    importable for it."""
+    path = Path(path)
+    if not path.is_file():
+        msg = f"{path}: no such solution file (give the student's mapping.py)"
+        raise SubmissionError(msg)
+    for entry in (str(path.resolve().parent), str(SITE_DIR)):
+        if entry not in sys.path:
+            sys.path.insert(0, entry)
+    digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:12]
+    spec = importlib.util.spec_from_file_location(f"occugrid_solution_{digest}", path)
+    if spec is None or spec.loader is None:
+        msg = f"{path}: cannot be imported as a Python module"
+        raise SubmissionError(msg)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except SyntaxError as exc:
+        msg = f"{path}:{exc.lineno}: syntax error: {exc.msg}"
+        raise SubmissionError(msg) from exc
+    except ImportError as exc:
+        msg = f"{path}: import failed: {exc}"
+        raise SubmissionError(msg) from exc
+    return module
+
+
+def make_mapping(module: ModuleType, class_name: str = "Mapping") -> Any:
+    """The solution's Mapping object, built with the course's cell values and radius."""
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        msg = f"{module.__file__}: no class {class_name} (the course's file defines class Mapping)"
+        raise SubmissionError(msg)
+    return cls(
+        unknown_space=KTH_CELLS.unknown,
+        free_space=KTH_CELLS.free,
+        c_space=KTH_CELLS.c_space,
+        occupied_space=KTH_CELLS.occupied,
+        radius=KTH_RADIUS,
+    )
+
+
+def new_map() -> GridMap:
+    """An all-unknown map of the course's geometry."""
+    return GridMap(**KTH_GEOMETRY)
+
+
+def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
+    """The bag's scans paired with the nearest odometry message, in time order, and how many
+    scans were skipped for having no odometry within 0.01 s."""
+    bags.check_topics(bag, REQUIRED_TOPICS)
+    scans, odoms = [], []
+    for record in bags.read_messages(bag, [SCAN_TOPIC, ODOM_TOPIC]):
+        (scans if record.topic == SCAN_TOPIC else odoms).append(record.msg)
+    odoms.sort(key=stamp_ns)
+    nearest = nearest_within(
+        np.array([stamp_ns(o) for o in odoms], dtype=np.int64),
+        np.array([stamp_ns(s) for s in scans], dtype=np.int64),
+        PAIRING_TOLERANCE_NS,
+    )
+    pairs = [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
+    return pairs, len(scans) - len(pairs)
+
+
+def run_kth(bag: str | Path, solution: str | Path, class_name: str = "Mapping") -> KthRun:
+    """Replay `bag` through the solution's `update_map`, then `inflate_map` the final map."""
+    started = time.perf_counter()
+    pairs, skipped = read_pairs(bag)
+    mapping = make_mapping(load_solution(solution), class_name)
+    grid_map = new_map()
+    run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
+    in_callbacks = 0.0
+    for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
+        pose = PoseStamped(header=copy.deepcopy(odom.header), pose=copy.deepcopy(odom.pose.pose))
+        t0 = time.perf_counter()
+        result = mapping.update_map(grid_map, pose, scan)
+        in_callbacks += time.perf_counter() - t0
+        grid_map, update = _check_update_result(result, index)
+        run.updates.append(_record_update(update, index))
+    run.grid = _map_array(grid_map, "update_map")
+    t0 = time.perf_counter()
+    inflated = mapping.inflate_map(copy.deepcopy(grid_map))
+    in_callbacks += time.perf_counter() - t0
+    run.inflated = _map_array(inflated, "inflate_map")
+    run.callback_seconds = in_callbacks
+    run.replay_seconds = time.perf_counter() - started
+    return run
+
+
+def _check_update_result(result: Any, index: int) -> tuple[GridMap, Any]:
+    if not (isinstance(result, tuple) and len(result) == 2):
+        msg = (
+            f"update_map must return (grid_map, update); on scan {index} it returned "
+            f"{type(result).__name__}"
+        )
+        raise SubmissionError(msg)
+    grid_map, update = result
+    if not isinstance(grid_map, GridMap):
+        msg = f"update_map returned a {type(grid_map).__name__} as the map on scan {index}"
+        raise SubmissionError(msg)
+    return grid_map, update
+
+
+def _record_update(update: Any, index: int) -> Update:
+    try:
+        data = np.asarray(list(update.data), dtype=np.int64)
+        fields = [int(update.x), int(update.y), int(update.width), int(update.height)]
+    except (AttributeError, TypeError, ValueError) as exc:
+        msg = f"update_map's update on scan {index} is not an OccupancyGridUpdate ({exc})"
+        raise SubmissionError(msg) from exc
+    return Update(index, *fields, data=data)
+
+
+def _map_array(grid_map: Any, where: str) -> np.ndarray:
+    if not isinstance(grid_map, GridMap):
+        msg = f"{where} must return a GridMap, got {type(grid_map).__name__}"
+        raise SubmissionError(msg)
+    return grid_map.to_numpy()

@@ -1,0 +1,96 @@
+"""`occugrid maps`: make the correct maps from the reference solution, or check the committed ones.
+
+The correct maps are only ever produced here, by running the reference; nothing reads them back
+into the reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from occugrid import paths
+from occugrid.errors import OccugridError
+from occugrid.render import load_png, save_kth_map
+
+KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "maps",
+        help="regenerate the correct maps from the reference solution (or --check them)",
+        description=(
+            "Run the reference solution on every bag and write the correct maps: for kth, "
+            "DIR/stage_N/e_map.png (reference class MappingE: occupied cells only), c_map.png "
+            "and c_inflated_map.png (class Mapping). With --check, compare with the maps "
+            "already in DIR instead and exit 1 when any pixel differs."
+        ),
+    )
+    labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
+    kth = labs.add_parser("kth", help="DD2410 Mapping correct maps")
+    kth.add_argument("--bags", type=Path, default=None, help="folder of *.bag (default: bags/kth)")
+    kth.add_argument(
+        "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
+    )
+    kth.add_argument(
+        "--out", type=Path, default=None, help="where the maps go (default: correct_maps/kth)"
+    )
+    kth.add_argument(
+        "--check", action="store_true", help="compare with the maps in --out, write nothing"
+    )
+    kth.set_defaults(func=kth_maps_command)
+
+
+def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
+    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`."""
+    from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
+
+    e_run = run_kth(bag, reference, "MappingE")
+    c_run = run_kth(bag, reference, "Mapping")
+    if c_run.inflated is None:
+        msg = f"{reference}: inflate_map returned no map"
+        raise OccugridError(msg)
+    return [
+        save_kth_map(e_run.grid, out / "e_map.png"),
+        save_kth_map(c_run.grid, out / "c_map.png"),
+        save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
+    ]
+
+
+def kth_maps_command(args: argparse.Namespace) -> int:
+    bag_dir = args.bags or paths.bags_dir("kth")
+    reference = args.reference or paths.reference_solution("kth")
+    out = args.out or paths.correct_maps_dir("kth")
+    bag_files = sorted(bag_dir.glob("*.bag"))
+    if not bag_files:
+        msg = f"{bag_dir}: no .bag files"
+        raise OccugridError(msg)
+    if not args.check:
+        for bag in bag_files:
+            for path in make_kth_maps(bag, reference, out / bag.stem):
+                print(f"wrote {path}")
+        return 0
+    differing = 0
+    with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
+        for bag in bag_files:
+            for fresh in make_kth_maps(bag, reference, Path(tmp) / bag.stem):
+                committed = out / bag.stem / fresh.name
+                diff = _differing_pixels(fresh, committed)
+                differing += diff != 0
+                state = "missing" if diff < 0 else f"{diff} pixels differ" if diff else "same"
+                print(f"{committed}: {state}")
+    return 1 if differing else 0
+
+
+def _differing_pixels(fresh: Path, committed: Path) -> int:
+    """How many pixels differ (-1: the committed file is missing or of another size)."""
+    if not committed.exists():
+        return -1
+    a, b = load_png(fresh), load_png(committed)
+    if a.shape != b.shape:
+        return -1
+    return int(np.any(a != b, axis=-1).sum())

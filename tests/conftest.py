@@ -1,0 +1,59 @@
+"""Shared fixtures: small hand-made bags written with the kit's own writer."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from occugrid import bags
+from occugrid.msgs import LaserScan, Odometry, Time
+
+
+def make_scan(stamp_ns: int, ranges: list[float], seq: int = 0) -> LaserScan:
+    scan = LaserScan()
+    scan.header.seq = seq
+    scan.header.stamp = Time(0, stamp_ns)
+    scan.header.frame_id = "base_scan"
+    # float32 fields carry float32 values, as in a real bag
+    scan.angle_min = 0.0
+    scan.angle_max = float(np.float32(2 * math.pi))
+    scan.angle_increment = float(np.float32(2 * math.pi / 89))
+    scan.range_min = float(np.float32(0.12))
+    scan.range_max = 3.5
+    scan.ranges = list(ranges)
+    return scan
+
+
+def make_odom(stamp_ns: int, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> Odometry:
+    odom = Odometry()
+    odom.header.stamp = Time(0, stamp_ns)
+    odom.header.frame_id = "odom"
+    odom.child_frame_id = "base_footprint"
+    odom.pose.pose.position.x = x
+    odom.pose.pose.position.y = y
+    odom.pose.pose.orientation.z = math.sin(yaw / 2)
+    odom.pose.pose.orientation.w = math.cos(yaw / 2)
+    return odom
+
+
+@pytest.fixture
+def tiny_records() -> list[tuple[str, int, object]]:
+    """Three scans at 10 Hz, odometry at 30 Hz, the first scan 20 ms away from any odometry."""
+    records: list[tuple[str, int, object]] = []
+    base = 5_000_000_000
+    for k in range(9):
+        t = base + k * 33_333_333 + 40_000_000
+        records.append(("/odom", t, make_odom(t, x=0.01 * k)))
+    for k in range(3):
+        t = base + k * 100_000_000 + 20_000_000
+        records.append(("/scan", t, make_scan(t, [1.0] * 89 + [math.inf], seq=k)))
+    records.sort(key=lambda r: r[1])
+    return records
+
+
+@pytest.fixture
+def tiny_bag(tmp_path: Path, tiny_records: list[tuple[str, int, object]]) -> Path:
+    return bags.write_bag(tmp_path / "tiny.bag", tiny_records)
