@@ -41,14 +41,14 @@ def make_odom(stamp_ns: int, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -
 
 @pytest.fixture
 def tiny_records() -> list[tuple[str, int, object]]:
-    """Three scans at 10 Hz, odometry at 30 Hz, the first scan 20 ms away from any odometry."""
+    """Odometry at 30 Hz from 5 s; three scans, the first 13.3 ms away from any odometry, the
+    others 2 and 3 ms after one."""
     records: list[tuple[str, int, object]] = []
     base = 5_000_000_000
     for k in range(9):
-        t = base + k * 33_333_333 + 40_000_000
+        t = base + k * 33_333_333
         records.append(("/odom", t, make_odom(t, x=0.01 * k)))
-    for k in range(3):
-        t = base + k * 100_000_000 + 20_000_000
+    for k, t in enumerate((5_020_000_000, 5_102_000_000, 5_203_000_000)):
         records.append(("/scan", t, make_scan(t, [1.0] * 89 + [math.inf], seq=k)))
     records.sort(key=lambda r: r[1])
     return records
