@@ -17,3 +17,7 @@ class MessageError(OccugridError):
 
 class SubmissionError(OccugridError):
     """A submission cannot be loaded or does not have the API the lab asks for."""
+
+
+class SimError(OccugridError):
+    """A simulation cannot be set up as asked (unknown stage, bad duration, no room to drive)."""

@@ -1,0 +1,172 @@
+"""Worlds the simulated robots drive in: wall segments and round obstacles in a walled arena.
+
+`kth_stage(n)` gives the four fixed stages of the kit's DD2410 bags (1 empty, 2-4 increasingly
+cluttered); `random_world(seed)` a fresh arena for hidden bags, whose free space is one connected
+region wide enough for the robot. A world never changes: moving obstacles are the recorder's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from occugrid.errors import SimError
+from occugrid.sim import geometry, planning
+
+ARENA_HALF = 2.25  # inner faces of the arena walls at +-2.25 m: a 4.5 m square
+WALL_THICKNESS = 0.15
+INNER_WALL_THICKNESS = 0.12
+# Centre clearance every passage of a random world keeps free (the robots plan with less).
+PASSAGE_CLEARANCE = 0.3
+
+Wall = tuple[tuple[float, float], tuple[float, float], float]  # centre line start, end; thickness
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """Static geometry: `segments` (N, 2, 2) wall faces, `circles` (M, 3) as (x, y, radius),
+    `walls` the boxes the segments came from, and `interior` (xmin, ymin, xmax, ymax), the
+    rectangle robots stay in."""
+
+    name: str
+    segments: np.ndarray
+    circles: np.ndarray
+    walls: tuple[Wall, ...]
+    interior: tuple[float, float, float, float]
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance from each point (P, 2) to the nearest wall face or obstacle rim."""
+        return np.minimum(
+            geometry.segment_distance(points, self.segments),
+            geometry.circle_distance(points, self.circles),
+        )
+
+
+def arena_walls() -> list[Wall]:
+    """The four walls of the arena, overlapping at the corners."""
+    c = ARENA_HALF + WALL_THICKNESS / 2
+    e = ARENA_HALF + WALL_THICKNESS
+    return [
+        ((-e, -c), (e, -c), WALL_THICKNESS),
+        ((-e, c), (e, c), WALL_THICKNESS),
+        ((-c, -e), (-c, e), WALL_THICKNESS),
+        ((c, -e), (c, e), WALL_THICKNESS),
+    ]
+
+
+def make_world(
+    name: str,
+    inner_walls: list[tuple[tuple[float, float], tuple[float, float]]],
+    circles: list[tuple[float, float, float]],
+) -> World:
+    """The arena plus inner walls (centre lines start->end) and circles (x, y, radius)."""
+    walls = arena_walls() + [(a, b, INNER_WALL_THICKNESS) for a, b in inner_walls]
+    return World(
+        name=name,
+        segments=np.concatenate([geometry.box_segments(a, b, t) for a, b, t in walls]),
+        circles=np.asarray(circles, dtype=float).reshape(-1, 3),
+        walls=tuple(walls),
+        interior=(-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF),
+    )
+
+
+# Inner walls reaching into the arena walls start 0.05 m inside them.
+_STAGES: dict[int, tuple[list, list]] = {
+    1: ([], []),
+    2: (
+        [((-0.7, 1.0), (0.7, 1.0))],
+        [(-1.2, -1.0, 0.15), (1.2, -1.1, 0.15), (0.4, -0.3, 0.2), (-1.4, 0.4, 0.12)],
+    ),
+    3: (
+        [((-0.9, -2.3), (-0.9, -1.0)), ((0.8, 0.7), (2.3, 0.7))],
+        [
+            (-1.5, 1.3, 0.15),
+            (0.1, 1.5, 0.18),
+            (0.2, -0.6, 0.2),
+            (1.5, -1.3, 0.15),
+            (-1.6, -0.1, 0.12),
+            (-0.4, 0.5, 0.1),
+        ],
+    ),
+    4: (
+        [
+            ((-2.3, 0.4), (-1.0, 0.4)),
+            ((0.0, 2.3), (0.0, 1.1)),
+            ((1.0, -0.2), (2.3, -0.2)),
+            ((-0.3, -2.3), (-0.3, -1.2)),
+            ((-0.5, 0.1), (0.3, -0.5)),
+        ],
+        [
+            (-1.6, 1.4, 0.15),
+            (1.2, 1.4, 0.2),
+            (1.5, -1.3, 0.15),
+            (-1.5, -1.3, 0.18),
+            (0.7, 0.6, 0.12),
+            (-1.0, -0.4, 0.1),
+        ],
+    ),
+}
+
+
+def kth_stage(n: int) -> World:
+    """Stage `n` (1-4) of the kit's DD2410 bags."""
+    if n not in _STAGES:
+        msg = f"there is no stage {n}; the DD2410 stages are 1, 2, 3 and 4"
+        raise SimError(msg)
+    walls, circles = _STAGES[n]
+    return make_world(f"stage_{n}", walls, circles)
+
+
+def random_world(seed: int) -> World:
+    """A fresh arena with 1-4 inner walls and 2-7 round obstacles, all placed from `seed`.
+
+    A candidate obstacle is kept only if the cells with clearance >= PASSAGE_CLEARANCE stay one
+    connected region covering at least half the arena, so every part of the world stays reachable.
+    """
+    rng = np.random.default_rng([seed, 0x301D])
+    want_walls = int(rng.integers(1, 5))
+    want_circles = int(rng.integers(2, 8))
+    walls: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    circles: list[tuple[float, float, float]] = []
+    for _attempt in range(400):
+        if len(walls) == want_walls and len(circles) == want_circles:
+            break
+        add_wall = len(walls) < want_walls and (len(circles) == want_circles or rng.random() < 0.5)
+        if add_wall:
+            trial_walls, trial_circles = [*walls, _random_wall(rng)], circles
+        else:
+            trial_walls, trial_circles = walls, [*circles, _random_circle(rng)]
+        if _traversable(make_world("trial", trial_walls, trial_circles)):
+            walls, circles = trial_walls, trial_circles
+    return make_world(f"random_{seed}", walls, circles)
+
+
+def _random_wall(rng: np.random.Generator) -> tuple[tuple[float, float], tuple[float, float]]:
+    if rng.random() < 0.5:
+        # From an arena wall into the room, perpendicular to it.
+        side = int(rng.integers(4))
+        along = float(rng.uniform(-ARENA_HALF + 0.6, ARENA_HALF - 0.6))
+        length = float(rng.uniform(0.8, 1.6))
+        root, tip = ARENA_HALF + 0.05, ARENA_HALF - length
+        sign = 1.0 if side % 2 else -1.0
+        if side < 2:
+            return (along, sign * root), (along, sign * tip)
+        return (sign * root, along), (sign * tip, along)
+    length = float(rng.uniform(0.6, 1.5))
+    angle = float(rng.choice([0.0, np.pi / 2, rng.uniform(0.0, np.pi)]))
+    cx, cy = rng.uniform(-ARENA_HALF + 0.7, ARENA_HALF - 0.7, size=2)
+    dx, dy = np.cos(angle) * length / 2, np.sin(angle) * length / 2
+    return (float(cx - dx), float(cy - dy)), (float(cx + dx), float(cy + dy))
+
+
+def _random_circle(rng: np.random.Generator) -> tuple[float, float, float]:
+    x, y = rng.uniform(-ARENA_HALF + 0.4, ARENA_HALF - 0.4, size=2)
+    return float(x), float(y), float(rng.uniform(0.08, 0.25))
+
+
+def _traversable(world: World) -> bool:
+    grid = planning.Grid.over(world.interior, 0.05)
+    free = (world.distance(grid.centers()) >= PASSAGE_CLEARANCE).reshape(grid.shape)
+    labels = planning.components(free)
+    return int(labels.max()) == 1 and free.mean() >= 0.5
