@@ -1,0 +1,1 @@
+"""The ROS package geometry_msgs; its message classes are in `geometry_msgs.msg`."""

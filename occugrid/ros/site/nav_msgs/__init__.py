@@ -1,0 +1,1 @@
+"""The ROS package nav_msgs; its message classes are in `nav_msgs.msg`."""

@@ -1,0 +1,1 @@
+"""The ROS package std_msgs; its message classes are in `std_msgs.msg`."""
