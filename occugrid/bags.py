@@ -74,7 +74,15 @@ def topics(path: str | Path) -> dict[str, str]:
 def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
     """Raise a `BagError` unless the bag has each required topic with the given type."""
     path = Path(path)
-    present = topics(path)
+    reader = _open(path)
+    try:
+        _check_required(path, reader, required)
+    finally:
+        reader.close()
+
+
+def _check_required(path: Path, reader: AnyReader, required: Mapping[str, str]) -> None:
+    present = {name: info.msgtype or "" for name, info in reader.topics.items()}
     listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
     for topic, msgtype in required.items():
         if topic not in present:
@@ -89,12 +97,21 @@ def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
 
 
 def read_messages(
-    path: str | Path, topic_names: Iterable[str] | None = None
+    path: str | Path,
+    topic_names: Iterable[str] | None = None,
+    *,
+    required: Mapping[str, str] | None = None,
 ) -> Iterator[BagMessage]:
-    """The bag's messages (optionally only some topics), as occugrid messages in time order."""
+    """The bag's messages (optionally only some topics), as occugrid messages in time order.
+
+    With `required` ({topic: type}), a `BagError` is raised before the first message unless the
+    bag has each of those topics with that type.
+    """
     path = Path(path)
     reader = _open(path)
     try:
+        if required:
+            _check_required(path, reader, required)
         wanted = set(topic_names) if topic_names is not None else None
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         if not conns:

@@ -246,7 +246,7 @@ def test_rays_leaving_the_map_mark_only_cells_inside(reference):
     assert cells_with(grid_map, OCC) == []
     assert grid_map[19, 10] == UNK  # nothing wrapped around
     assert (update.x, update.y, update.width, update.height) == (0, 10, 2, 1)
-    assert update.data == [FREE, FREE]
+    assert update.data.tolist() == [FREE, FREE]
 
 
 # -- the update -------------------------------------------------------------------------------
@@ -256,19 +256,19 @@ def test_update_is_the_rectangle_with_its_current_values_row_major(reference):
     # Beams at 0 and pi/2: endpoints (13, 10) and (10, 12), robot at (10, 10).
     grid_map, update = make(reference).update_map(small_map(), pose(*CENTRE), scan([0.3, 0.2]))
     assert (update.x, update.y, update.width, update.height) == (10, 10, 4, 3)
-    assert update.data == [
+    assert update.data.tolist() == [
         FREE, FREE, FREE, OCC,
         FREE, UNK, UNK, UNK,
         OCC, UNK, UNK, UNK,
     ]  # fmt: skip
     block = grid_map[10:14, 10:13]
-    assert block.reshape(-1).tolist() == update.data
+    assert block.reshape(-1).tolist() == update.data.tolist()
 
 
 def test_update_covers_the_robot_cell_when_the_endpoints_do_not(reference):
     _, update = make(reference).update_map(small_map(), pose(*CENTRE), scan([0.3]))
     assert (update.x, update.y, update.width, update.height) == (10, 10, 4, 1)
-    assert update.data == [FREE, FREE, FREE, OCC]
+    assert update.data.tolist() == [FREE, FREE, FREE, OCC]
 
 
 def test_update_is_empty_when_no_beam_returns(reference):
@@ -276,10 +276,14 @@ def test_update_is_empty_when_no_beam_returns(reference):
     assert (update.x, update.y, update.width, update.height, update.data) == (0, 0, 0, 0, [])
 
 
-def test_update_values_are_python_ints(reference):
-    _, update = make(reference).update_map(small_map(), pose(*CENTRE), scan([0.3]))
+def test_update_fields_are_ints_and_data_an_int8_copy(reference):
+    grid_map, update = make(reference).update_map(small_map(), pose(*CENTRE), scan([0.3]))
     assert all(type(v) is int for v in [update.x, update.y, update.width, update.height])
-    assert all(type(v) is int for v in update.data)
+    # int8[] data as a numpy array (a valid int8[] value, and no per-cell Python objects),
+    # a copy: later writes to the map leave a sent update as it was.
+    assert update.data.dtype == np.int8
+    grid_map[10, 10] = OCC
+    assert update.data[0] == FREE
 
 
 # -- inflation --------------------------------------------------------------------------------
@@ -390,7 +394,7 @@ def test_reference_equals_a_per_cell_solution_on_random_scans(reference, percell
         assert np.array_equal(fast_map.data, slow_map.data), k
         assert (fast_update.x, fast_update.y) == (slow_update.x, slow_update.y), k
         assert (fast_update.width, fast_update.height) == (slow_update.width, slow_update.height)
-        assert fast_update.data == [int(v) for v in slow_update.data], k
+        assert list(fast_update.data) == [int(v) for v in slow_update.data], k
         if k % 30 == 29:
             fast_inflated = fast.inflate_map(fast_map)
             slow_inflated = slow.inflate_map(copy.deepcopy(slow_map))
@@ -409,7 +413,7 @@ def test_reference_equals_a_per_cell_solution_on_the_course_map(reference, perce
         s = scan(ranges, angle_min=0.0, increment=2 * math.pi / 89)
         fast_map, fast_update = fast.update_map(fast_map, p, s)
         slow_map, slow_update = slow.update_map(slow_map, p, s)
-        assert fast_update.data == [int(v) for v in slow_update.data]
+        assert list(fast_update.data) == [int(v) for v in slow_update.data]
     assert np.array_equal(fast_map.data, slow_map.data)
     assert np.array_equal(fast.inflate_map(fast_map).data, slow.inflate_map(slow_map).data)
 

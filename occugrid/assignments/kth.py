@@ -123,9 +123,8 @@ def new_map() -> GridMap:
 def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
     """The bag's scans paired with the nearest odometry message, in time order, and how many
     scans were skipped for having no odometry within 0.01 s."""
-    bags.check_topics(bag, REQUIRED_TOPICS)
     scans, odoms = [], []
-    for record in bags.read_messages(bag, [SCAN_TOPIC, ODOM_TOPIC]):
+    for record in bags.read_messages(bag, REQUIRED_TOPICS, required=REQUIRED_TOPICS):
         (scans if record.topic == SCAN_TOPIC else odoms).append(record.msg)
     odoms.sort(key=stamp_ns)
     nearest = nearest_within(
@@ -146,7 +145,7 @@ def run_kth(bag: str | Path, solution: str | Path, class_name: str = "Mapping") 
     run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
     in_callbacks = 0.0
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
-        pose = PoseStamped(header=copy.deepcopy(odom.header), pose=copy.deepcopy(odom.pose.pose))
+        pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
         t0 = time.perf_counter()
         result = mapping.update_map(grid_map, pose, scan)
         in_callbacks += time.perf_counter() - t0
@@ -178,12 +177,20 @@ def _check_update_result(result: Any, index: int) -> tuple[GridMap, Any]:
 
 def _record_update(update: Any, index: int) -> Update:
     try:
-        data = np.asarray(list(update.data), dtype=np.int64)
         fields = [int(update.x), int(update.y), int(update.width), int(update.height)]
+        data = np.asarray(update.data)
     except (AttributeError, TypeError, ValueError) as exc:
         msg = f"update_map's update on scan {index} is not an OccupancyGridUpdate ({exc})"
         raise SubmissionError(msg) from exc
-    return Update(index, *fields, data=data)
+    if data.size == 0:
+        return Update(index, *fields, data=np.zeros(0, dtype=np.int8))
+    if data.dtype.kind not in "iu" or data.ndim != 1 or data.min() < -128 or data.max() > 127:
+        msg = (
+            f"update_map's update on scan {index}: data must be a flat sequence of int8 cell "
+            f"values, got {data.dtype} of shape {data.shape}"
+        )
+        raise SubmissionError(msg)
+    return Update(index, *fields, data=data.astype(np.int8))
 
 
 def _map_array(grid_map: Any, where: str) -> np.ndarray:

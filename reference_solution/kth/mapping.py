@@ -172,7 +172,7 @@ class Mapping:
         update.width = x1 - x0 + 1
         update.height = y1 - y0 + 1
         # The rectangle's cells after all writes, row-major from (x0, y0): row = y.
-        update.data = grid_map[x0 : x1 + 1, y0 : y1 + 1].reshape(-1).tolist()
+        update.data = grid_map[x0 : x1 + 1, y0 : y1 + 1].flatten()  # a copy, int8
         return grid_map, update
 
     def inflate_map(self, grid_map: GridMap):
