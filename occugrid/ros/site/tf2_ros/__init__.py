@@ -1,0 +1,275 @@
+"""tf2_ros for code written for ROS1: Buffer, TransformListener, broadcasters, tf2's exceptions.
+
+A thin layer over occugrid.ros.tfbuffer (the math) and the in-process master (the topics): a
+TransformListener subscribes its Buffer to /tf and /tf_static, so the replayed bag fills it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import rospy
+
+from occugrid.msgs import msg_class
+from occugrid.ros.tfbuffer import (
+    DEFAULT_CACHE_TIME_NS,
+    ConnectivityException,
+    ExtrapolationException,
+    InvalidArgumentException,
+    LookupException,
+    TimeoutException,
+    TransformBuffer,
+    TransformException,
+)
+from occugrid.ros.tfbuffer import (
+    Transform as _Transform,
+)
+
+TransformStamped = msg_class("geometry_msgs/msg/TransformStamped")
+TFMessage = msg_class("tf2_msgs/msg/TFMessage")
+
+__all__ = [
+    "Buffer",
+    "ConnectivityException",
+    "ExtrapolationException",
+    "InvalidArgumentException",
+    "LookupException",
+    "StaticTransformBroadcaster",
+    "TimeoutException",
+    "TransformBroadcaster",
+    "TransformException",
+    "TransformListener",
+]
+
+_ZERO = rospy.Duration(0)
+
+
+def _stamp_ns(time: Any) -> int:
+    if not hasattr(time, "to_nsec"):
+        msg = f"time must be a rospy.Time, got {type(time).__name__} (use rospy.Time() for latest)"
+        raise TypeError(msg)
+    return int(time.to_nsec())
+
+
+def _to_msg(target: str, source: str, value: _Transform) -> Any:
+    out = TransformStamped()
+    out.header.stamp = rospy.Time(0, value.stamp)
+    out.header.frame_id = target
+    out.child_frame_id = source
+    t, q = out.transform.translation, out.transform.rotation
+    t.x, t.y, t.z = (float(v) for v in value.translation)
+    q.x, q.y, q.z, q.w = (float(v) for v in value.rotation)
+    return out
+
+
+class Buffer:
+    """tf2_ros.Buffer: keeps `cache_time` (a rospy.Duration, default 10 s) of transforms."""
+
+    def __init__(self, cache_time: Any = None, debug: bool = True) -> None:
+        ns = DEFAULT_CACHE_TIME_NS if cache_time is None else _stamp_ns(cache_time)
+        self._core = TransformBuffer(ns)
+
+    # -- feeding -----------------------------------------------------------------------------
+
+    def _set(self, transform: Any, authority: str, static: bool) -> bool:
+        t = transform.transform.translation
+        q = transform.transform.rotation
+        problem = self._core.set_transform(
+            transform.header.frame_id,
+            transform.child_frame_id,
+            _stamp_ns(transform.header.stamp),
+            (t.x, t.y, t.z),
+            (q.x, q.y, q.z, q.w),
+            static=static,
+        )
+        if problem is None:
+            return True
+        text = f"{problem} according to authority {authority}"
+        if problem.startswith(("TF_REPEATED_DATA", "TF_OLD_DATA")):
+            rospy.logwarn(text)
+        else:
+            rospy.logerr(text)
+        return False
+
+    def set_transform(self, transform: Any, authority: str) -> bool:
+        """Add a geometry_msgs/TransformStamped (a dynamic link)."""
+        return self._set(transform, authority, static=False)
+
+    def set_transform_static(self, transform: Any, authority: str) -> bool:
+        """Add a geometry_msgs/TransformStamped valid at every time."""
+        return self._set(transform, authority, static=True)
+
+    def clear(self) -> None:
+        self._core.clear()
+
+    # -- queries -----------------------------------------------------------------------------
+
+    def lookup_transform_core(self, target_frame: str, source_frame: str, time: Any) -> Any:
+        value = self._core.lookup(target_frame, source_frame, _stamp_ns(time))
+        return _to_msg(target_frame, source_frame, value)
+
+    def can_transform_core(
+        self, target_frame: str, source_frame: str, time: Any
+    ) -> tuple[bool, str]:
+        return self._core.can_transform(target_frame, source_frame, _stamp_ns(time))
+
+    def _wait(self, ready: Any, timeout: Any) -> None:
+        """tf2_ros's wait: sleep 1/20 s of bag time (letting the replay go on) until `ready()`
+        or `timeout` has passed."""
+        if timeout is None or timeout == _ZERO:
+            return
+        start = rospy.Time.now()
+        rate = rospy.Rate(20)
+        while rospy.Time.now() < start + timeout and not ready():
+            rate.sleep()
+
+    def lookup_transform(
+        self, target_frame: str, source_frame: str, time: Any, timeout: Any = None
+    ) -> Any:
+        """target_frame <- source_frame at `time` (rospy.Time() = latest common time), as a
+        TransformStamped stamped with the time used; tf2's exceptions on failure."""
+        self._wait(lambda: self.can_transform_core(target_frame, source_frame, time)[0], timeout)
+        return self.lookup_transform_core(target_frame, source_frame, time)
+
+    def lookup_transform_full(  # noqa: PLR0917  # tf2_ros's signature
+        self,
+        target_frame: str,
+        target_time: Any,
+        source_frame: str,
+        source_time: Any,
+        fixed_frame: str,
+        timeout: Any = None,
+    ) -> Any:
+        """source at source_time -> fixed frame -> target at target_time."""
+        self._wait(
+            lambda: self.can_transform_full(
+                target_frame, target_time, source_frame, source_time, fixed_frame
+            ),
+            timeout,
+        )
+        fixed_T_source = self._core.lookup(fixed_frame, source_frame, _stamp_ns(source_time))
+        fixed_T_target = self._core.lookup(fixed_frame, target_frame, _stamp_ns(target_time))
+        value = fixed_T_target.inverse() * fixed_T_source
+        stamped = _Transform(value.translation, value.rotation, fixed_T_target.stamp)
+        return _to_msg(target_frame, source_frame, stamped)
+
+    def can_transform(
+        self,
+        target_frame: str,
+        source_frame: str,
+        time: Any,
+        timeout: Any = None,
+        return_debug_tuple: bool = False,
+    ) -> Any:
+        self._wait(lambda: self.can_transform_core(target_frame, source_frame, time)[0], timeout)
+        ok, error = self.can_transform_core(target_frame, source_frame, time)
+        return (ok, error) if return_debug_tuple else ok
+
+    def can_transform_full(  # noqa: PLR0917  # tf2_ros's signature
+        self,
+        target_frame: str,
+        target_time: Any,
+        source_frame: str,
+        source_time: Any,
+        fixed_frame: str,
+        timeout: Any = None,
+        return_debug_tuple: bool = False,
+    ) -> Any:
+        ok_s, err_s = self.can_transform_core(fixed_frame, source_frame, source_time)
+        ok_t, err_t = self.can_transform_core(fixed_frame, target_frame, target_time)
+        ok, error = ok_s and ok_t, err_s or err_t
+        return (ok, error) if return_debug_tuple else ok
+
+    def get_latest_common_time(self, target_frame: str, source_frame: str) -> Any:
+        return rospy.Time(0, self._core.latest_common_time(target_frame, source_frame))
+
+    def _frameExists(self, frame_id: str) -> bool:
+        return frame_id in self._core.frames()
+
+    def _getFrameStrings(self) -> list[str]:
+        return self._core.frames()
+
+    def all_frames_as_string(self) -> str:
+        lines = []
+        for frame in self._core.frames():
+            parent = self._core.parent(frame)
+            if parent is not None:
+                lines.append(f"Frame {frame} exists with parent {parent}.")
+        return "\n".join(lines) + ("\n" if lines else "")
+
+    def all_frames_as_yaml(self) -> str:
+        lines = []
+        for frame in self._core.frames():
+            parent = self._core.parent(frame)
+            if parent is not None:
+                lines.append(f"{frame}: \n  parent: '{parent}'")
+        return "\n".join(lines)
+
+    def transform(self, object_stamped: Any, target_frame: str, timeout: Any = None) -> Any:
+        msg = (
+            "Buffer.transform needs tf2_geometry_msgs, which occugrid does not provide: "
+            "look up the transform and apply it yourself"
+        )
+        raise NotImplementedError(msg)
+
+
+class TransformListener:
+    """tf2_ros.TransformListener: subscribes `buffer` to /tf and /tf_static."""
+
+    def __init__(
+        self,
+        buffer: Buffer,
+        queue_size: int | None = None,
+        buff_size: int = 65536,
+        tcp_nodelay: bool = False,
+    ) -> None:
+        self.buffer = buffer
+        self.last_update = rospy.Time.now()
+        self.tf_sub = rospy.Subscriber("/tf", TFMessage, self.callback, queue_size=queue_size)
+        self.tf_static_sub = rospy.Subscriber(
+            "/tf_static", TFMessage, self.static_callback, queue_size=queue_size
+        )
+
+    def unregister(self) -> None:
+        self.tf_sub.unregister()
+        self.tf_static_sub.unregister()
+
+    def check_for_reset(self) -> None:
+        now = rospy.Time.now()
+        if now < self.last_update:
+            jump = (self.last_update - now).to_sec()
+            rospy.logwarn(f"Detected jump back in time of {jump:f}s. Clearing TF buffer.")
+            self.buffer.clear()
+        self.last_update = now
+
+    def callback(self, data: Any) -> None:
+        self.check_for_reset()
+        for transform in data.transforms:
+            self.buffer.set_transform(transform, "default_authority")
+
+    def static_callback(self, data: Any) -> None:
+        self.check_for_reset()
+        for transform in data.transforms:
+            self.buffer.set_transform_static(transform, "default_authority")
+
+
+class TransformBroadcaster:
+    """tf2_ros.TransformBroadcaster: publishes TransformStamped messages on /tf."""
+
+    def __init__(self, queue_size: int = 100) -> None:
+        self.pub_tf = rospy.Publisher("/tf", TFMessage, queue_size=queue_size)
+
+    def sendTransform(self, transform: Any) -> None:
+        transforms = list(transform) if isinstance(transform, list | tuple) else [transform]
+        self.pub_tf.publish(TFMessage(transforms))
+
+
+class StaticTransformBroadcaster:
+    """tf2_ros.StaticTransformBroadcaster: publishes latched on /tf_static."""
+
+    def __init__(self, queue_size: int = 100) -> None:
+        self.pub_tf = rospy.Publisher("/tf_static", TFMessage, queue_size=queue_size, latch=True)
+
+    def sendTransform(self, transform: Any) -> None:
+        transforms = list(transform) if isinstance(transform, list | tuple) else [transform]
+        self.pub_tf.publish(TFMessage(transforms))
