@@ -89,12 +89,36 @@ def components(free: np.ndarray) -> np.ndarray:
     return relabel[raw].reshape(ny, nx)
 
 
+def _penalty(cell_room: np.ndarray) -> np.ndarray:
+    return 1.0 + 3.0 * np.clip((PREFERRED_ROOM - cell_room) / PREFERRED_ROOM, 0.0, None)
+
+
+def path_costs(grid: Grid, cell_room: np.ndarray, sources: list[int]) -> np.ndarray:
+    """Cost (as `grid_path` counts it, in cells) of the cheapest path from each source cell to
+    every cell, shape (len(sources), ny * nx); inf where no path leads."""
+    ny, nx = grid.shape
+    passable = (cell_room >= PLAN_SLACK).reshape(ny, nx)
+    penalty = _penalty(cell_room).reshape(ny, nx)
+    cost = np.full((len(sources), ny + 2, nx + 2), np.inf)
+    for k, cell in enumerate(sources):
+        cost[k, 1 + cell // nx, 1 + cell % nx] = 0.0
+    inner = cost[:, 1:-1, 1:-1]
+    steps = [(dx, dy, math.hypot(dx, dy)) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy]
+    while True:
+        before = inner.copy()
+        for dx, dy, length in steps:
+            came = cost[:, 1 - dy : 1 - dy + ny, 1 - dx : 1 - dx + nx] + length * penalty
+            np.minimum(inner, np.where(passable, came, np.inf), out=inner)
+        if np.array_equal(before, inner):
+            return inner.reshape(len(sources), -1).copy()
+
+
 def grid_path(grid: Grid, cell_room: np.ndarray, start: int, goal: int) -> list[int]:
     """Cells (flat indices) of the cheapest 8-connected path start -> goal through cells with
     room >= PLAN_SLACK; a step costs its length times a penalty for cells with little room."""
     nx = grid.nx
     passable = cell_room >= PLAN_SLACK
-    penalty = 1.0 + 3.0 * np.clip((PREFERRED_ROOM - cell_room) / PREFERRED_ROOM, 0.0, None)
+    penalty = _penalty(cell_room)
     gx, gy = goal % nx, goal // nx
     best = {start: 0.0}
     parent = {start: start}

@@ -52,14 +52,16 @@ def kth_routes(world: World, rng: np.random.Generator) -> Routes:
     labels = planning.components((room >= planning.PLAN_SLACK).reshape(grid.shape)).ravel()
     region = labels == 1
     roomy = region & (room >= 0.3)
-    candidates = centers[roomy if roomy.sum() >= 20 else region]
+    candidates = np.flatnonzero(roomy if roomy.sum() >= 20 else region)
     if len(candidates) < 20:
         msg = f"{world.name}: no room for the mapping robot to drive around the other robot"
         raise SimError(msg)
-    tour = _tour(_spread_points(candidates, int(rng.integers(5, 8)), rng))
+    cells = candidates[_spread_points(centers[candidates], int(rng.integers(5, 8)), rng)]
+    legs = planning.path_costs(grid, room, cells.tolist())[:, cells] * grid.res
+    order = _tour(centers[cells], legs)
     if rng.random() < 0.5:
-        tour = np.vstack([tour[:1], tour[:0:-1]])
-    robot = planning.plan_loop(tour, room_robot, grid)
+        order = [order[0], *order[:0:-1]]
+    robot = planning.plan_loop(centers[cells[order]], room_robot, grid)
     return Routes(robot=robot, other=other)
 
 
@@ -78,25 +80,27 @@ def _circle_waypoints(world: World, grid: planning.Grid, rng: np.random.Generato
     return center + np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
 
 
-def _spread_points(candidates: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """`count` of the candidates far from each other (farthest-point sampling from a random one)."""
-    chosen = [int(rng.integers(len(candidates)))]
-    dist = np.hypot(*(candidates - candidates[chosen[0]]).T)
+def _spread_points(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of `count` points far from each other (farthest-point sampling from a random one)."""
+    chosen = [int(rng.integers(len(points)))]
+    dist = np.hypot(*(points - points[chosen[0]]).T)
     for _ in range(count - 1):
         chosen.append(int(np.argmax(dist)))
-        dist = np.minimum(dist, np.hypot(*(candidates - candidates[chosen[-1]]).T))
-    return candidates[chosen]
+        dist = np.minimum(dist, np.hypot(*(points - points[chosen[-1]]).T))
+    return np.array(chosen)
 
 
-def _tour(points: np.ndarray) -> np.ndarray:
-    """The points reordered into a closed tour starting at points[0], the shortest once each
-    turn of `a` radians costs 0.5 * a^2 metres more (turning back on itself costs ~5 m)."""
+def _tour(points: np.ndarray, legs: np.ndarray) -> list[int]:
+    """The order of the points (starting with 0) of the cheapest closed tour, where going from
+    point a to b costs legs[a, b] metres and each turn of `t` radians 0.5 * t^2 metres more
+    (turning back on itself costs ~5 m)."""
 
-    def cost(order: tuple[int, ...]) -> float:
-        loop = points[[0, *order]]
-        legs = np.roll(loop, -1, axis=0) - loop
-        heading = np.arctan2(legs[:, 1], legs[:, 0])
+    def cost(order: list[int]) -> float:
+        loop = points[order]
+        step = np.roll(loop, -1, axis=0) - loop
+        heading = np.arctan2(step[:, 1], step[:, 0])
         turn = np.angle(np.exp(1j * (heading - np.roll(heading, 1))))
-        return float(np.hypot(*legs.T).sum() + 0.5 * (turn**2).sum())
+        return float(legs[order, np.roll(order, -1)].sum() + 0.5 * (turn**2).sum())
 
-    return points[[0, *min(itertools.permutations(range(1, len(points))), key=cost)]]
+    orders = ([0, *rest] for rest in itertools.permutations(range(1, len(points))))
+    return min(orders, key=cost)

@@ -19,6 +19,9 @@ WALL_THICKNESS = 0.15
 INNER_WALL_THICKNESS = 0.12
 # Centre clearance every passage of a random world keeps free (the robots plan with less).
 PASSAGE_CLEARANCE = 0.3
+OBSTACLE_GAP = 0.5  # the least gap between two inner obstacles of a random world
+MIN_FREE = 0.4  # the least part of a random world's arena that stays roomy
+_ATTEMPTS = 100
 
 Wall = tuple[tuple[float, float], tuple[float, float], float]  # centre line start, end; thickness
 
@@ -119,26 +122,46 @@ def kth_stage(n: int) -> World:
 
 
 def random_world(seed: int) -> World:
-    """A fresh arena with 1-4 inner walls and 2-7 round obstacles, all placed from `seed`.
+    """A fresh arena with 1-4 inner walls and 2-7 round obstacles (fewer when no more fit), all
+    placed from `seed`.
 
-    A candidate obstacle is kept only if the cells with clearance >= PASSAGE_CLEARANCE stay one
-    connected region covering at least half the arena, so every part of the world stays reachable.
+    A candidate obstacle is kept only if it is OBSTACLE_GAP away from the others and the cells
+    with clearance >= PASSAGE_CLEARANCE stay one connected region covering at least MIN_FREE of
+    the arena, so every part of the world stays reachable.
     """
     rng = np.random.default_rng([seed, 0x301D])
     want_walls = int(rng.integers(1, 5))
     want_circles = int(rng.integers(2, 8))
     walls: list[tuple[tuple[float, float], tuple[float, float]]] = []
     circles: list[tuple[float, float, float]] = []
-    for _attempt in range(400):
+    grid = planning.Grid.over((-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF), 0.05)
+    centers = grid.centers()
+    clearance = make_world("arena", [], []).distance(centers)
+    for _attempt in range(_ATTEMPTS):
         if len(walls) == want_walls and len(circles) == want_circles:
             break
         add_wall = len(walls) < want_walls and (len(circles) == want_circles or rng.random() < 0.5)
         if add_wall:
-            trial_walls, trial_circles = [*walls, _random_wall(rng)], circles
+            wall = _random_wall(rng)
+            f = np.linspace(0.0, 1.0, 80)[:, None]
+            probe = np.asarray(wall[0]) + f * (np.asarray(wall[1]) - np.asarray(wall[0]))
+            gap = _gap(probe, walls, circles) - INNER_WALL_THICKNESS / 2
+            to_new = geometry.segment_distance(
+                centers, geometry.box_segments(*wall, INNER_WALL_THICKNESS)
+            )
         else:
-            trial_walls, trial_circles = walls, [*circles, _random_circle(rng)]
-        if _traversable(make_world("trial", trial_walls, trial_circles)):
-            walls, circles = trial_walls, trial_circles
+            circle = _random_circle(rng)
+            gap = _gap(np.array([circle[:2]]), walls, circles) - circle[2]
+            to_new = geometry.circle_distance(centers, np.array([circle]))
+        if gap < OBSTACLE_GAP:
+            continue
+        trial = np.minimum(clearance, to_new)
+        if _traversable((trial >= PASSAGE_CLEARANCE).reshape(grid.shape)):
+            clearance = trial
+            if add_wall:
+                walls.append(wall)
+            else:
+                circles.append(circle)
     return make_world(f"random_{seed}", walls, circles)
 
 
@@ -165,8 +188,17 @@ def _random_circle(rng: np.random.Generator) -> tuple[float, float, float]:
     return float(x), float(y), float(rng.uniform(0.08, 0.25))
 
 
-def _traversable(world: World) -> bool:
-    grid = planning.Grid.over(world.interior, 0.05)
-    free = (world.distance(grid.centers()) >= PASSAGE_CLEARANCE).reshape(grid.shape)
-    labels = planning.components(free)
-    return int(labels.max()) == 1 and free.mean() >= 0.5
+def _gap(
+    points: np.ndarray,
+    walls: list[tuple[tuple[float, float], tuple[float, float]]],
+    circles: list[tuple[float, float, float]],
+) -> float:
+    """The least distance from the points to the inner obstacles (inf when there are none)."""
+    segments = [geometry.box_segments(a, b, INNER_WALL_THICKNESS) for a, b in walls]
+    to_walls = geometry.segment_distance(points, np.concatenate(segments)) if segments else [np.inf]
+    to_circles = geometry.circle_distance(points, np.asarray(circles).reshape(-1, 3))
+    return float(min(np.min(to_walls), np.min(to_circles)))
+
+
+def _traversable(free: np.ndarray) -> bool:
+    return bool(free.mean() >= MIN_FREE) and int(planning.components(free).max()) == 1
