@@ -1,0 +1,153 @@
+"""`occugrid sim`: record the kit's own bags from simulated worlds (stages, random worlds)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from occugrid.errors import SimError
+
+if TYPE_CHECKING:
+    from occugrid.sim.record import RecordSummary
+    from occugrid.sim.worlds import World
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "sim",
+        help="record bags from simulated worlds",
+        description="Record bags of a simulated robot mapping a simulated world.",
+    )
+    labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
+    kth = labs.add_parser(
+        "kth",
+        help="DD2410 Mapping: a TurtleBot3 Burger in a 4.5 m arena with a second robot",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Record a bag like the DD2410 course's Gazebo bags: /scan (90 beams, 10 Hz), /odom\n"
+            "(30 Hz, the true pose), /tf (odom -> base_footprint) and latched /tf_static, with a\n"
+            "second robot driving a loop as a moving obstacle and one short odometry gap (the\n"
+            "course's runner skips the 1-3 scans it leaves without odometry). The same world,\n"
+            "seed and duration always give a byte-identical bag."
+        ),
+        epilog=(
+            "examples:\n"
+            "  occugrid sim kth --all --out bags/kth          the kit's four stage bags\n"
+            "  occugrid sim kth --stage 3 --seed 7 --out s3.bag\n"
+            "  occugrid sim kth --random-seed 1234 --out hidden.bag --preview\n"
+        ),
+    )
+    world = kth.add_mutually_exclusive_group(required=True)
+    world.add_argument("--stage", type=int, choices=(1, 2, 3, 4), help="one of the kit's stages")
+    world.add_argument(
+        "--random-seed",
+        type=int,
+        metavar="S",
+        help="a fresh random world made from S (for hidden bags)",
+    )
+    world.add_argument(
+        "--all",
+        action="store_true",
+        help="the four stages with the kit's committed seeds, as OUT/stage_1.bag .. stage_4.bag",
+    )
+    kth.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help=(
+            "seed of the robots' routes, noise and timing (default: the stage's committed seed, "
+            "or the --random-seed)"
+        ),
+    )
+    kth.add_argument("--duration", type=float, metavar="SEC", help="seconds to record (default 60)")
+    kth.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the bag to write (a folder with --all); must not exist",
+    )
+    kth.add_argument(
+        "--format",
+        choices=("ros1", "mcap"),
+        default="ros1",
+        help="ros1: a .bag file (default); mcap: a ROS2 bag folder",
+    )
+    kth.add_argument(
+        "--preview", action="store_true", help="also write a PNG of the world and paths"
+    )
+    kth.set_defaults(func=sim_kth_command)
+
+
+def sim_kth_command(args: argparse.Namespace) -> int:
+    from occugrid.sim import record, worlds  # noqa: PLC0415  # keeps --help fast
+
+    duration = record.KTH_DURATION if args.duration is None else args.duration
+    if duration <= 0:
+        msg = f"--duration must be positive, got {duration:g}"
+        raise SimError(msg)
+    if args.all:
+        if args.seed is not None:
+            msg = "--all uses the committed seeds; give --stage N to choose a seed"
+            raise SimError(msg)
+        suffix = ".bag" if args.format == "ros1" else ""
+        jobs = [
+            (worlds.kth_stage(n), seed, args.out / f"stage_{n}{suffix}")
+            for n, seed in sorted(record.KTH_STAGE_SEEDS.items())
+        ]
+        existing = [str(path) for _, _, path in jobs if path.exists()]
+        if existing:
+            msg = f"{', '.join(existing)}: exist already; remove them or choose another --out"
+            raise SimError(msg)
+        args.out.mkdir(parents=True, exist_ok=True)
+    elif args.stage is not None:
+        seed = record.KTH_STAGE_SEEDS[args.stage] if args.seed is None else args.seed
+        jobs = [(worlds.kth_stage(args.stage), seed, args.out)]
+    else:
+        seed = args.random_seed if args.seed is None else args.seed
+        jobs = [(worlds.random_world(args.random_seed), seed, args.out)]
+    for world, seed, path in jobs:
+        summary = record.record_kth_bag(
+            world, seed, duration, path, args.format, progress=_progress(path)
+        )
+        _report(summary)
+        if args.preview:
+            _write_preview(world, seed, path)
+    return 0
+
+
+def _progress(path: Path) -> Callable[[float], None] | None:
+    if not sys.stderr.isatty():
+        return None
+
+    def show(fraction: float) -> None:
+        end = "\n" if fraction >= 1.0 else ""
+        print(f"\rrecording {path} {100 * fraction:3.0f}%", end=end, file=sys.stderr, flush=True)
+
+    return show
+
+
+def _report(summary: RecordSummary) -> None:
+    path = summary.path
+    size = sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else path.stat().st_size
+    print(
+        f"wrote {path} ({summary.world}, seed {summary.seed}, {summary.duration:g} s, "
+        f"{size / 1e6:.1f} MB)"
+    )
+    for topic, (msgtype, count) in summary.topics.items():
+        print(f"  {topic:<11} {msgtype:<27} {count:>5} messages")
+    print(
+        "  scans without /odom within 0.01 s (the course's runner skips them): "
+        f"{summary.scans_without_odom}"
+    )
+
+
+def _write_preview(world: World, seed: int, bag: Path) -> None:
+    from occugrid.sim import preview, record  # noqa: PLC0415
+
+    scenario = record.kth_scenario(world, seed)
+    png = bag.with_suffix(".png") if bag.suffix == ".bag" else bag.parent / f"{bag.name}.png"
+    preview.save_preview(png, world, [scenario.robot.loop, scenario.other.loop])
+    print(f"wrote {png}")
