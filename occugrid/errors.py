@@ -21,3 +21,7 @@ class SubmissionError(OccugridError):
 
 class SimError(OccugridError):
     """A simulation cannot be set up as asked (unknown stage, bad duration, no room to drive)."""
+
+
+class LaunchError(OccugridError):
+    """A roslaunch file is malformed, uses what occugrid does not support, or lacks an arg value."""
