@@ -12,10 +12,11 @@ Runner protocol (the whole contract)::
     master.configure_node("/mapper", remaps=...)    # roslaunch's name for the node, and remaps
     master.replay(records, latched=("/tf_static",)) # (topic, time_ns or Time, msg), time order
     master.add_publish_listener(fn)                 # optional: fn(topic, time_ns, msg) per publish
+    sys.argv = [script, *launch_node.argv()]        # optional: what roslaunch passes
     try:
         runpy.run_path(script, run_name="__main__") # rospy.spin() replays the bag, then returns
     except rospy.ROSInterruptException:             # a sleep / Rate loop outlived the bag
-        pass
+        pass                                        # (SystemExit: the node exited on its own)
     master.shutdown("end of replay")                # runs on_shutdown hooks once, prints counts
     master.published, master.log, master.callback_errors
 
@@ -37,10 +38,11 @@ Replay happens inside the node's own calls, on its own thread, so a run is deter
 - Without a replay the bag is empty: `spin()` returns at once; the runner can still feed
   messages one by one with `deliver(topic, msg, time)`.
 
-Publications are recorded as deep copies (rospy serializes at `publish()`, so later changes to
-the object are not seen) in `published`, unless `record_published` is False; listeners see
-each message as published. A publication on a topic the node subscribes is delivered to it after
-the current callback returns. Names, parameters and remaps follow rospy and rosmaster.
+Publications are kept in `published` as copies (`snapshot`; rospy serializes in `publish()`, so
+later changes to the object are not seen) unless `record_published` is False; a listener gets the
+node's own object and must copy or convert it at once. A publication on a topic the node
+subscribes reaches it after the current callback returns. Names, parameters and remaps follow
+rospy and rosmaster.
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+from occugrid.msgs import Duration, Message, Time
 
 SEP = "/"
 PRIVATE = "~"
@@ -334,6 +338,28 @@ class _TimerEntry:
     active: bool = field(default=True, compare=False)
 
 
+_IMMUTABLE = (int, float, str, bytes, bool, type(None))
+
+
+def snapshot(value: Any) -> Any:
+    """A deep copy of a message, about four times faster than copy.deepcopy for a Marker of
+    thousands of cubes (rospy serializes at publish; this is what stands in for it)."""
+    if isinstance(value, _IMMUTABLE):
+        return value
+    if isinstance(value, Message):
+        cls = type(value)
+        out = cls.__new__(cls)
+        for name in cls.__slots__:
+            item = getattr(value, name)
+            setattr(out, name, item if isinstance(item, _IMMUTABLE) else snapshot(item))
+        return out
+    if isinstance(value, list):
+        return [v if isinstance(v, _IMMUTABLE) else snapshot(v) for v in value]
+    if isinstance(value, Time | Duration):
+        return type(value)(0, value.to_nsec())
+    return copy.deepcopy(value)
+
+
 def _namespace(ns: str) -> str:
     """A namespace as rospy keeps it: global, with a trailing slash ('/' for none)."""
     ns = canonicalize(SEP + ns.strip(SEP))
@@ -373,7 +399,6 @@ class Master:
 
         self._source: Iterator[tuple[str, Any, Any]] | None = None
         self._next: tuple[str, int, Any] | None = None
-        self._last_replayed = 0
         self._pumps = 0
         self._pumps_at_check: int | None = None
         self._depth = 0
@@ -486,6 +511,8 @@ class Master:
             entry.callback(self.now)
         except Exception:
             entry.active = False
+            if self._closed or self._closing:
+                return
             text = f"Timer callback failed, the timer stops:\n{traceback.format_exc()}"
             self.callback_errors.append(text)
             self.write_log(ERROR, text)
@@ -536,7 +563,6 @@ class Master:
             return False
         self._next = None
         topic, stamp, msg = record
-        self._last_replayed = stamp
         self.deliver(topic, msg, stamp, latch=topic in self._latched_topics)
         return True
 
@@ -659,6 +685,10 @@ class Master:
         recording = self.record_published or bool(self._publish_listeners)
         return len(self._subscriptions.get(topic, [])) + int(recording)
 
+    def num_publishers(self, topic: str) -> int:
+        """Publishers of `topic` in this process (the bag is not counted)."""
+        return len(self._advertisements.get(topic, []))
+
     def add_publish_listener(self, listener: Callable[[str, int, Any], None]) -> None:
         self._publish_listeners.append(listener)
 
@@ -666,15 +696,15 @@ class Master:
         """Record a publication; False when the node has shut down (rospy drops it silently)."""
         if self._closed or not adv.active:
             return False
-        snapshot = copy.deepcopy(msg)
+        copied = snapshot(msg) if adv.latch or self.record_published else None
         if adv.latch:
-            adv.latched = snapshot
+            adv.latched = copied
         if self.record_published:
-            self.published.append(Publication(adv.topic, self.now, snapshot))
+            self.published.append(Publication(adv.topic, self.now, copied))
         for listener in self._publish_listeners:
             listener(adv.topic, self.now, msg)
         if self._subscriptions.get(adv.topic):
-            self._pending.append((None, adv.topic, copy.deepcopy(snapshot)))
+            self._pending.append((None, adv.topic, snapshot(msg)))
             if self._depth == 0:
                 self._flush()
         return True

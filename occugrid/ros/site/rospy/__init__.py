@@ -346,7 +346,7 @@ class Subscriber:
 
     def get_num_connections(self) -> int:
         """Publishers of the topic in this process (the bag is not counted)."""
-        return len(self._master._advertisements.get(self.name, []))
+        return self._master.num_publishers(self.name)
 
     def unregister(self) -> None:
         self._master.unsubscribe(self._sub)
