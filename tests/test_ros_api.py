@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from occugrid.bags import BagMessage
 from occugrid.ros import SITE_DIR, node
 
 if SITE_DIR not in sys.path:
@@ -202,6 +203,22 @@ def test_latched_bag_topic_reaches_a_late_subscriber(master: node.Master) -> Non
     assert got == ["scan", "static"]
 
 
+def test_replay_reads_bag_messages_and_latches_tf_static_by_default(master: node.Master) -> None:
+    _mapper(master)
+    master.replay(
+        [
+            BagMessage("/tf_static", SEC, "std_msgs/msg/String", String("static")),
+            BagMessage("/scan", 2 * SEC, "std_msgs/msg/String", String("scan")),
+        ]
+    )
+    got: list[tuple[str, int]] = []
+    rospy.Subscriber("/scan", String, lambda m: got.append((m.data, master.now)))
+    rospy.sleep(0.5)
+    rospy.Subscriber("/tf_static", String, lambda m: got.append((m.data, master.now)))
+    rospy.spin()
+    assert got == [("static", SEC + SEC // 2), ("scan", 2 * SEC)]
+
+
 def test_callback_exception_is_logged_and_replay_goes_on(master: node.Master) -> None:
     _mapper(master)
     seen: list[str] = []
@@ -236,6 +253,26 @@ def test_spin_replays_the_bag_then_shuts_down(master: node.Master) -> None:
     assert hooks == ["down"]
     master.shutdown("again")
     assert hooks == ["down"]
+
+
+def test_signal_shutdown_in_a_callback_ends_the_replay(master: node.Master) -> None:
+    _mapper(master)
+    pub = rospy.Publisher("/out", String, queue_size=1)
+    got: list[str] = []
+
+    def on_msg(msg: String) -> None:
+        got.append(msg.data)
+        if msg.data == "stop":
+            rospy.signal_shutdown("asked to")
+
+    rospy.Subscriber("/a", String, on_msg)
+    rospy.on_shutdown(lambda: pub.publish(String("last words")))
+    master.replay([("/a", SEC * (k + 1), String(d)) for k, d in enumerate(["go", "stop", "x"])])
+    rospy.spin()
+    pub.publish(String("after shutdown"))
+    assert got == ["go", "stop"]
+    assert master.shutdown_reason == "asked to"
+    assert [p.msg.data for p in master.published] == ["last words"]
 
 
 def test_spin_before_init_node_fails(master: node.Master) -> None:

@@ -10,8 +10,9 @@ Runner protocol (the whole contract)::
     master = node.reset()                           # a fresh graph for this run
     master.params.update(config.params)             # launch parameters: full name -> value
     master.configure_node("/mapper", remaps=...)    # roslaunch's name for the node, and remaps
-    master.replay(records, latched=("/tf_static",)) # (topic, time_ns or Time, msg), time order
+    master.replay(records)                          # (topic, time_ns or Time, msg), time order
     master.add_publish_listener(fn)                 # optional: fn(topic, time_ns, msg) per publish
+    sys.path[:0] = [script_dir, SITE_DIR]           # `from occupancy_grid_2d import ...` works
     sys.argv = [script, *launch_node.argv()]        # optional: what roslaunch passes
     try:
         runpy.run_path(script, run_name="__main__") # rospy.spin() replays the bag, then returns
@@ -534,10 +535,11 @@ class Master:
     def cancel_timer(handle: Any) -> None:
         handle.active = False
 
-    def replay(self, records: Iterable[Any], latched: Iterable[str] = ()) -> None:
+    def replay(self, records: Iterable[Any], latched: Iterable[str] = ("/tf_static",)) -> None:
         """Install the bag: `(topic, time, msg)` tuples (or objects with `topic`, `timestamp`,
-        `msg`) in time order, delivered as the node spins or sleeps. `latched` topics are
-        re-delivered to subscribers that register after their messages went by."""
+        `msg`, as occugrid.bags.BagMessage) in time order, delivered as the node spins or
+        sleeps. Messages of `latched` topics also reach subscribers that register after they
+        went by, as `rosbag play` latches /tf_static."""
         self._source = iter(records)
         self._next = None
         self._latched_topics.update(latched)
@@ -569,6 +571,7 @@ class Master:
     def advance(self, until: int | None = None) -> bool:
         """Deliver the bag messages stamped up to `until` (None: all); True while more remain."""
         self._pumps += 1
+        self._flush()
         while not self._closed:
             record = self._peek()
             if record is None:
@@ -714,6 +717,7 @@ class Master:
         returns how many callbacks ran."""
         if self._closed:
             return 0
+        self._flush()
         if stamp is not None:
             self.set_time(stamp)
         self.topic_types.setdefault(topic, getattr(msg, "_type", type(msg).__name__))
