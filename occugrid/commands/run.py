@@ -54,12 +54,12 @@ def run_kth_command(args: argparse.Namespace) -> int:
     result = run_kth(args.bag, solution, args.class_name)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    written = [_save(result.grid, out / "map")]
+    written = _save(result.grid, out / "map")
     for stale in ("inflated_map.png", "inflated_map.npy"):
         (out / stale).unlink(missing_ok=True)
     if result.inflation_changed_map:
         assert result.inflated is not None
-        written.append(_save(result.inflated, out / "inflated_map"))
+        written += _save(result.inflated, out / "inflated_map")
     stats = result.stats() | {"bag": str(args.bag), "solution": str(solution)}
     (out / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
     print(
@@ -72,6 +72,7 @@ def run_kth_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _save(grid: np.ndarray, stem: Path) -> Path:
-    np.save(stem.with_suffix(".npy"), grid.astype(np.int8), allow_pickle=False)
-    return save_kth_map(grid, stem.with_suffix(".png"))
+def _save(grid: np.ndarray, stem: Path) -> list[Path]:
+    npy = stem.with_suffix(".npy")
+    np.save(npy, grid.astype(np.int8), allow_pickle=False)
+    return [save_kth_map(grid, stem.with_suffix(".png")), npy]
