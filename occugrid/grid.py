@@ -8,7 +8,8 @@ mapping solution: tracing a ray is a helper the course gives to students.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from types import MappingProxyType
 from typing import Any, NamedTuple
 
@@ -95,6 +96,8 @@ class GridMap:
     def __setitem__(self, pos: tuple[Any, Any], value: Any) -> None:
         x, y = pos
         self.__map[_index(y), _index(x)] = value
+        if _write_observer is not None:
+            _write_observer(self, x, y, value)
 
     def get_resolution(self) -> float:
         return self.__resolution
@@ -149,6 +152,43 @@ class GridMap:
             f"GridMap(frame_id={self.__frame_id!r}, resolution={self.__resolution}, "
             f"width={self.__width}, height={self.__height})"
         )
+
+
+WriteObserver = Callable[[GridMap, Any, Any, Any], None]
+_write_observer: WriteObserver | None = None
+
+
+@contextmanager
+def observing_writes(observer: WriteObserver) -> Iterator[None]:
+    """Call `observer(grid_map, x, y, value)` after every `grid_map[x, y] = value` of any GridMap
+    while the block runs (the runner uses it to see which cells a scan set occupied, whatever
+    the solution overwrites later)."""
+    global _write_observer  # noqa: PLW0603  # one observer for the one solution a process runs
+    previous, _write_observer = _write_observer, observer
+    try:
+        yield
+    finally:
+        _write_observer = previous
+
+
+def written_cells(grid_map: GridMap, x: Any, y: Any, value: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The cells a completed `grid_map[x, y] = value` wrote, as flat indices `y * width + x`
+    (negative indices wrapped, slices expanded, as numpy resolved them) and their values."""
+    width, height = grid_map.get_width(), grid_map.get_height()
+    cols, rows = _expanded(x, width), _expanded(y, height)
+    if isinstance(x, slice) or isinstance(y, slice):
+        rows, cols = rows.reshape(-1, 1), cols.reshape(1, -1)  # a block, as numpy indexes it
+    rows, cols = np.broadcast_arrays(rows, cols)
+    values = np.broadcast_to(np.asarray(value), rows.shape)
+    cells = (rows % height) * width + cols % width
+    return cells.reshape(-1), values.reshape(-1)
+
+
+def _expanded(i: Any, size: int) -> np.ndarray:
+    """One axis of a write's index as an integer array (a slice becomes its range)."""
+    if isinstance(i, slice):
+        return np.arange(*i.indices(size))
+    return np.asarray(_index(i), dtype=np.int64)
 
 
 def _index(i: Any) -> Any:

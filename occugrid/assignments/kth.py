@@ -18,13 +18,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from occugrid import bags
 from occugrid.errors import SubmissionError
-from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap
+from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap, observing_writes
 from occugrid.msgs import PoseStamped
 from occugrid.replay import nearest_within, progress, stamp_ns
 from occugrid.ros import SITE_DIR
@@ -54,6 +54,7 @@ class KthRun:
     grid: np.ndarray
     inflated: np.ndarray | None
     updates: list[Update] = field(default_factory=list)
+    stamps: list[int] = field(default_factory=list)  # header stamp (ns) of each replayed scan
     scans: int = 0
     skipped_scans: int = 0
     callback_seconds: float = 0.0
@@ -71,6 +72,14 @@ class KthRun:
             "callback_seconds": round(self.callback_seconds, 6),
             "replay_seconds": round(self.replay_seconds, 6),
         }
+
+
+class ScanRecorder(Protocol):
+    """Sees every write of the solution's update_map and the map after each scan."""
+
+    def on_write(self, grid_map: GridMap, x: Any, y: Any, value: Any) -> None: ...
+
+    def after_scan(self, index: int, grid_map: GridMap) -> None: ...
 
 
 def load_solution(path: str | Path) -> ModuleType:
@@ -136,8 +145,15 @@ def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
     return pairs, len(scans) - len(pairs)
 
 
-def run_kth(bag: str | Path, solution: str | Path, class_name: str = "Mapping") -> KthRun:
-    """Replay `bag` through the solution's `update_map`, then `inflate_map` the final map."""
+def run_kth(
+    bag: str | Path,
+    solution: str | Path,
+    class_name: str = "Mapping",
+    recorder: ScanRecorder | None = None,
+) -> KthRun:
+    """Replay `bag` through the solution's `update_map`, then `inflate_map` the final map.
+
+    A `recorder` sees the writes of each `update_map` call and the map after it."""
     started = time.perf_counter()
     pairs, skipped = read_pairs(bag)
     mapping = make_mapping(load_solution(solution), class_name)
@@ -146,11 +162,18 @@ def run_kth(bag: str | Path, solution: str | Path, class_name: str = "Mapping") 
     in_callbacks = 0.0
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
         pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
+        run.stamps.append(stamp_ns(scan))
         t0 = time.perf_counter()
-        result = mapping.update_map(grid_map, pose, scan)
+        if recorder is None:
+            result = mapping.update_map(grid_map, pose, scan)
+        else:
+            with observing_writes(recorder.on_write):
+                result = mapping.update_map(grid_map, pose, scan)
         in_callbacks += time.perf_counter() - t0
         grid_map, update = _check_update_result(result, index)
         run.updates.append(_record_update(update, index))
+        if recorder is not None:
+            recorder.after_scan(index, grid_map)
     run.grid = _map_array(grid_map, "update_map")
     t0 = time.perf_counter()
     inflated = mapping.inflate_map(copy.deepcopy(grid_map))
