@@ -5,6 +5,7 @@ Rendering never decides anything: it only turns arrays into pictures people woul
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -64,3 +65,35 @@ def save_kth_map(grid: np.ndarray, path: str | Path) -> Path:
 def load_kth_map(path: str | Path) -> np.ndarray:
     """Read a PNG written by `save_kth_map` back into the int8 map."""
     return kth_from_rgb(load_png(path))
+
+
+# Diff images: where a submission's map and the correct map disagree, on a faded correct map.
+DIFF_MISSING = (230, 0, 230)  # occupied in the correct map, not in the submission's
+DIFF_EXTRA = (0, 170, 255)  # occupied in the submission's map, not in the correct one
+DIFF_OTHER = (255, 140, 0)  # any other disagreement (free vs unknown, c-space, ...)
+
+
+def kth_diff_rgb(mine: np.ndarray, right: np.ndarray, occupied: int = -2) -> np.ndarray:
+    """An RGB image (+y up) of `right` faded to light tones, with the cells where `mine` differs
+    drawn in DIFF_MISSING / DIFF_EXTRA / DIFF_OTHER."""
+    mine, right = np.asarray(mine), np.asarray(right)
+    rgb = (kth_rgb(right).astype(np.uint16) + 2 * 235) // 3  # flipped already
+    flip = slice(None, None, -1)
+    missing = ((right == occupied) & (mine != occupied))[flip]
+    extra = ((mine == occupied) & (right != occupied))[flip]
+    other = (mine != right)[flip] & ~missing & ~extra
+    rgb = rgb.astype(np.uint8)
+    rgb[other] = DIFF_OTHER
+    rgb[missing] = DIFF_MISSING
+    rgb[extra] = DIFF_EXTRA
+    return rgb
+
+
+def png_bytes(rgb: np.ndarray, scale: int = 1) -> bytes:
+    """PNG file contents of an RGB image, each pixel drawn as a scale x scale block."""
+    image = Image.fromarray(np.ascontiguousarray(rgb), mode="RGB")
+    if scale > 1:
+        image = image.resize((image.width * scale, image.height * scale), Image.NEAREST)
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG")
+    return buffer.getvalue()
