@@ -1,0 +1,264 @@
+"""The teaching notebooks: each runs from a clean kernel, and the numbers it reports are the ones
+the kit's API gives when computed here another way (independently of the notebook's code).
+
+A notebook reports its findings as `RESULT name=<json>` lines printed by its cell tagged
+"results"; every cell tagged "figure" must draw exactly one picture.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import nbformat
+import numpy as np
+import pytest
+from nbclient import NotebookClient
+
+from occugrid import paths
+from occugrid.assignments.kth import read_pairs, run_kth
+from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, get_yaw, raytrace, raytrace_many
+from occugrid.render import load_kth_map
+from occugrid.sim.worlds import kth_stage
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+ALL_NOTEBOOKS = sorted(NOTEBOOKS.glob("*.ipynb"))
+KTH_NOTEBOOK = NOTEBOOKS / "02_raytracing_updates_cspace.ipynb"
+CELL_TIMEOUT_S = 120
+UNK, FREE, CSP, OCC = KTH_CELLS
+RES = KTH_GEOMETRY["resolution"]
+X0, Y0 = KTH_GEOMETRY["map_origin_x"], KTH_GEOMETRY["map_origin_y"]
+W, H = KTH_GEOMETRY["width"], KTH_GEOMETRY["height"]
+
+
+@functools.cache
+def executed(path: Path) -> nbformat.NotebookNode:
+    """The notebook run top to bottom in a fresh python3 kernel (this interpreter), cwd
+    notebooks/."""
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        nb,
+        timeout=CELL_TIMEOUT_S,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOKS)}},
+    )
+    client.execute()
+    return nb
+
+
+def tagged(nb: nbformat.NotebookNode, tag: str) -> list[Any]:
+    return [c for c in nb.cells if tag in c.get("metadata", {}).get("tags", [])]
+
+
+@functools.cache
+def results(path: Path) -> dict[str, Any]:
+    """The RESULT lines the notebook's "results" cell printed, values decoded from JSON."""
+    found = {}
+    for cell in tagged(executed(path), "results"):
+        for output in cell.outputs:
+            if output.output_type != "stream":
+                continue
+            for line in output.text.splitlines():
+                if line.startswith("RESULT "):
+                    name, value = line[len("RESULT ") :].split("=", 1)
+                    found[name] = json.loads(value)
+    return found
+
+
+@pytest.mark.parametrize("path", ALL_NOTEBOOKS, ids=lambda p: p.name)
+def test_committed_notebook_is_valid_v4_without_outputs(path: Path) -> None:
+    nb = nbformat.read(path, as_version=nbformat.NO_CONVERT)
+    nbformat.validate(nb)
+    assert nb.nbformat == 4
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code
+    assert [c.outputs for c in code] == [[]] * len(code)
+    assert [c.execution_count for c in code] == [None] * len(code)
+
+
+@pytest.mark.parametrize("path", ALL_NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_runs_from_clean_kernel_and_reports_results(path: Path) -> None:
+    nb = executed(path)
+    assert len(tagged(nb, "results")) == 1
+    assert results(path)
+    figures = tagged(nb, "figure")
+    assert figures
+    for cell in figures:
+        images = [o for o in cell.outputs if "image/png" in o.get("data", {})]
+        assert len(images) == 1, cell.get("id")
+
+
+# --- 02: the DD2410 mechanics, checked against an independent replay of the same stage ------
+
+
+class StageReplay:
+    """The stage replayed here with the course's conventions written out per beam (float64 in
+    the course's order, math.cos/sin), with `int` or `round` for world -> cell."""
+
+    def __init__(self, stage: int) -> None:
+        self.stage = stage
+        self.bag = paths.bags_dir("kth") / f"stage_{stage}.bag"
+        self.pairs, _ = read_pairs(self.bag)
+
+    def cells(self, scan: Any, odom: Any, to_cell: Any) -> tuple[tuple[int, int], np.ndarray]:
+        pose = odom.pose.pose
+        yaw = get_yaw(pose.orientation)
+        px, py = pose.position.x, pose.position.y
+        ends = []
+        for i, r in enumerate(scan.ranges):
+            if scan.range_min < r < scan.range_max:
+                angle = scan.angle_min + i * scan.angle_increment + yaw
+                ends.append(
+                    (
+                        to_cell((r * math.cos(angle) + px - X0) / RES),
+                        to_cell((r * math.sin(angle) + py - Y0) / RES),
+                    )
+                )
+        robot = (to_cell((px - X0) / RES), to_cell((py - Y0) / RES))
+        return robot, np.array(ends, dtype=np.int64).reshape(-1, 2)
+
+    @staticmethod
+    def write(grid: np.ndarray, xs: np.ndarray, ys: np.ndarray, value: int) -> None:
+        inside = (xs >= 0) & (xs < W) & (ys >= 0) & (ys < H)
+        grid[ys[inside], xs[inside]] = value
+
+    def run(self, to_cell: Any, free: bool, stop: int | None = None) -> np.ndarray:
+        """The map (row = y) after `stop` scans: free space first for the scan, then endpoints."""
+        grid = np.full((H, W), UNK, dtype=np.int8)
+        for scan, odom in self.pairs[:stop]:
+            robot, ends = self.cells(scan, odom, to_cell)
+            if free:
+                rays = raytrace_many(robot, ends)
+                self.write(grid, rays.x, rays.y, FREE)
+            self.write(grid, ends[:, 0], ends[:, 1], OCC)
+        return grid
+
+    def interleaved(self) -> tuple[np.ndarray, list[int]]:
+        """The map written beam by beam with the course's scalar raytrace (each beam's free ray,
+        then its endpoint), and per scan how many endpoints that order loses on an empty map."""
+        grid = np.full((H, W), UNK, dtype=np.int8)
+        lost = []
+        for scan, odom in self.pairs:
+            robot, ends = self.cells(scan, odom, int)
+            last = {}  # cell -> (beam index, value) of its last write in this scan
+            for beam, end in enumerate(map(tuple, ends.tolist())):
+                for cell in raytrace(robot, end):
+                    last[cell] = (beam, FREE)
+                last[end] = (beam, OCC)
+            for (x, y), (_, value) in last.items():
+                if 0 <= x < W and 0 <= y < H:
+                    grid[y, x] = value
+            endpoints = {e for e in map(tuple, ends.tolist()) if 0 <= e[0] < W and 0 <= e[1] < H}
+            lost.append(sum(1 for e in endpoints if last[e][1] != OCC))
+        return grid, lost
+
+
+@functools.cache
+def kth_results() -> dict[str, Any]:
+    return results(KTH_NOTEBOOK)
+
+
+@functools.cache
+def stage() -> StageReplay:
+    return StageReplay(kth_results()["stage"])
+
+
+@functools.cache
+def correct_map(name: str) -> np.ndarray:
+    return load_kth_map(paths.correct_maps_dir("kth") / f"stage_{stage().stage}" / f"{name}.png")
+
+
+def test_independent_replay_reproduces_the_correct_maps() -> None:
+    # What makes the comparisons below meaningful: written out here, the course's rules give
+    # the committed correct maps exactly.
+    assert np.array_equal(stage().run(int, free=True), correct_map("c_map"))
+    assert np.array_equal(stage().run(int, free=False), correct_map("e_map"))
+
+
+def test_round_vs_int_pixel_difference_on_the_stage() -> None:
+    expected_c = int(np.count_nonzero(stage().run(round, free=True) != correct_map("c_map")))
+    expected_e = int(np.count_nonzero(stage().run(round, free=False) != correct_map("e_map")))
+    assert 1000 < expected_c < 2000  # "round moves ~1000-2000 pixels" on the course's maps
+    assert kth_results()["round_vs_int_c_pixels"] == expected_c
+    assert kth_results()["round_vs_int_e_pixels"] == expected_e
+
+
+def test_round_moves_half_the_points_and_centres_them_half_a_cell_off() -> None:
+    found = kth_results()
+    assert found["robot_cell_int"] == [150, 150]
+    assert found["robot_cell_round"] == [150, 150]
+    assert found["ahead_moved_fraction"] == 0.5
+    assert found["centre_offset_int"] == 0.0
+    assert found["centre_offset_round"] == 0.5
+
+
+def test_raytrace_examples_walk_the_course_cells() -> None:
+    found = kth_results()
+    # (1, 1) -> (8, 5): dx 7, dy 4, no corner on the line; start included, end excluded.
+    assert found["raytrace_example"] == [
+        [1, 1], [2, 1], [2, 2], [3, 2], [4, 2], [4, 3], [5, 3], [5, 4], [6, 4], [7, 4], [7, 5]
+    ]  # fmt: skip
+    # (1, 1) -> (7, 3): ties at the corners (3, 2) and (6, 3) add (3, 1) and (6, 2) along x.
+    assert found["raytrace_tie"] == [
+        [1, 1], [2, 1], [3, 1], [2, 2], [3, 2], [4, 2], [5, 2], [6, 2], [5, 3], [6, 3]
+    ]  # fmt: skip
+    assert found["example_walk_is_line_minus_end"] is True
+    assert found["tie_corner_cells"] == [[2, 2], [3, 1], [5, 3], [6, 2]]
+    assert found["tie_line_cells_missed"] == []
+    assert found["raytrace_many_agrees"] is True
+
+
+def test_interleaving_free_and_occupied_differs_as_computed_beam_by_beam() -> None:
+    grid, lost = stage().interleaved()
+    c_map = correct_map("c_map")
+    names = {UNK: "unknown", FREE: "free", OCC: "occupied"}
+    expected = {
+        f"{names[a]}->{names[b]}": int(np.count_nonzero((c_map == a) & (grid == b)))
+        for a in names
+        for b in names
+        if a != b
+    }
+    found = kth_results()
+    assert found["order_changes"] == expected
+    assert found["order_pixels"] == int(np.count_nonzero(grid != c_map))
+    assert found["order_scans_losing_endpoints"] == sum(1 for n in lost if n)
+    worst = int(np.argmax(lost))
+    assert found["order_worst_scan"] == [worst, lost[worst]]
+
+
+def test_trail_counts_match_the_correct_maps() -> None:
+    world = kth_stage(stage().stage)
+    cx, cy = np.meshgrid(X0 + (np.arange(W) + 0.5) * RES, Y0 + (np.arange(H) + 0.5) * RES)
+    far = world.distance(np.column_stack([cx.ravel(), cy.ravel()])).reshape(H, W) > 0.10
+    found = kth_results()
+    assert found["trail_cells_e"] == int(np.count_nonzero((correct_map("e_map") == OCC) & far))
+    assert found["trail_cells_c"] == int(np.count_nonzero((correct_map("c_map") == OCC) & far))
+    assert found["trail_cells_c"] < found["trail_peak_c"] < found["trail_cells_e"]
+
+
+def test_update_rectangle_is_the_runners_and_covers_the_scans_changes() -> None:
+    found = kth_results()
+    k = found["update_scan"]
+    update = run_kth(stage().bag, paths.reference_solution("kth")).updates[k]
+    assert found["update_rect"] == [update.x, update.y, update.width, update.height]
+    before = stage().run(int, free=True, stop=k)
+    after = stage().run(int, free=True, stop=k + 1)
+    assert found["update_changed_cells"] == int(np.count_nonzero(before != after))
+    assert found["update_changed_outside"] == 0
+    assert found["update_data_is_map"] is True
+    assert found["update_matches_run_kth"] is True
+
+
+def test_inflation_disc_and_stage_c_space() -> None:
+    r = KTH_RADIUS
+    offsets = [(dx, dy) for dx in range(-r, r + 1) for dy in range(-r, r + 1)]
+    found = kth_results()
+    assert found["disc_c_space"] == sum(1 for dx, dy in offsets if 0 < dx * dx + dy * dy <= r * r)
+    assert found["disc_c_space"] == 80
+    assert found["disc_rim"] == sum(1 for dx, dy in offsets if dx * dx + dy * dy == r * r) == 12
+    inflated = correct_map("c_inflated_map")
+    assert found["stage_c_space"] == int(np.count_nonzero(inflated == CSP))
+    assert found["stage_occupied"] == int(np.count_nonzero(inflated == OCC))
