@@ -91,6 +91,102 @@ def test_notebook_runs_from_clean_kernel_and_reports_results(path: Path) -> None
         assert len(images) == 1, cell.get("id")
 
 
+# --- 01: the log-odds math of the Berkeley lab, recomputed here in plain Python --------------
+
+LOG_ODDS_NOTEBOOK = NOTEBOOKS / "01_log_odds.ipynb"
+# The handout's table as printed (facts/berkeley-lab6.md).
+HANDOUT_ODDS = [0.111, 0.250, 0.428, 0.667, 1.000, 1.500, 2.333, 4.000, 9.000]
+HANDOUT_LOG_ODDS = [-2.197, -1.386, -0.847, -0.405, 0.0, 0.405, 0.847, 1.386, 2.197]
+
+
+def logit(p: float) -> float:
+    return math.log(p / (1 - p))
+
+
+def hits_until(up: float, ceiling: float) -> int:
+    lo, n = 0.0, 0
+    while lo < ceiling:
+        lo, n = min(ceiling, lo + up), n + 1
+    return n
+
+
+@functools.cache
+def log_odds_results() -> dict[str, Any]:
+    return results(LOG_ODDS_NOTEBOOK)
+
+
+def test_log_odds_table_is_computed_and_matches_the_handout() -> None:
+    found = log_odds_results()
+    p = [k / 10 for k in range(1, 10)]
+    assert found["table_p"] == p
+    assert found["table_odds"] == [round(q / (1 - q), 6) for q in p]
+    assert found["table_log_odds"] == pytest.approx([logit(q) for q in p], abs=1e-6)
+    assert max(abs(a - b) for a, b in zip(found["table_odds"], HANDOUT_ODDS, strict=True)) < 1e-3
+    assert (
+        max(abs(a - b) for a, b in zip(found["table_log_odds"], HANDOUT_LOG_ODDS, strict=True))
+        < 1e-3
+    )
+    assert found["table_matches_handout"] is True
+    assert found["table_not_rounded"] == [["odds", 0.3]]  # 3/7 = 0.42857 printed as 0.428
+    assert found["log_odds_symmetric"] is True
+
+
+def test_update_constants_come_from_the_launch_defaults() -> None:
+    found = log_odds_results()
+    assert found["occupied_update"] == pytest.approx(logit(0.7), rel=1e-12)
+    assert found["free_update"] == pytest.approx(logit(0.3), rel=1e-12)
+    assert found["occupied_threshold"] == pytest.approx(logit(0.97), rel=1e-12)
+    assert found["free_threshold"] == pytest.approx(logit(0.03), rel=1e-12)
+    assert [round(found[k], 3) for k in ("occupied_update", "occupied_threshold")] == [0.847, 3.476]
+    assert [round(found[k], 3) for k in ("free_update", "free_threshold")] == [-0.847, -3.476]
+    assert abs(found["updates_sum"]) < 1e-15
+
+
+def test_saturation_counts_with_the_defaults() -> None:
+    found = log_odds_results()
+    up, down, ceiling, floor = logit(0.7), logit(0.3), logit(0.97), logit(0.03)
+    assert found["hits_to_saturate"] == hits_until(up, ceiling) == 5
+    lo, flip, free = ceiling, 0, 0
+    while lo > floor:
+        lo, free = max(floor, lo + down), free + 1
+        if lo < 0 and not flip:
+            flip = free
+    assert found["misses_to_flip_back"] == flip == 5
+    assert found["misses_to_free_threshold"] == free == 9
+    # Unclamped, 20 hits take ceil((20 up - floor) / |down|) misses to reach the free threshold.
+    assert found["unclamped_misses_after_20_hits"] == math.ceil((20 * up - floor) / -down) == 25
+    # Float64: 1 / (1 + exp(-l)) is exactly 1.0 once exp(-l) < 2**-53, l > 36.7: 44 hits of 0.847.
+    assert found["hits_to_probability_exactly_one"] == math.ceil(53 * math.log(2) / up) == 44
+
+
+def test_one_ray_updated_scan_by_scan() -> None:
+    up, down, ceiling, floor = logit(0.7), logit(0.3), logit(0.97), logit(0.03)
+    lo = [0.0] * 10
+    person = [0.5]
+    for end in [3, 3, 3, 7, 7, None, 7, 7, 7, 7]:
+        if end is not None:
+            lo[:end] = [max(floor, v + down) for v in lo[:end]]
+            lo[end] = min(ceiling, lo[end] + up)
+        person.append(round(1 / (1 + math.exp(-lo[3])), 4))
+    found = log_odds_results()
+    assert found["ray_final_p"] == [round(1 / (1 + math.exp(-v)), 4) for v in lo]
+    assert found["ray_final_p"] == [0.03, 0.03, 0.03, 0.073, 0.03, 0.03, 0.03, 0.97, 0.5, 0.5]
+    assert found["ray_person_voxel_p"] == person
+
+
+def test_parameter_effects_on_saturation() -> None:
+    found = log_odds_results()
+    expected = {
+        f"{up}/{thr}": hits_until(logit(up), logit(thr))
+        for up in (0.6, 0.7, 0.8, 0.9)
+        for thr in (0.9, 0.97, 0.99)
+    }
+    assert found["hits_to_saturate_by_update_threshold"] == expected
+    assert found["expected_scans_to_saturate_downsampled"] == 5 / 0.1
+    # 4000 negative-binomial draws: standard error 0.34 scans.
+    assert abs(found["simulated_mean_scans_to_saturate_downsampled"] - 50) < 2
+
+
 # --- 02: the DD2410 mechanics, checked against an independent replay of the same stage ------
 
 
