@@ -2,8 +2,7 @@
 
 The grader runs these like solutions (inside the sandbox, next to the reference's `mapping.py`,
 which this file imports the way a course file would); when a submission's output equals one of
-them, its report names the mistake. `MISTAKES` maps each class to the hint and to the criterion
-on which it shows.
+them, its report names the mistake (`grader.kth.MISTAKES` holds the hints).
 """
 
 from __future__ import annotations
@@ -84,33 +83,3 @@ def _whole_map_update(cells):
     update.width, update.height = cells.shape[1], cells.shape[0]
     update.data = cells.reshape(-1).copy()
     return update
-
-
-# class name -> (criterion it shows on, hint for the student)
-MISTAKES = {
-    "RoundInsteadOfInt": (
-        "occupied",
-        "Your cells match a solution that rounds with round() where the course truncates with "
-        "int(): compute a cell as int((r * cos(angle) + x - origin_x) / resolution).",
-    ),
-    "YawIgnored": (
-        "occupied",
-        "Your map matches a solution that leaves out the robot's yaw: each beam's angle is "
-        "angle_min + i * angle_increment + yaw, with yaw from get_yaw(pose.pose.orientation).",
-    ),
-    "RangeMaxInclusive": (
-        "occupied",
-        "Your cells match a solution that uses readings equal to range_max: a reading of "
-        "exactly range_max means no return; keep a beam only when range_min < r < range_max.",
-    ),
-    "Interleaved": (
-        "c_map",
-        "Your map matches a solution that writes free space and the occupied endpoint beam by "
-        "beam: within one scan, first mark every beam's free cells, then all endpoints.",
-    ),
-    "StrictInflation": (
-        "inflated",
-        "Your inflated map matches one with a strict disc: a cell at distance exactly radius "
-        "from an occupied cell is c-space too (distance <= radius).",
-    ),
-}

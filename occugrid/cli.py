@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from occugrid import __version__
 from occugrid.errors import OccugridError
 
-COMMANDS = ("run", "sim", "maps")
+COMMANDS = ("run", "sim", "maps", "grade", "grade-all")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"occugrid {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"occugrid.commands.{name}").register(subparsers)
+        importlib.import_module(f"occugrid.commands.{name.replace('-', '_')}").register(subparsers)
     return parser
 
 

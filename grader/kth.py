@@ -1,0 +1,253 @@
+"""Grade one DD2410 submission: run it and the reference on every bag, compare, explain.
+
+E when every bag's occupied cells are right; C when, on every bag, the map with free space, every
+update and the inflated map are right as well; F otherwise (design.md, "Grading rules").
+The reference's captures (and those of the known-mistake variants used for hints) are cached per
+bag and per reference, so a class is graded against one reference run per bag.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import occugrid
+from grader.capture import KthCapture, load_kth_capture
+from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
+from grader.runs import RunOutcome, run_kth_capture
+from grader.sandbox import Limits
+from occugrid.errors import SubmissionError
+from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
+
+SHAPE = (int(KTH_GEOMETRY["height"]), int(KTH_GEOMETRY["width"]))
+MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
+
+# Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
+MISTAKES = {
+    "RoundInsteadOfInt": (
+        "occupied",
+        "Your cells match a solution that rounds with round() where the course truncates with "
+        "int(): compute a cell as int((r * cos(angle) + x - origin_x) / resolution).",
+    ),
+    "YawIgnored": (
+        "occupied",
+        "Your map matches a solution that leaves out the robot's yaw: each beam's angle is "
+        "angle_min + i * angle_increment + yaw, with yaw from get_yaw(pose.pose.orientation).",
+    ),
+    "RangeMaxInclusive": (
+        "occupied",
+        "Your cells match a solution that uses readings equal to range_max: a reading of "
+        "exactly range_max means no return; keep a beam only when range_min < r < range_max.",
+    ),
+    "Interleaved": (
+        "c_map",
+        "Your map matches a solution that writes free space and the occupied endpoint beam by "
+        "beam: within one scan, first mark every beam's free cells, then all the endpoints.",
+    ),
+    "StrictInflation": (
+        "inflated",
+        "Your inflated map matches one made with a strict disc: a cell at distance exactly "
+        "radius from an occupied cell is c-space too (distance <= radius).",
+    ),
+}
+
+
+@dataclass
+class BagGrade:
+    """The verdict of one bag, with what the report shows."""
+
+    bag: str
+    hidden: bool
+    problem: str = ""  # why the submission's run gave nothing to compare
+    comparison: BagComparison | None = None
+    hints: list[str] = field(default_factory=list)
+    mine: KthCapture | None = None
+    right: KthCapture | None = None
+
+    @property
+    def e_passed(self) -> bool:
+        return self.comparison is not None and self.comparison.e_passed
+
+    @property
+    def c_passed(self) -> bool:
+        return self.comparison is not None and self.comparison.c_passed
+
+
+@dataclass
+class KthGrade:
+    """The verdict of one submission over all bags."""
+
+    submission: Path
+    bags: list[BagGrade]
+    tolerance: int
+    isolation: str
+    isolation_note: str
+
+    @property
+    def grade(self) -> str:
+        if self.bags and all(b.c_passed for b in self.bags):
+            return "C"
+        if self.bags and all(b.e_passed for b in self.bags):
+            return "E"
+        return "F"
+
+
+def find_submission(path: Path) -> Path:
+    """The `mapping.py` of a submission given as the file itself or a folder holding it."""
+    if path.is_file():
+        if path.suffix != ".py":
+            msg = f"{path}: a DD2410 submission is a mapping.py file"
+            raise SubmissionError(msg)
+        return path
+    if not path.is_dir():
+        msg = f"{path}: no such submission file or folder"
+        raise SubmissionError(msg)
+    candidates = sorted(p for p in path.rglob("mapping.py") if "__MACOSX" not in p.parts)
+    if len(candidates) == 1:
+        return candidates[0]
+    if candidates:
+        listed = ", ".join(str(p.relative_to(path)) for p in candidates)
+        msg = f"{path}: several mapping.py files ({listed}); keep one"
+        raise SubmissionError(msg)
+    scripts = sorted(path.rglob("*.py"))
+    if len(scripts) == 1:
+        return scripts[0]
+    msg = f"{path}: no mapping.py in the submission"
+    raise SubmissionError(msg)
+
+
+class ReferenceRuns:
+    """The reference's captures on each bag (and the mistake variants'), run once, cached on
+    disk under a key of the reference, the variants, the kit's version and the bag's bytes."""
+
+    def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
+        self.reference = reference
+        self.limits = limits
+        self._tmp = None
+        if cache_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-ref-")
+            cache_dir = Path(self._tmp.name)
+        self.cache_dir = cache_dir
+        self._memo: dict[tuple[str, str], RunOutcome | KthCapture] = {}
+        self._salt = hashlib.sha256(
+            reference.read_bytes() + MISTAKES_FILE.read_bytes() + occugrid.__version__.encode()
+        ).hexdigest()[:16]
+
+    def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
+        key = (str(bag), class_name)
+        if key in self._memo:
+            return self._memo[key]  # type: ignore[return-value]
+        digest = hashlib.sha256(bag.read_bytes()).hexdigest()[:16]
+        out = self.cache_dir / f"{self._salt}-{digest}" / class_name
+        if (out / "complete").exists():
+            capture = load_kth_capture(out, SHAPE)
+        else:
+            capture = self._run(bag, class_name, out, slot)
+        self._memo[key] = capture
+        return capture
+
+    def _run(self, bag: Path, class_name: str, out: Path, slot: int) -> KthCapture:
+        partial = out.with_name(out.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        files = {self.reference: "mapping.py", MISTAKES_FILE: "kth_mistakes.py"}
+        entry = "mapping.py" if class_name in ("Mapping", "MappingE") else "kth_mistakes.py"
+        outcome = run_kth_capture(
+            files, entry, bag, partial, class_name=class_name, limits=self.limits, slot=slot
+        )
+        if outcome.capture is None:
+            msg = f"the reference ({class_name}) failed on {bag.name}: {outcome.problem}"
+            raise SubmissionError(msg)
+        (partial / "complete").write_text("")
+        shutil.rmtree(out, ignore_errors=True)
+        partial.rename(out)
+        return outcome.capture
+
+
+def grade_kth(
+    submission: Path,
+    bags: list[Path],
+    references: ReferenceRuns,
+    *,
+    tolerance: int = 0,
+    hidden: frozenset[str] = frozenset(),
+    limits: Limits | None = None,
+    slot: int = 0,
+    workdir: Path | None = None,
+) -> KthGrade:
+    """Run the submission on every bag in the sandbox and grade it against the reference."""
+    solution = find_submission(submission)
+    limits = limits or Limits()
+    results: list[BagGrade] = []
+    isolation, note = "", ""
+    with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
+        for bag in bags:
+            right = references.capture(bag, slot=slot)
+            outcome = run_kth_capture(
+                {solution: "mapping.py"},
+                "mapping.py",
+                bag,
+                Path(tmp) / bag.stem,
+                limits=limits,
+                slot=slot,
+            )
+            isolation = outcome.sandbox.isolation
+            note = outcome.sandbox.isolation_note
+            result = BagGrade(bag.stem, bag.stem in hidden, right=right)
+            if outcome.capture is None:
+                result.problem = outcome.problem
+            elif outcome.capture.scans != right.scans:
+                result.problem = (
+                    f"it replayed {outcome.capture.scans} scans where the bag has {right.scans}"
+                )
+            else:
+                result.mine = outcome.capture
+                result.comparison = compare_kth(outcome.capture, right, tolerance)
+                result.hints = hints(result, bag, references, tolerance, slot)
+            results.append(result)
+    return KthGrade(solution, results, tolerance, isolation, note)
+
+
+def hints(
+    result: BagGrade, bag: Path, references: ReferenceRuns, tolerance: int, slot: int
+) -> list[str]:
+    """What a student can act on: a known mistake the output matches, and plain observations."""
+    comparison, mine, right = result.comparison, result.mine, result.right
+    assert comparison is not None and mine is not None and right is not None
+    found: list[str] = []
+    failed = {
+        "occupied": not comparison.occupied.passed,
+        "c_map": comparison.occupied.passed and not comparison.c_map.passed,
+        "inflated": comparison.c_map.passed and not comparison.inflated.passed,
+    }
+    for class_name, (criterion, hint) in MISTAKES.items():
+        if not failed[criterion]:
+            continue
+        variant = references.capture(bag, class_name, slot)
+        if _explains(criterion, mine, right, variant, tolerance):
+            found.append(hint)
+    if not comparison.c_map.passed and not np.any(mine.final == KTH_CELLS.free):
+        found.append(
+            "Your map has no free space. That is all E asks; for C, mark the cells of "
+            "raytrace(robot cell, endpoint cell) free for every beam of a scan, then the "
+            "endpoints occupied."
+        )
+    return found
+
+
+def _explains(
+    criterion: str, mine: KthCapture, right: KthCapture, variant: KthCapture, tolerance: int
+) -> bool:
+    """The variant is much closer to the submission than the reference is (10x fewer cells)."""
+    if criterion == "occupied":
+        a, b, c = occupied_mask(mine), occupied_mask(right), occupied_mask(variant)
+        to_right, to_variant = int(np.count_nonzero(a != b)), int(np.count_nonzero(a != c))
+    else:
+        pick = (lambda cap: cap.final) if criterion == "c_map" else (lambda cap: cap.inflated)
+        to_right = compare_maps(pick(mine), pick(right), 0, "").differing
+        to_variant = compare_maps(pick(mine), pick(variant), 0, "").differing
+    return to_variant <= tolerance or to_variant * 10 <= to_right

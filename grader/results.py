@@ -1,0 +1,105 @@
+"""Gradescope's results.json for a graded submission (the schema Gradescope's autograders write).
+
+Top level: `score`, `output`, `tests[]` (each `name`, `score`, `max_score`, `status`, `output`,
+`visibility`), `stdout_visibility`, and `extra_data` with the verdict. Tests of hidden bags are
+visible only once the instructor publishes the grades.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from grader.kth import BagGrade, KthGrade
+
+
+def _test(name: str, passed: bool, output: str, hidden: bool) -> dict[str, Any]:
+    return {
+        "name": name,
+        "score": 1.0 if passed else 0.0,
+        "max_score": 1.0,
+        "status": "passed" if passed else "failed",
+        "output": output,
+        "visibility": "after_published" if hidden else "visible",
+    }
+
+
+def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
+    """The four tests of one bag: occupied cells (E), and the map, updates, inflation (C)."""
+    names = (
+        f"{bag.bag}: occupied cells (E)",
+        f"{bag.bag}: map with free space (C)",
+        f"{bag.bag}: map updates (C)",
+        f"{bag.bag}: inflated map (C)",
+    )
+    if bag.comparison is None:
+        output = f"The run gave nothing to compare: {bag.problem}"
+        return [_test(name, False, output, bag.hidden) for name in names]
+    c = bag.comparison
+    hint = "\n".join(bag.hints)
+    tests = []
+    for name, criterion in zip(names, (c.occupied, c.c_map, c.updates, c.inflated), strict=True):
+        output = criterion.detail
+        if criterion.first_scan is not None and not criterion.passed:
+            output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
+        if hint and not criterion.passed:
+            output += "\n" + hint
+        tests.append(_test(name, criterion.passed, output, bag.hidden))
+    return tests
+
+
+def summary(grade: KthGrade) -> str:
+    """A few lines for a terminal or the top of Gradescope's page."""
+    lines = [f"DD2410 Mapping: grade {grade.grade} (tolerance {grade.tolerance} pixels)"]
+    for bag in grade.bags:
+        if bag.hidden:
+            state = "hidden bag"
+        elif bag.comparison is None:
+            state = f"no result: {bag.problem.splitlines()[0] if bag.problem else ''}"
+        else:
+            state = "C" if bag.c_passed else "E" if bag.e_passed else "F"
+        lines.append(f"  {bag.bag}: {state}")
+    if grade.isolation_note:
+        lines.append(f"Sandbox: {grade.isolation_note}")
+    return "\n".join(lines)
+
+
+def kth_results(grade: KthGrade) -> dict[str, Any]:
+    tests = [t for bag in grade.bags for t in kth_tests(bag)]
+    return {
+        "score": sum(t["score"] for t in tests),
+        "output": summary(grade),
+        "stdout_visibility": "hidden",
+        "visibility": "visible",
+        "tests": tests,
+        "extra_data": {
+            "lab": "kth",
+            "grade": grade.grade,
+            "tolerance": grade.tolerance,
+            "isolation": grade.isolation,
+            "bags": {
+                b.bag: ("C" if b.c_passed else "E" if b.e_passed else "F") for b in grade.bags
+            },
+        },
+    }
+
+
+def write_json_atomically(data: Any, path: Path) -> Path:
+    """Write JSON so that no reader ever sees half a file (temp file, fsync, rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(data, handle, indent=2)
+            handle.write("\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; results are for the course to read
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

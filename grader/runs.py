@@ -1,0 +1,107 @@
+"""Run a solution on a bag in its own sandboxed process and collect what it handed back.
+
+The sandboxed process runs `python -m occugrid.capture` on the solution; it sees the solution's
+files, the bag and the kit, read-only, and writes only to its own output folder. This module
+turns the process's fate (finished, crashed, killed, over a limit) into an outcome a student can
+read; it never imports or executes the solution itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from grader.capture import CaptureError, KthCapture, load_kth_capture, read_error
+from grader.sandbox import Limits, SandboxResult, run_sandboxed
+from occugrid.capture import CAPTURE_FILE
+
+SOLUTION_DIR = "/solution"
+BAG_DIR = "/bags"
+
+
+@dataclass
+class RunOutcome:
+    """What one sandboxed run produced: a validated capture, or why there is none."""
+
+    capture: KthCapture | None
+    problem: str  # empty when the run finished and its capture is valid
+    sandbox: SandboxResult
+    out: Path
+
+    @property
+    def ok(self) -> bool:
+        return self.capture is not None
+
+
+def run_kth_capture(
+    files: dict[Path, str],
+    entry: str,
+    bag: Path,
+    out: Path,
+    *,
+    class_name: str = "Mapping",
+    shape: tuple[int, int] = (300, 300),
+    limits: Limits | None = None,
+    slot: int = 0,
+) -> RunOutcome:
+    """Capture `entry` (a file name among `files`' names inside the solution folder) on `bag`.
+
+    `files` maps host files to their names in the sandbox's solution folder.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    readonly = {host: f"{SOLUTION_DIR}/{name}" for host, name in files.items()}
+    readonly[bag] = f"{BAG_DIR}/{bag.name}"
+    argv = [
+        "-m",
+        "occugrid.capture",
+        "kth",
+        "--solution",
+        f"{SOLUTION_DIR}/{entry}",
+        "--bag",
+        f"{BAG_DIR}/{bag.name}",
+        "--out",
+        "/out",
+        "--class",
+        class_name,
+    ]
+    result = run_sandboxed(
+        argv, readonly=readonly, writable_dir=out, limits=limits or Limits(), slot=slot
+    )
+    problem = describe_failure(result, out)
+    if problem:
+        return RunOutcome(None, problem, result, out)
+    if not (out / CAPTURE_FILE).exists():
+        return RunOutcome(
+            None,
+            "it exited before the end of the replay without handing back its maps "
+            f"(exit status {result.returncode}): does the code call exit() or os._exit()?",
+            result,
+            out,
+        )
+    try:
+        capture = load_kth_capture(out, shape)
+    except CaptureError as exc:
+        return RunOutcome(None, f"its output could not be used: {exc}", result, out)
+    return RunOutcome(capture, "", result, out)
+
+
+def describe_failure(result: SandboxResult, out: Path) -> str:
+    """Why a run gave no usable output, in words for the student; empty when it finished."""
+    if result.timed_out:
+        return f"it did not finish within {result.limits.wall_seconds:g} s of wall-clock time"
+    if result.cpu_exceeded:
+        return f"it used more than {result.limits.cpu_seconds:g} s of CPU time"
+    try:
+        error = read_error(out)
+    except CaptureError as exc:
+        return f"it failed and left an unreadable error report ({exc})"
+    if error is not None:
+        return f"it failed: {error['message'].strip()}"
+    if result.signal:
+        return f"it was killed by {result.signal}"
+    if result.returncode != 0:
+        tail = result.stderr.decode("utf-8", "replace").strip().splitlines()[-12:]
+        return f"it exited with status {result.returncode}" + (
+            ":\n" + "\n".join(tail) if tail else ""
+        )
+    return ""

@@ -1,0 +1,169 @@
+"""`occugrid grade-all`: grade a whole class, resumably, several submissions at a time.
+
+Each student's results.json is written last and atomically, so a student with one is finished
+and skipped on a rerun; grades.csv is rebuilt from those files after every student.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import threading
+import traceback
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+
+from tqdm import tqdm
+
+from occugrid import paths
+from occugrid.commands.grade import add_kth_grading_arguments, kth_bags, kth_limits
+from occugrid.errors import OccugridError
+
+SKIP = {"__MACOSX", ".DS_Store"}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "grade-all",
+        help="grade every submission of a class (resumable, parallel)",
+        description=(
+            "Grade every submission in SUBMISSIONS_DIR (one folder or one .py file per "
+            "student) into DIR/<student>/ and write the gradebook DIR/grades.csv. The reference "
+            "runs once per bag. Interrupted? Run the same command again: finished students are "
+            "not redone. One broken submission never stops the rest."
+        ),
+    )
+    labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
+    kth = labs.add_parser("kth", help="DD2410 Mapping")
+    kth.add_argument("submissions", type=Path, help="folder with one entry per student")
+    kth.add_argument("--out", type=Path, required=True, help="folder for the results")
+    kth.add_argument("--jobs", type=int, default=1, help="submissions graded at once (default 1)")
+    add_kth_grading_arguments(kth)
+    kth.set_defaults(func=grade_all_kth_command)
+
+
+def students(folder: Path) -> dict[str, Path]:
+    """Student name -> submission, for every folder or .py file in `folder`."""
+    if not folder.is_dir():
+        msg = f"{folder}: not a folder of submissions"
+        raise OccugridError(msg)
+    found = {}
+    for entry in sorted(folder.iterdir()):
+        if entry.name in SKIP or entry.name.startswith("."):
+            continue
+        if entry.is_dir() or entry.suffix == ".py":
+            found[entry.stem if entry.is_file() else entry.name] = entry
+    if not found:
+        msg = f"{folder}: no submissions (expected one folder or .py file per student)"
+        raise OccugridError(msg)
+    return found
+
+
+def grade_all_kth_command(args: argparse.Namespace) -> int:
+    from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415  # keeps --help fast
+    from grader.report import write_kth_report  # noqa: PLC0415
+    from grader.results import kth_results, write_json_atomically  # noqa: PLC0415
+
+    if args.jobs < 1:
+        msg = "--jobs must be at least 1"
+        raise OccugridError(msg)
+    everyone = students(args.submissions)
+    bags, hidden = kth_bags(args)
+    limits = kth_limits(args)
+    reference = args.reference or paths.reference_solution("kth")
+    references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
+    for bag in bags:  # once, before the students share it
+        references.capture(bag)
+    todo = {s: p for s, p in everyone.items() if not (args.out / s / "results.json").exists()}
+    done_before = len(everyone) - len(todo)
+    if done_before:
+        print(
+            f"{done_before} of {len(everyone)} students already graded; grading the other "
+            f"{len(todo)}"
+        )
+    slots = list(range(args.jobs))
+    lock = threading.Lock()
+
+    def grade_one(student: str, submission: Path) -> str:
+        with lock:
+            slot = slots.pop()
+        try:
+            out = args.out / student
+            out.mkdir(parents=True, exist_ok=True)
+            try:
+                grade = grade_kth(
+                    submission,
+                    bags,
+                    references,
+                    tolerance=args.tolerance,
+                    hidden=hidden,
+                    limits=limits,
+                    slot=slot,
+                )
+            except OccugridError as exc:
+                write_json_atomically(_failed_results(str(exc)), out / "results.json")
+                return "F"
+            write_kth_report(grade, out / "report.html")
+            write_json_atomically(kth_results(grade), out / "results.json")
+            return grade.grade
+        finally:
+            with lock:
+                slots.append(slot)
+
+    failures = 0
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
+        bar = tqdm(as_completed(futures), total=len(futures), desc="grading", unit="student")
+        for future in bar:
+            student = futures[future]
+            try:
+                grade = future.result()
+            except Exception:  # a grader bug must not stop the class: record it and go on
+                failures += 1
+                (args.out / student).mkdir(parents=True, exist_ok=True)
+                (args.out / student / "grader-error.txt").write_text(traceback.format_exc())
+                grade = "error"
+            bar.set_postfix_str(f"{student}: {grade}")
+            with lock:
+                write_gradebook(args.out, everyone)
+    write_gradebook(args.out, everyone)
+    print(f"wrote {args.out / 'grades.csv'} ({len(everyone)} students)")
+    if failures:
+        print(f"{failures} students could not be graded: see DIR/<student>/grader-error.txt")
+    return 0
+
+
+def _failed_results(message: str) -> dict:
+    return {
+        "score": 0.0,
+        "output": f"Could not grade this submission: {message}",
+        "tests": [],
+        "extra_data": {"lab": "kth", "grade": "F", "bags": {}},
+    }
+
+
+def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
+    """grades.csv from every finished student's results.json, written atomically."""
+    rows = []
+    bag_names: list[str] = []
+    for student in everyone:
+        path = out / student / "results.json"
+        if not path.exists():
+            continue
+        data = json.loads(path.read_text())
+        extra = data.get("extra_data", {})
+        bags = extra.get("bags", {})
+        bag_names += [b for b in bags if b not in bag_names]
+        rows.append((student, extra.get("grade", "F"), data.get("score", 0.0), bags))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["student", "grade", "score", *bag_names])
+    for student, grade, score, bags in rows:
+        writer.writerow([student, grade, score, *(bags.get(b, "") for b in bag_names)])
+    target = out / "grades.csv"
+    tmp = target.with_name(".grades.csv.tmp")
+    tmp.write_text(buffer.getvalue())
+    tmp.replace(target)
+    return target
