@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import shutil
 import tempfile
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import numpy as np
 import occugrid
 from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
-from grader.runs import RunOutcome, run_kth_capture
+from grader.runs import run_kth_capture
 from grader.sandbox import Limits
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
@@ -133,15 +134,20 @@ class ReferenceRuns:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-ref-")
             cache_dir = Path(self._tmp.name)
         self.cache_dir = cache_dir
-        self._memo: dict[tuple[str, str], RunOutcome | KthCapture] = {}
+        self._memo: dict[tuple[str, str], KthCapture] = {}
+        self._lock = threading.Lock()  # grade-all's workers share one cache
         self._salt = hashlib.sha256(
             reference.read_bytes() + MISTAKES_FILE.read_bytes() + occugrid.__version__.encode()
         ).hexdigest()[:16]
 
     def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
+        with self._lock:
+            return self._capture(bag, class_name, slot)
+
+    def _capture(self, bag: Path, class_name: str, slot: int) -> KthCapture:
         key = (str(bag), class_name)
         if key in self._memo:
-            return self._memo[key]  # type: ignore[return-value]
+            return self._memo[key]
         digest = hashlib.sha256(bag.read_bytes()).hexdigest()[:16]
         out = self.cache_dir / f"{self._salt}-{digest}" / class_name
         if (out / "complete").exists():
@@ -227,7 +233,10 @@ def hints(
     for class_name, (criterion, hint) in MISTAKES.items():
         if not failed[criterion]:
             continue
-        variant = references.capture(bag, class_name, slot)
+        try:
+            variant = references.capture(bag, class_name, slot)
+        except SubmissionError:
+            continue  # a hint is a courtesy: a variant that cannot run gives none
         if _explains(criterion, mine, right, variant, tolerance):
             found.append(hint)
     if not comparison.c_map.passed and not np.any(mine.final == KTH_CELLS.free):

@@ -10,6 +10,7 @@ import argparse
 import csv
 import io
 import json
+import sys
 import threading
 import traceback
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -115,7 +116,13 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     failures = 0
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
-        bar = tqdm(as_completed(futures), total=len(futures), desc="grading", unit="student")
+        bar = tqdm(
+            as_completed(futures),
+            total=len(futures),
+            desc="grading",
+            unit="student",
+            disable=not sys.stderr.isatty(),
+        )
         for future in bar:
             student = futures[future]
             try:
