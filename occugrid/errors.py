@@ -25,3 +25,7 @@ class SimError(OccugridError):
 
 class LaunchError(OccugridError):
     """A roslaunch file is malformed, uses what occugrid does not support, or lacks an arg value."""
+
+
+class NodeError(SubmissionError):
+    """A student's ROS node crashed, or exited with an error status, before the bag was over."""
