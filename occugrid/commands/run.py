@@ -1,4 +1,5 @@
-"""`occugrid run`: replay a bag through a solution and write its maps, like the course's runner."""
+"""`occugrid run`: replay a bag through a solution and write its maps, like the course's runner
+(kth) or like `roslaunch mapping demo.launch` with the bag playing (berkeley)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,14 @@ from pathlib import Path
 import numpy as np
 
 from occugrid import paths
-from occugrid.render import save_kth_map
+from occugrid.errors import NodeError
+from occugrid.render import (
+    cube_list_rgb,
+    save_berkeley_animation,
+    save_berkeley_map,
+    save_kth_map,
+    save_png,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -45,6 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the class to use (default: Mapping; the reference's MappingE gives E-level maps)",
     )
     kth.set_defaults(func=run_kth_command)
+    _register_berkeley(labs)
 
 
 def run_kth_command(args: argparse.Namespace) -> int:
@@ -76,3 +85,129 @@ def _save(grid: np.ndarray, stem: Path) -> list[Path]:
     npy = stem.with_suffix(".npy")
     np.save(npy, grid.astype(np.int8), allow_pickle=False)
     return [save_kth_map(grid, stem.with_suffix(".png")), npy]
+
+
+class _IntermixedParser(argparse.ArgumentParser):
+    """A parser that takes `name:=value` positionals after options too (roslaunch's order:
+    `run berkeley BAG --out DIR x_num:=50`), which plain argparse refuses."""
+
+    _parsing = False
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[no-untyped-def]
+        if self._parsing:
+            return super().parse_known_args(args, namespace)
+        self._parsing = True
+        try:
+            return self.parse_known_intermixed_args(args, namespace)
+        finally:
+            self._parsing = False
+
+
+def _register_berkeley(labs: argparse._SubParsersAction) -> None:
+    berkeley = labs.add_parser(
+        "berkeley",
+        help="Berkeley C106A TurtleBot mapping: the lab's ROS node on a bag",
+        description=(
+            "Run the lab's node as `roslaunch mapping demo.launch name:=value ...` would, with "
+            "BAG playing: the launch file's parameters on the parameter server, the node's "
+            "script (mapping_node.py) run as node 'mapper', the bag's messages delivered in time "
+            "order. The solution is the mapping package folder or just its "
+            "occupancy_grid_2d.py; what it lacks comes from the lab's originals. Writes map.npy "
+            "(float64 log-odds, shape (x_num, y_num), index [ii, jj]), map.png (probability, "
+            "x right, y up), markers.png (the last Marker on the vis topic, top-down as RViz "
+            "shows it), node.log, stats.json, and with --animate map.gif."
+        ),
+    )
+    berkeley.__class__ = _IntermixedParser  # argparse offers no other hook for this
+    berkeley.add_argument("bag", type=Path, help="a ROS1 .bag or ROS2 bag with /scan and /tf")
+    berkeley.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="name:=value",
+        help="launch arguments, as on roslaunch's command line (e.g. x_num:=50)",
+    )
+    berkeley.add_argument(
+        "--solution",
+        type=Path,
+        default=None,
+        help="the mapping package folder or its occupancy_grid_2d.py (default: the template)",
+    )
+    berkeley.add_argument("--out", type=Path, required=True, help="folder to write the results to")
+    berkeley.add_argument(
+        "--launch",
+        type=Path,
+        default=None,
+        help="launch file (default: the solution's launch/demo.launch, else the lab's)",
+    )
+    berkeley.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of numpy's random numbers, which random_downsample draws (default: 0)",
+    )
+    berkeley.add_argument(
+        "--animate", action="store_true", help="also write map.gif, the map building over time"
+    )
+    berkeley.set_defaults(func=run_berkeley_command)
+
+
+def run_berkeley_command(args: argparse.Namespace) -> int:
+    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
+    from occugrid.ros.launch import parse_overrides  # noqa: PLC0415
+
+    out: Path = args.out
+    overrides = parse_overrides(args.overrides)
+    try:
+        result = run_berkeley(
+            args.bag, args.solution, launch=args.launch, overrides=overrides,
+            seed=args.seed, animate=args.animate,
+        )  # fmt: skip
+    except NodeError as exc:
+        partial = getattr(exc, "run", None)
+        if partial is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "node.log").write_text(partial.log_text())
+            exc.args = (f"{exc} (the node's log: {out / 'node.log'})",)
+        raise
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in ("map.npy", "map.png", "markers.png", "map.gif"):
+        (out / stale).unlink(missing_ok=True)
+    written = []
+    if result.grid is not None:
+        np.save(out / "map.npy", result.grid, allow_pickle=False)
+        written.append(out / "map.npy")
+        x_num, y_num = result.grid.shape
+        title = f"P(occupied), {x_num} x {y_num} voxels"
+        written.append(save_berkeley_map(result.grid, out / "map.png", result.bounds, title))
+    if result.marker is not None:
+        m = result.marker
+        title = f"{m.topic} in frame {m.frame_id or '?'}: {len(m.points)} cubes (top-down)"
+        picture = cube_list_rgb(m.points, m.colors, m.scale[:2], title)
+        written.append(save_png(picture, out / "markers.png"))
+    if args.animate and result.frames:
+        seconds = np.diff([f.seconds for f in result.frames])
+        frame_seconds = float(np.median(seconds)) if seconds.size else 0.2
+        gif = save_berkeley_animation(
+            result.frames, out / "map.gif", result.bounds, frame_seconds=min(frame_seconds, 0.5)
+        )
+        written.append(gif)
+    (out / "node.log").write_text(result.log_text())
+    written.append(out / "node.log")
+    stats = result.stats() | {
+        "bag": str(args.bag),
+        "solution": str(args.solution or "template"),
+        "launch": str(result.package.launch),
+        "from_the_lab": result.package.borrowed,
+        "seed": args.seed,
+    }
+    (out / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
+    written.append(out / "stats.json")
+    for note in result.notes:
+        print(f"note: {note}")
+    print(
+        f"{args.bag}: {result.scans} scans, {result.callback_seconds:.3f} s in SensorCallback "
+        f"({result.visualize_seconds:.3f} s of it in Visualize)"
+    )
+    for path in written:
+        print(f"wrote {path}")
+    return 0
