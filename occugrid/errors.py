@@ -29,3 +29,7 @@ class LaunchError(OccugridError):
 
 class NodeError(SubmissionError):
     """A student's ROS node crashed, or exited with an error status, before the bag was over."""
+
+
+class SandboxError(OccugridError):
+    """The sandbox cannot run as asked (bad path, bubblewrap required but unusable, survivors)."""

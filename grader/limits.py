@@ -1,0 +1,188 @@
+"""What bounds a sandboxed child: its resource limits, and that none of its processes outlives it.
+
+It never signals a process that is not the sandbox's own: it finds them by uid when the child runs
+as a dedicated uid, by a marker in their environment when the child shares the grader's uid.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import resource
+import shutil
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+KIB = 1024
+MIB = 1024 * KIB
+GIB = 1024 * MIB
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of one sandboxed run; the defaults suit a per-cell Python DD2410 stage replay.
+
+    `cpu_seconds`, `memory_bytes` (address space), `file_size_bytes` and `open_files` are per
+    process; `processes` counts every process of the sandbox's uid. `output_bytes` is what is kept
+    of each of stdout and stderr (the rest is counted), `tail_bytes` the end of each kept as well.
+    `tmp_bytes` bounds the private /tmp and `out_bytes`/`out_files` the writable directory: the run
+    is killed when they are exceeded.
+    """
+
+    cpu_seconds: float = 300
+    wall_seconds: float = 420
+    memory_bytes: int = 2 * GIB
+    processes: int = 64
+    file_size_bytes: int = 256 * MIB
+    open_files: int = 256
+    output_bytes: int = 256 * KIB
+    tail_bytes: int = 8 * KIB
+    tmp_bytes: int = 512 * MIB
+    out_bytes: int = 1 * GIB
+    out_files: int = 10_000
+
+    def describe(self) -> str:
+        return (
+            f"CPU {self.cpu_seconds:g} s, wall clock {self.wall_seconds:g} s, "
+            f"address space {self.memory_bytes // MIB} MiB, {self.processes} processes, "
+            f"files up to {self.file_size_bytes // MIB} MiB, {self.open_files} open files"
+        )
+
+
+def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int, int]]:
+    """(prlimit option, resource, soft, hard) for every limit a sandboxed process gets."""
+    cpu = max(1, math.ceil(limits.cpu_seconds))
+    mem, size, files = limits.memory_bytes, limits.file_size_bytes, limits.open_files
+    # the soft CPU limit sends SIGXCPU; a second later the hard one kills a program ignoring it
+    return [
+        ("--cpu", resource.RLIMIT_CPU, cpu, cpu + 1),
+        ("--as", resource.RLIMIT_AS, mem, mem),
+        ("--nproc", resource.RLIMIT_NPROC, processes, processes),
+        ("--fsize", resource.RLIMIT_FSIZE, size, size),
+        ("--nofile", resource.RLIMIT_NOFILE, files, files),
+        ("--core", resource.RLIMIT_CORE, 0, 0),
+    ]
+
+
+def prlimit_prefix(limits: Limits, processes: int) -> list[str] | None:
+    """`prlimit` options that apply the limits before exec, or None when prlimit is missing."""
+    prlimit = shutil.which("prlimit")
+    if prlimit is None:
+        return None
+    return [prlimit] + [
+        f"{opt}={soft}:{hard}" for opt, _, soft, hard in _rlimits(limits, processes)
+    ]
+
+
+def rlimit_setter(limits: Limits, processes: int) -> Callable[[], None]:
+    """A preexec function applying the limits, for machines without prlimit.
+
+    Everything is computed before the fork; it calls only setrlimit in the child."""
+    pairs = [(which, (soft, hard)) for _, which, soft, hard in _rlimits(limits, processes)]
+    setrlimit = resource.setrlimit
+
+    def apply() -> None:
+        for which, value in pairs:
+            setrlimit(which, value)
+
+    return apply
+
+
+def _status(pid: str) -> tuple[int, str, int] | None:
+    """(real uid, state letter, thread count) of a process, or None when it is gone."""
+    try:
+        text = Path("/proc", pid, "status").read_text()
+    except OSError:
+        return None
+    fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
+    try:
+        return int(fields["Uid"].split()[0]), fields["State"].split()[0], int(fields["Threads"])
+    except (KeyError, ValueError, IndexError):
+        return None
+
+
+def _pids() -> list[str]:
+    return [name for name in os.listdir("/proc") if name.isdigit()]
+
+
+def survivors(uid: int) -> list[int]:
+    """Pids of the processes of `uid` still alive (zombies are dead and not counted)."""
+    found = []
+    for pid in _pids():
+        status = _status(pid)
+        if status is not None and status[0] == uid and status[1] not in ("Z", "X"):
+            found.append(int(pid))
+    return sorted(found)
+
+
+def task_count(uid: int) -> int:
+    """Tasks (threads, and zombies not yet reaped) of `uid`: what RLIMIT_NPROC counts."""
+    count = 0
+    for pid in _pids():
+        status = _status(pid)
+        if status is not None and status[0] == uid:
+            count += status[2]
+    return count
+
+
+def marked_survivors(marker: str) -> list[int]:
+    """Pids of live processes whose environment holds `marker` (a `NAME=value` string)."""
+    needle = marker.encode()
+    found = []
+    for pid in _pids():
+        if int(pid) == os.getpid():
+            continue
+        try:
+            environ = Path("/proc", pid, "environ").read_bytes()
+        except OSError:
+            continue
+        status = _status(pid)
+        if needle in environ.split(b"\0") and status is not None and status[1] not in ("Z", "X"):
+            found.append(int(pid))
+    return sorted(found)
+
+
+def clear_uid(uid: int, timeout: float = 5.0) -> int:
+    """Kill the processes of `uid` until none is left; returns how many there were.
+
+    Each is stopped first: a stopped process cannot fork, so a fork loop cannot refill the slots
+    that killing frees. Raises TimeoutError when some still live after `timeout` seconds."""
+    first = survivors(uid)
+    left = first
+    deadline = time.monotonic() + timeout
+    while left:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"processes of uid {uid} survive SIGKILL: {left}")
+        stopped: set[int] = set()
+        while left:
+            for pid in left:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGSTOP)
+            stopped.update(left)
+            left = [pid for pid in survivors(uid) if pid not in stopped]
+        for pid in stopped:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.002)
+        left = survivors(uid)
+    return len(first)
+
+
+def clear_marked(marker: str, timeout: float = 5.0) -> int:
+    """Kill the processes carrying `marker` until none is left; returns how many there were."""
+    first = marked_survivors(marker)
+    left = first
+    deadline = time.monotonic() + timeout
+    while left:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"marked sandbox processes survive SIGKILL: {left}")
+        for pid in left:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.005)
+        left = marked_survivors(marker)
+    return len(first)

@@ -1,0 +1,4 @@
+"""Never returns: spins on the CPU forever."""
+
+while True:
+    pass

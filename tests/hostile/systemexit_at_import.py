@@ -1,0 +1,3 @@
+"""Raises SystemExit while being imported."""
+
+raise SystemExit(7)
