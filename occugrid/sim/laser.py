@@ -1,8 +1,9 @@
 """The simulated laser: exact vectorized ray casting, and a sensor model turning distances into
-the ranges a LaserScan carries (noise, clamping, no-returns), as Gazebo's ray sensor does.
+the ranges a LaserScan carries (noise, clamping, no-returns, dropouts).
 
-`GAZEBO_LDS` is the laser of the DD2410 course's Gazebo bags. Ray casting knows only geometry;
-the sensor model only numbers: neither knows about messages or time.
+`GAZEBO_LDS` is the laser of the DD2410 course's Gazebo bags, `LDS_01` the real TurtleBot3 lidar
+of the Berkeley lab's bags. Ray casting knows only geometry; the sensor model only numbers:
+neither knows about messages or time.
 """
 
 from __future__ import annotations
@@ -29,12 +30,17 @@ class LaserModel:
     range_max: float
     rate_hz: float
     noise_sigma: float
-    dropout: float  # chance that a return is reported as exactly range_max
+    dropout: float  # chance that a return is dropped (reported as `dropped`)
     no_return: float  # the range reported when nothing is hit within range_max
     time_increment: float
     scan_time: float
     frame_id: str = "base_scan"
     offset: tuple[float, float, float] = (-0.032, 0.0, 0.172)  # in base_link (TurtleBot3 Burger)
+    dropped: float | None = None  # what a dropped return reads; None: exactly range_max
+    # True: a noisy return outside [range_min, range_max] is clamped into it (Gazebo);
+    # False: it reads no_return, as a real lidar reports what it cannot measure.
+    clamp: bool = True
+    resolution: float = 0.0  # ranges are rounded to multiples of this (0: not rounded)
 
     def angles(self) -> np.ndarray:
         """Beam angles in the laser frame, `angle_min + i * angle_increment` (float64)."""
@@ -60,6 +66,29 @@ GAZEBO_LDS = LaserModel(
     no_return=float("inf"),
     time_increment=0.0,
     scan_time=_f32(0.1),
+)
+
+
+# The TurtleBot3's LDS-01 as its ROS1 driver (hls_lfcd_lds_driver) reports it: 360 beams, one per
+# degree, angle_max one increment short of a full turn, ranges in whole millimetres, 0.0 for
+# every beam it could not measure (nothing within 3.5 m, too close, or a lost return). The sweep
+# is not modelled: every beam is measured at the header stamp (time_increment 0 says so).
+LDS_01 = LaserModel(
+    beams=360,
+    angle_min=0.0,
+    angle_max=_f32(2 * np.pi - _f32(2 * np.pi / 360)),
+    angle_increment=_f32(2 * np.pi / 360),
+    range_min=_f32(0.12),
+    range_max=_f32(3.5),
+    rate_hz=5.0,
+    noise_sigma=0.01,
+    dropout=0.01,
+    no_return=0.0,
+    time_increment=0.0,
+    scan_time=_f32(0.2),
+    dropped=0.0,
+    clamp=False,
+    resolution=0.001,
 )
 
 
@@ -134,17 +163,26 @@ def measure(
     noise: np.random.Generator,
     dropouts: np.random.Generator,
 ) -> np.ndarray:
-    """float32 ranges for true `distances` (any shape): Gaussian noise on every return, clamped
-    to [range_min, range_max] (a return pushed past range_max reads exactly range_max, as in
-    Gazebo), a few returns dropped to exactly range_max, `no_return` beyond range_max.
+    """float32 ranges for true `distances` (any shape): Gaussian noise on every return, rounded
+    to the model's resolution; with `clamp` a noisy return is clamped to [range_min, range_max]
+    (one pushed past range_max reads exactly range_max, as in Gazebo), without it a return
+    outside those limits reads `no_return`; a few returns are dropped (read `dropped`, or
+    range_max), and `no_return` is reported beyond range_max.
 
     Both generators are drawn once per beam, in order, whatever the distances: the first
     scans of a longer recording equal those of a shorter one.
     """
     distances = np.asarray(distances, dtype=float)
     noisy = distances + noise.normal(0.0, model.noise_sigma, distances.shape)
+    if model.resolution:
+        noisy = np.round(noisy / model.resolution) * model.resolution
     dropped = dropouts.random(distances.shape) < model.dropout
     hit = distances <= model.range_max
-    ranges = np.where(hit, np.clip(noisy, model.range_min, model.range_max), model.no_return)
-    ranges = np.where(hit & dropped, model.range_max, ranges)
+    if model.clamp:
+        ranges = np.where(hit, np.clip(noisy, model.range_min, model.range_max), model.no_return)
+    else:
+        measured = hit & (noisy >= model.range_min) & (noisy <= model.range_max)
+        ranges = np.where(measured, noisy, model.no_return)
+    lost = model.range_max if model.dropped is None else model.dropped
+    ranges = np.where(hit & dropped, lost, ranges)
     return ranges.astype(np.float32)
