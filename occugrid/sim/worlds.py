@@ -2,7 +2,8 @@
 
 `kth_stage(n)` gives the four fixed stages of the kit's DD2410 bags (1 empty, 2-4 increasingly
 cluttered); `random_world(seed)` a fresh arena for hidden bags, whose free space is one connected
-region wide enough for the robot. A world never changes: moving obstacles are the recorder's.
+region wide enough for the robot; `lab_room()` the furnished 8 m room of the kit's Berkeley bags.
+A world never changes: moving obstacles are the recorder's.
 """
 
 from __future__ import annotations
@@ -202,3 +203,60 @@ def _gap(
 
 def _traversable(free: np.ndarray) -> bool:
     return bool(free.mean() >= MIN_FREE) and int(planning.components(free).max()) == 1
+
+
+# The Berkeley lab room, in the odom frame of its bags (the robot starts at the origin facing +x):
+# an 8 m square with a doorway in the north wall onto a corridor that runs on past both ends of
+# the room (out of the laser's reach), so the laser sees through the door but never a closed
+# corridor. Furniture is what a lidar 0.18 m above the floor sees: benches and cabinets with
+# closed fronts as boxes, bins, chair bases and a round table's pedestal as circles.
+LAB_ROOM_INTERIOR = (-3.5, -4.0, 4.5, 4.0)
+LAB_WALL_THICKNESS = 0.15
+LAB_DOORWAY = (1.8, 2.8)  # x extent of the gap in the north wall
+LAB_CORRIDOR_WIDTH = 1.5
+LAB_DOOR_VIEW = (2.3, 3.0)  # where one looks out of the doorway into the corridor from
+_LAB_FURNITURE: list[Wall] = [
+    ((-3.3, 0.2), (-3.3, 3.4), 0.4),  # shelf along the west wall
+    ((-1.6, -3.625), (1.6, -3.625), 0.75),  # lab bench along the south wall
+    ((-0.6, 1.65), (1.0, 1.65), 0.9),  # table in the middle of the room
+    ((4.1, 0.6), (4.1, 2.4), 0.8),  # desk against the east wall
+    ((2.4, -1.8), (2.8, -1.8), 0.4),  # a square pillar
+    ((3.5, -3.8), (4.5, -3.8), 0.4),  # low cabinet in the south-east corner
+    ((-2.6, -1.5), (-2.0, -1.5), 0.5),  # a trolley
+]
+_LAB_CIRCLES = [
+    (-0.2, 2.45, 0.24),  # chairs at the middle table
+    (0.6, 2.5, 0.24),
+    (0.2, 0.85, 0.24),
+    (-2.2, 2.8, 0.45),  # round table
+    (1.2, 3.65, 0.2),  # bins by the door
+    (3.2, 3.7, 0.18),
+    (2.0, 1.9, 0.2),  # two stools
+    (2.45, 2.25, 0.2),
+    (-3.0, -3.6, 0.22),  # bin in the south-west corner
+]
+
+
+def lab_room() -> World:
+    """The furnished lab room of the kit's Berkeley bags (about 8 x 8 m, with a doorway)."""
+    xmin, ymin, xmax, ymax = LAB_ROOM_INTERIOR
+    h = LAB_WALL_THICKNESS / 2
+    t = LAB_WALL_THICKNESS
+    door_w, door_e = LAB_DOORWAY
+    far = ymax + t + LAB_CORRIDOR_WIDTH + h
+    walls: list[Wall] = [
+        ((xmin - t, ymin - h), (xmax + t, ymin - h), t),
+        ((xmin - h, ymin - t), (xmin - h, ymax + t), t),
+        ((xmax + h, ymin - t), (xmax + h, ymax + t), t),
+        ((xmin - t, ymax + h), (door_w, ymax + h), t),
+        ((door_e, ymax + h), (xmax + t, ymax + h), t),
+        ((xmin - t, far), (xmax + 2.0, far), t),  # the corridor's far wall
+        *_LAB_FURNITURE,
+    ]
+    return World(
+        name="lab_room",
+        segments=np.concatenate([geometry.box_segments(a, b, w) for a, b, w in walls]),
+        circles=np.asarray(_LAB_CIRCLES, dtype=float),
+        walls=tuple(walls),
+        interior=LAB_ROOM_INTERIOR,
+    )
