@@ -53,20 +53,30 @@ def laser_scan(seq: int, stamp_ns: int, model: LaserModel, ranges: np.ndarray) -
     return msg
 
 
+# The TurtleBot3's own firmware (turtlebot3_core) leaves the covariances of its /odom at zero.
+NO_COVARIANCE = (0.0,) * 36
+
+
 def odometry(
-    seq: int, stamp_ns: int, pose: tuple[float, float, float], twist: tuple[float, float]
+    seq: int,
+    stamp_ns: int,
+    pose: tuple[float, float, float],
+    twist: tuple[float, float],
+    covariance: Sequence[float] | None = None,
 ) -> Odometry:
-    """Odometry of base_footprint in odom: pose (x, y, yaw), body twist (v forward, w about z)."""
+    """Odometry of base_footprint in odom: pose (x, y, yaw), body twist (v forward, w about z);
+    the same `covariance` for pose and twist (default: Gazebo's diff-drive plugin's)."""
     (x, y, yaw), (v, w) = pose, twist
+    covariance = _COVARIANCE if covariance is None else covariance
     msg = Odometry(child_frame_id=BASE_FRAME)
     _header(msg, seq, stamp_ns, ODOM_FRAME)
     msg.pose.pose.position.x = float(x)
     msg.pose.pose.position.y = float(y)
     msg.pose.pose.orientation = yaw_quaternion(float(yaw))
-    msg.pose.covariance = list(_COVARIANCE)
+    msg.pose.covariance = list(covariance)
     msg.twist.twist.linear.x = float(v)
     msg.twist.twist.angular.z = float(w)
-    msg.twist.covariance = list(_COVARIANCE)
+    msg.twist.covariance = list(covariance)
     return msg
 
 
