@@ -113,7 +113,8 @@ MAP_PIXELS = 400  # a map is drawn about this wide at least (whole pixels per vo
 
 def log_odds_probability(log_odds: np.ndarray) -> np.ndarray:
     """P(occupied) of log-odds values: 1 / (1 + exp(-l))."""
-    return 1.0 / (1.0 + np.exp(-np.asarray(log_odds, dtype=np.float64)))
+    with np.errstate(over="ignore"):  # exp(-l) = inf for l << 0 gives p = 0, as it should
+        return 1.0 / (1.0 + np.exp(-np.asarray(log_odds, dtype=np.float64)))
 
 
 def berkeley_map_rgb(log_odds: np.ndarray, pixels_per_cell: int = 1) -> np.ndarray:

@@ -146,9 +146,8 @@ def resolve_package(solution: str | Path | None, launch: str | Path | None = Non
     the lab; None runs the lab's template."""
     lab = template_package()
     lab_src = lab / "src"
-    borrowed = []
     if solution is None:
-        root, src = lab, lab_src
+        root, module, own = lab, lab_src / f"{MODULE}.py", []
     else:
         solution = Path(solution)
         if solution.is_dir():
@@ -163,30 +162,31 @@ def resolve_package(solution: str | Path | None, launch: str | Path | None = Non
                     f"folder, its src folder, or the {MODULE}.py file)"
                 )
                 raise SubmissionError(msg)
+            module = src / f"{MODULE}.py"
+            own = [d for d in dict.fromkeys((src, root / "scripts", root)) if d.is_dir()]
         elif solution.is_file():
             if solution.suffix != ".py":
                 msg = f"{solution}: not a Python file (give the lab's {MODULE}.py)"
                 raise SubmissionError(msg)
-            root, src = lab, None
+            root, module, own = lab, solution, []
         else:
             msg = f"{solution}: no such file or folder"
             raise SubmissionError(msg)
-    module = src / f"{MODULE}.py" if src is not None else Path(str(solution))
-    script_dirs = [d for d in (src, root / "scripts", root) if d is not None and d != lab_src]
-    script_dirs = [*dict.fromkeys(d for d in script_dirs if d.is_dir()), lab_src]
-    if not any((d / NODE_SCRIPT).is_file() for d in script_dirs[:-1]):
+    borrowed = []
+    if solution is not None and not any((d / NODE_SCRIPT).is_file() for d in own):
         borrowed.append(NODE_SCRIPT)
     if launch is not None:
         launch_file = Path(launch)
         if not launch_file.is_file():
             msg = f"{launch_file}: no such launch file"
             raise LaunchError(msg)
-    elif (root / LAUNCH_FILE).is_file():
+    elif root != lab and (root / LAUNCH_FILE).is_file():
         launch_file = root / LAUNCH_FILE
     else:
         launch_file = lab / LAUNCH_FILE
-    if launch_file == lab / LAUNCH_FILE and root != lab:
-        borrowed.append(str(LAUNCH_FILE))
+        if solution is not None:
+            borrowed.append(str(LAUNCH_FILE))
+    script_dirs = [*own, lab_src]
     return Package(module, script_dirs, launch_file, root, borrowed)
 
 
