@@ -14,9 +14,14 @@ import numpy as np
 
 from occugrid import paths
 from occugrid.errors import OccugridError
-from occugrid.render import load_png, save_kth_map
+from occugrid.render import load_png, save_berkeley_map, save_kth_map
 
 KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
+BERKELEY_RUNS = {
+    # name -> launch overrides; every ray kept (the lab's default keeps a random tenth)
+    "map": {"random_downsample": "1.0"},
+    "fine_map": {"random_downsample": "1.0", "x_num": "200", "y_num": "200"},
+}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,6 +48,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--check", action="store_true", help="compare with the maps in --out, write nothing"
     )
     kth.set_defaults(func=kth_maps_command)
+    berkeley = labs.add_parser(
+        "berkeley",
+        help="Berkeley TurtleBot mapping correct maps",
+        description=(
+            "Run the reference package on every *.bag with random_downsample:=1.0 and write "
+            "DIR/BAG/map.npy (float64 log-odds, the lab's 25 x 25 grid) with map.png, and "
+            "fine_map.png (x_num:=200 y_num:=200, 0.1 m voxels). With --check, compare with "
+            "the maps already in DIR instead (map.npy value by value, the pictures pixel by "
+            "pixel) and exit 1 when any differs."
+        ),
+    )
+    berkeley.add_argument(
+        "--bags", type=Path, default=None, help="folder of *.bag (default: bags/berkeley)"
+    )
+    berkeley.add_argument(
+        "--reference", type=Path, default=None, help="reference package (default: the kit's)"
+    )
+    berkeley.add_argument(
+        "--out", type=Path, default=None, help="where the maps go (default: correct_maps/berkeley)"
+    )
+    berkeley.add_argument(
+        "--check", action="store_true", help="compare with the maps in --out, write nothing"
+    )
+    berkeley.set_defaults(func=berkeley_maps_command)
 
 
 def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
@@ -94,3 +123,64 @@ def _differing_pixels(fresh: Path, committed: Path) -> int:
     if a.shape != b.shape:
         return -1
     return int(np.any(a != b, axis=-1).sum())
+
+
+def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
+    """Write map.npy, map.png and fine_map.png of one bag into `out`."""
+    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
+
+    written = []
+    for name, overrides in BERKELEY_RUNS.items():
+        run = run_berkeley(bag, reference, overrides=overrides, seed=0)
+        if run.grid is None:
+            msg = f"{reference}: the reference built no map of {bag}"
+            raise OccugridError(msg)
+        if name == "map":
+            out.mkdir(parents=True, exist_ok=True)
+            np.save(out / "map.npy", run.grid, allow_pickle=False)
+            written.append(out / "map.npy")
+        x_num, y_num = run.grid.shape
+        title = f"{bag.name}: P(occupied), {x_num} x {y_num} voxels, every ray"
+        written.append(save_berkeley_map(run.grid, out / f"{name}.png", run.bounds, title))
+    return written
+
+
+def berkeley_maps_command(args: argparse.Namespace) -> int:
+    bag_dir = args.bags or paths.bags_dir("berkeley")
+    reference = args.reference or paths.reference_solution("berkeley")
+    out = args.out or paths.correct_maps_dir("berkeley")
+    bag_files = sorted(bag_dir.glob("*.bag"))
+    if not bag_files:
+        msg = f"{bag_dir}: no .bag files"
+        raise OccugridError(msg)
+    if not args.check:
+        for bag in bag_files:
+            for path in make_berkeley_maps(bag, reference, out / bag.stem):
+                print(f"wrote {path}")
+        return 0
+    differing = 0
+    with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
+        for bag in bag_files:
+            for fresh in make_berkeley_maps(bag, reference, Path(tmp) / bag.stem):
+                committed = out / bag.stem / fresh.name
+                if fresh.suffix == ".npy":
+                    diff = _differing_values(fresh, committed)
+                    unit = "values"
+                else:
+                    diff = _differing_pixels(fresh, committed)
+                    unit = "pixels"
+                differing += diff != 0
+                state = "missing" if diff < 0 else f"{diff} {unit} differ" if diff else "same"
+                print(f"{committed}: {state}")
+    return 1 if differing else 0
+
+
+def _differing_values(fresh: Path, committed: Path) -> int:
+    """How many values of two .npy maps differ (-1: missing or of another shape)."""
+    if not committed.exists():
+        return -1
+    a = np.load(fresh, allow_pickle=False)
+    b = np.load(committed, allow_pickle=False)
+    if a.shape != b.shape:
+        return -1
+    return int(np.count_nonzero(a != b))

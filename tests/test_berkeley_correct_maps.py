@@ -1,0 +1,70 @@
+"""The Berkeley correct maps: `occugrid maps berkeley` makes them from the reference, --check
+finds any change, and the committed ones are what the reference makes of the kit's bags."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from berkeley_bags import drive_records, write
+
+from occugrid.assignments.berkeley import run_berkeley
+from occugrid.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+BAGS = ROOT / "bags" / "berkeley"
+MAPS = ROOT / "correct_maps" / "berkeley"
+REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping"
+shipped = pytest.mark.skipif(
+    not (BAGS / "lab_room.bag").exists(), reason="the kit's Berkeley bags are not recorded yet"
+)
+
+
+def test_maps_are_written_and_a_changed_value_is_found(tmp_path: Path, capsys) -> None:
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    write(bags / "drive.bag", drive_records())
+    out = tmp_path / "maps"
+    assert main(["maps", "berkeley", "--bags", str(bags), "--out", str(out)]) == 0
+    assert sorted(p.name for p in (out / "drive").iterdir()) == [
+        "fine_map.png",
+        "map.npy",
+        "map.png",
+    ]
+    grid = np.load(out / "drive" / "map.npy", allow_pickle=False)
+    assert grid.shape == (25, 25) and np.count_nonzero(grid) == 42
+    capsys.readouterr()
+    check = ["maps", "berkeley", "--bags", str(bags), "--out", str(out), "--check"]
+    assert main(check) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")
+    ]
+    grid[3, 4] = 1.0
+    np.save(out / "drive" / "map.npy", grid, allow_pickle=False)
+    assert main(check) == 1
+    assert f"{out / 'drive' / 'map.npy'}: 1 values differ" in capsys.readouterr().out
+
+
+@shipped
+def test_committed_maps_are_what_the_reference_makes(capsys) -> None:
+    assert main(["maps", "berkeley", "--check"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and all(line.endswith(": same") for line in lines)
+
+
+@shipped
+def test_the_mcap_recording_gives_the_same_map_as_the_ros1_bag() -> None:
+    ros1 = np.load(MAPS / "lab_room" / "map.npy", allow_pickle=False)
+    run = run_berkeley(BAGS / "lab_room_mcap", REFERENCE, overrides={"random_downsample": "1.0"})
+    assert run.grid is not None
+    assert np.array_equal(run.grid, ros1)
+
+
+@shipped
+def test_the_drift_free_map_has_free_space_inside_walls() -> None:
+    for name in ("lab_room", "lab_room_nodrift"):
+        grid = np.load(MAPS / name / "map.npy", allow_pickle=False)
+        assert grid.shape == (25, 25)
+        assert (grid > 0).any() and (grid < 0).any()
+        assert grid.max() <= np.log(0.97 / 0.03) and grid.min() >= np.log(0.03 / 0.97)
