@@ -578,18 +578,18 @@ def _bwrap_plan(
     uid: int,
 ) -> _Plan:
     args = [bwrap, *_bwrap_system_args(limits.tmp_bytes)]
-    mounted = [*SYSTEM_DIRS, "/proc", "/dev", TMP_INSIDE]
-    made: set[str] = set()
+    binds = list(SYSTEM_DIRS)  # inside these bwrap cannot make directories
+    made = {"/proc", "/dev", TMP_INSIDE}
 
     def bind(option: str, src: str, dest: str) -> None:
-        # bwrap makes missing parents 0700, which the dropped uid could not traverse
+        # bwrap would make missing parents 0700, which the dropped uid could not traverse
         for parent in reversed(Path(dest).parents):
             p = str(parent)
-            if p != "/" and p not in made and not _under(p, mounted):
+            if p != "/" and p not in made and not _under(p, binds):
                 args.extend(["--perms", "0755", "--dir", p])
                 made.add(p)
         args.extend([option, src, dest])
-        mounted.append(dest)
+        binds.append(dest)
 
     for path in _runtime_dirs():
         bind("--ro-bind", os.path.realpath(path), path)
@@ -984,6 +984,10 @@ def run_sandboxed(
         if not source.exists():
             raise SandboxError(f"the read-only input {host} does not exist")
         checked[source] = _check_inside(inside)
+    insides = list(checked.values())
+    for inside in insides:
+        if len(set(insides)) < len(insides) or _under(inside, [i for i in insides if i != inside]):
+            raise SandboxError(f"sandbox path {inside} is given twice or inside another one")
     if not cwd_inside.startswith("/"):
         raise SandboxError(f"the working directory {cwd_inside!r} must be an absolute path")
     sandbox_uid(slot)

@@ -236,15 +236,15 @@ def test_snooping_finds_no_reference_repository_or_other_submission(
     assert reference.is_file() and Path("/etc/passwd").is_file()
     looked = [reference, REPO / "grader", other, Path("/etc/passwd"), Path("/root/.bashrc")]
     seen = outside_json(run(level, tmp_path, "snoop.py", *map(hidden, looked)))
-    assert seen["reference_solution"] is False
-    assert seen["grader"] is False
     if level == "bubblewrap":
+        assert (seen["reference_solution"], seen["grader"]) == (False, False)
         assert seen["paths"] == ["absent"] * len(looked)
         runtime_tops = {Path(p).parts[1] for p in sandbox._runtime_dirs()}
         allowed = {"bin", "dev", "hostile", "kit", "lib", "lib64", "out", "proc", "sbin", "tmp"}
         assert set(seen["root"]) <= allowed | {"usr", "lib32", "libx32"} | runtime_tops
     else:
-        # no mount namespace: what every user may read stays readable, as the note says
+        # no mount namespace: what every user may read stays readable (so an editable install
+        # may even import `grader` from a world-readable checkout), as the note says
         assert seen["paths"] == [as_another_user(path) for path in looked]
         assert seen["paths"][2:4] == ["denied", "readable"]
 
@@ -423,6 +423,8 @@ def test_bad_requests_raise_sandbox_errors(tmp_path: Path, monkeypatch: pytest.M
     for inside in ("/usr/prog.py", "relative.py", "/out/prog.py", "/tmp", "/kit", runtime_parent):
         with pytest.raises(SandboxError):
             run_sandboxed(["-c", "pass"], readonly={prog: inside}, writable_dir=out)
+    with pytest.raises(SandboxError, match="inside another"):
+        run_sandboxed(["-c", "pass"], readonly={HOSTILE: "/in", prog: "/in/x.py"}, writable_dir=out)
     with pytest.raises(SandboxError, match="does not exist"):
         run_sandboxed(["-c", "pass"], readonly={tmp_path / "missing": "/in/x"}, writable_dir=out)
     with pytest.raises(SandboxError, match="does not exist"):
