@@ -1,4 +1,5 @@
-"""`occugrid sim`: record the kit's own bags from simulated worlds (stages, random worlds)."""
+"""`occugrid sim`: record the kit's own bags from simulated worlds (DD2410 stages and random
+worlds; the Berkeley lab room)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import TYPE_CHECKING
 from occugrid.errors import SimError
 
 if TYPE_CHECKING:
+    from occugrid.sim import record_berkeley
     from occugrid.sim.record import RecordSummary
     from occugrid.sim.worlds import World
 
@@ -79,6 +81,72 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--preview", action="store_true", help="also write a PNG of the world and paths"
     )
     kth.set_defaults(func=sim_kth_command)
+    _register_berkeley(labs)
+
+
+def _register_berkeley(labs: argparse._SubParsersAction) -> None:
+    berkeley = labs.add_parser(
+        "berkeley",
+        help="C106A lab 6: a TurtleBot3 Burger driven by teleop round a lab room",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Record a bag like one from the Berkeley lab's real TurtleBot3: a person drives it\n"
+            "round an 8 m lab room with the teleop keys and back to the start, then turns once\n"
+            "on the spot. /scan (LDS-01: 360 beams, 5 Hz, 0.0 for no return), /odom (wheel\n"
+            "odometry that drifts, 30 Hz), /tf (odom -> base_footprint, the same estimate),\n"
+            "latched /tf_static, and /ground_truth (the true pose, 10 Hz). The same seed,\n"
+            "duration and drift always give a byte-identical bag."
+        ),
+        epilog=(
+            "examples:\n"
+            "  occugrid sim berkeley --all --out bags/berkeley --preview   the kit's bags\n"
+            "  occugrid sim berkeley --seed 7 --out hidden.bag\n"
+            "  occugrid sim berkeley --drift 0 --duration 20 --format mcap --out short\n"
+        ),
+    )
+    berkeley.add_argument(
+        "--all",
+        action="store_true",
+        help=(
+            "the kit's bags with the committed seed: OUT/lab_room.bag, the same as ROS2 mcap "
+            "in OUT/lab_room_mcap, and OUT/lab_room_nodrift.bag with perfect odometry"
+        ),
+    )
+    berkeley.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help="seed of the drive, noise and timing (default: the committed seed)",
+    )
+    berkeley.add_argument(
+        "--duration",
+        type=float,
+        metavar="SEC",
+        help="seconds to record (default: the whole drive and 1 s at rest, about 100-145 s)",
+    )
+    berkeley.add_argument(
+        "--drift",
+        type=float,
+        metavar="F",
+        help="the odometry's errors, times the kit's default (default 1; 0: perfect odometry)",
+    )
+    berkeley.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the bag to write (a folder with --all); must not exist",
+    )
+    berkeley.add_argument(
+        "--format",
+        choices=("ros1", "mcap"),
+        help="ros1: a .bag file (default); mcap: a ROS2 bag folder",
+    )
+    berkeley.add_argument(
+        "--preview",
+        action="store_true",
+        help="also write a PNG of the room with the true (blue) and odometry (red) paths",
+    )
+    berkeley.set_defaults(func=sim_berkeley_command)
 
 
 def sim_kth_command(args: argparse.Namespace) -> int:
@@ -151,3 +219,78 @@ def _write_preview(world: World, seed: int, bag: Path) -> None:
     png = bag.with_suffix(".png") if bag.suffix == ".bag" else bag.parent / f"{bag.name}.png"
     preview.save_preview(png, world, [scenario.robot.loop, scenario.other.loop])
     print(f"wrote {png}")
+
+
+def sim_berkeley_command(args: argparse.Namespace) -> int:
+    from occugrid.sim import record_berkeley  # noqa: PLC0415  # keeps --help fast
+
+    if args.duration is not None and not args.duration > 0:
+        msg = f"--duration must be positive, got {args.duration:g}"
+        raise SimError(msg)
+    if args.all:
+        given = [
+            flag
+            for flag, value in (
+                ("--seed", args.seed),
+                ("--duration", args.duration),
+                ("--drift", args.drift),
+                ("--format", args.format),
+            )
+            if value is not None
+        ]
+        if given:
+            msg = f"--all records the kit's committed bags; drop {', '.join(given)}"
+            raise SimError(msg)
+        seed = record_berkeley.BERKELEY_SEED
+        jobs = [
+            (args.out / "lab_room.bag", "ros1", 1.0, True),
+            (args.out / "lab_room_mcap", "mcap", 1.0, False),
+            (args.out / "lab_room_nodrift.bag", "ros1", 0.0, True),
+        ]
+        existing = [str(path) for path, *_ in jobs if path.exists()]
+        if existing:
+            msg = f"{', '.join(existing)}: exist already; remove them or choose another --out"
+            raise SimError(msg)
+        args.out.mkdir(parents=True, exist_ok=True)
+    else:
+        seed = record_berkeley.BERKELEY_SEED if args.seed is None else args.seed
+        drift = 1.0 if args.drift is None else args.drift
+        jobs = [(args.out, args.format or "ros1", drift, True)]
+    scenario = record_berkeley.berkeley_scenario(seed)
+    for path, fmt, drift, preview in jobs:
+        summary = record_berkeley.record_berkeley_bag(
+            seed,
+            path,
+            fmt,
+            duration=args.duration,
+            drift=drift,
+            progress=_progress(path),
+            scenario=scenario,
+        )
+        _report_berkeley(summary)
+        if args.preview and preview:
+            png = (
+                path.with_suffix(".png")
+                if path.suffix == ".bag"
+                else path.parent / f"{path.name}.png"
+            )
+            record_berkeley.save_preview(png, scenario, args.duration, drift)
+            print(f"wrote {png}")
+    return 0
+
+
+def _report_berkeley(summary: record_berkeley.RecordSummary) -> None:
+    path = summary.path
+    size = sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else path.stat().st_size
+    print(
+        f"wrote {path} (lab_room, seed {summary.seed}, {summary.duration:.1f} s, "
+        f"drift {summary.drift:g}, {size / 1e6:.1f} MB)"
+    )
+    for topic, (msgtype, count) in summary.topics.items():
+        print(f"  {topic:<14} {msgtype:<27} {count:>5} messages")
+    errors = summary.errors
+    print(
+        f"  odometry off the truth by at most {errors.max_position:.2f} m and "
+        f"{errors.max_heading:.1f} deg; at the end {errors.final_position:.2f} m and "
+        f"{errors.final_heading:.1f} deg"
+    )
