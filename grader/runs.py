@@ -96,7 +96,9 @@ def describe_failure(result: SandboxResult, out: Path) -> str:
     except CaptureError as exc:
         return f"it failed and left an unreadable error report ({exc})"
     if error is not None:
-        return f"it failed: {error['message'].strip()}"
+        message = error["message"].strip()
+        last = message.splitlines()[-1] if message else error["kind"]
+        return f"it failed: {last}" + (f"\n{message}" if "\n" in message else "")
     if result.signal:
         return f"it was killed by {result.signal}"
     if result.returncode != 0:

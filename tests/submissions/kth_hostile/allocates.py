@@ -16,7 +16,7 @@ class Mapping:
         self.scans += 1
         hoard = []
         while True:
-            hoard.append(bytearray(50 * 2**20))
+            hoard.append(bytes(50 * 2**20))
 
     def inflate_map(self, grid_map):
         return grid_map
