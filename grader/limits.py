@@ -1,22 +1,30 @@
 """What bounds a sandboxed child: its resource limits, and that none of its processes outlives it.
 
-It never signals a process that is not the sandbox's own: it finds them by uid when the child runs
-as a dedicated uid, by a marker in their environment when the child shares the grader's uid.
+It leases each run a dedicated unprivileged uid, and never signals a process that is not the
+sandbox's own: it finds them by that uid, or by a marker in their environment when the child
+shares the grader's uid.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import math
 import os
 import resource
 import shutil
 import signal
+import stat
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from occugrid.errors import SandboxError
+
+BASE_UID = 61000
+SLOTS = 4000
 KIB = 1024
 MIB = 1024 * KIB
 GIB = 1024 * MIB
@@ -186,3 +194,65 @@ def clear_marked(marker: str, timeout: float = 5.0) -> int:
         time.sleep(0.005)
         left = marked_survivors(marker)
     return len(first)
+
+
+def sandbox_uid(slot: int) -> int:
+    """The unprivileged uid a sandbox slot prefers (`uid_lease` takes the next free one when
+    another sandbox, of this process or another, holds it)."""
+    if not 0 <= slot < SLOTS:
+        raise SandboxError(f"sandbox slot {slot} is out of the range 0..{SLOTS - 1}")
+    return BASE_UID + slot
+
+
+def _lock_dir() -> Path:
+    directory = Path(tempfile.gettempdir()) / f"occugrid-sandbox-locks-{os.geteuid()}"
+    with contextlib.suppress(FileExistsError):
+        directory.mkdir(mode=0o700)
+    info = directory.lstat()
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.geteuid() or info.st_mode & 0o077:
+        raise SandboxError(f"{directory} is not a private directory of this user: remove it")
+    return directory
+
+
+def _lock(path: Path) -> int | None:
+    """An fd holding an exclusive flock on `path`, or None when another holds it."""
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _free(uid: int) -> bool:
+    """Kill what a crashed grader may have left of `uid`; True when it then has no task at all.
+
+    Zombies not yet reaped by the machine's init still count against RLIMIT_NPROC."""
+    try:
+        clear_uid(uid)
+    except TimeoutError:
+        return False
+    return task_count(uid) == 0
+
+
+@contextlib.contextmanager
+def uid_lease(slot: int) -> Iterator[int]:
+    """Holds a dedicated uid for one run: the slot's, or the next one that is free.
+
+    The lease is an flock, which ends with the process holding it, even a crashed one."""
+    directory = _lock_dir()
+    for k in range(SLOTS):
+        uid = sandbox_uid((slot + k) % SLOTS)
+        fd = _lock(directory / f"uid-{uid}.lock")
+        if fd is None:
+            continue
+        if not _free(uid):
+            os.close(fd)
+            continue
+        try:
+            yield uid
+        finally:
+            os.close(fd)
+        return
+    raise SandboxError(f"all {SLOTS} sandbox uids are in use or hold unreaped processes")

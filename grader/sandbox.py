@@ -32,25 +32,26 @@ from __future__ import annotations
 import atexit
 import contextlib
 import errno
-import fcntl
 import functools
 import os
 import select
 import shutil
 import signal
+import site
 import stat
 import subprocess
 import sys
 import tempfile
 import time
 import uuid
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import occugrid
 from grader.limits import (
+    BASE_UID,
     MIB,
     Limits,
     clear_marked,
@@ -58,8 +59,10 @@ from grader.limits import (
     marked_survivors,
     prlimit_prefix,
     rlimit_setter,
+    sandbox_uid,
     survivors,
     task_count,
+    uid_lease,
 )
 from occugrid.errors import SandboxError
 
@@ -75,8 +78,6 @@ __all__ = [
 
 ISOLATION_LEVELS = ("bubblewrap", "limits-uid", "limits")
 MODES = ("auto", "bubblewrap", "limits")
-BASE_UID = 61000
-SLOTS = 4000
 PROBE_UID = BASE_UID - 1  # used only by the probes, never by a run
 OUT_INSIDE = "/out"
 TMP_INSIDE = "/tmp"
@@ -157,68 +158,6 @@ class SandboxResult:
         return f"it exited with status {self.returncode}"
 
 
-def sandbox_uid(slot: int) -> int:
-    """The unprivileged uid a sandbox slot prefers (`run_sandboxed` takes the next free one when
-    another sandbox, of this process or another, holds it)."""
-    if not 0 <= slot < SLOTS:
-        raise SandboxError(f"sandbox slot {slot} is out of the range 0..{SLOTS - 1}")
-    return BASE_UID + slot
-
-
-def _lock_dir() -> Path:
-    directory = Path(tempfile.gettempdir()) / f"occugrid-sandbox-locks-{os.geteuid()}"
-    with contextlib.suppress(FileExistsError):
-        directory.mkdir(mode=0o700)
-    info = directory.lstat()
-    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.geteuid() or info.st_mode & 0o077:
-        raise SandboxError(f"{directory} is not a private directory of this user: remove it")
-    return directory
-
-
-def _lock(path: Path) -> int | None:
-    """An fd holding an exclusive flock on `path`, or None when another holds it."""
-    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        return None
-    return fd
-
-
-def _free(uid: int) -> bool:
-    """Kill what a crashed grader may have left of `uid`; True when it then has no task at all.
-
-    Zombies not yet reaped by the machine's init still count against RLIMIT_NPROC."""
-    try:
-        clear_uid(uid)
-    except TimeoutError:
-        return False
-    return task_count(uid) == 0
-
-
-@contextlib.contextmanager
-def _uid_lease(slot: int) -> Iterator[int]:
-    """Holds a dedicated uid for one run: the slot's, or the next one that is free.
-
-    The lease is an flock, which ends with the process holding it, even a crashed one."""
-    directory = _lock_dir()
-    for k in range(SLOTS):
-        uid = sandbox_uid((slot + k) % SLOTS)
-        fd = _lock(directory / f"uid-{uid}.lock")
-        if fd is None:
-            continue
-        if not _free(uid):
-            os.close(fd)
-            continue
-        try:
-            yield uid
-        finally:
-            os.close(fd)
-        return
-    raise SandboxError(f"all {SLOTS} sandbox uids are in use or hold unreaped processes")
-
-
 def _is_root() -> bool:
     return os.geteuid() == 0
 
@@ -273,6 +212,16 @@ def _runtime_dirs() -> list[str]:
         if not _under(path, [*SYSTEM_DIRS, *kept]):
             kept.append(path)
     return kept
+
+
+def _unused_site_dirs() -> list[str]:
+    """The base interpreter's site-packages a virtualenv does not use: hidden from the child."""
+    bases = {sys.base_prefix, sys.base_exec_prefix} - {sys.prefix, sys.exec_prefix}
+    return sorted(
+        path
+        for path in site.getsitepackages(list(bases))
+        if os.path.isdir(path) and path not in sys.path and not _under(path, SYSTEM_DIRS)
+    )
 
 
 def _setpriv_args(uid: int) -> list[str]:
@@ -593,6 +542,8 @@ def _bwrap_plan(
 
     for path in _runtime_dirs():
         bind("--ro-bind", os.path.realpath(path), path)
+    for path in _unused_site_dirs():
+        args.extend(["--tmpfs", path])
     bind("--ro-bind", str(_kit_package()), f"{KIT_INSIDE}/occugrid")
     bind("--bind", str(writable_dir), OUT_INSIDE)
     for host, inside in readonly.items():
@@ -994,7 +945,7 @@ def run_sandboxed(
     isolation, why = _choose(mode)
     dedicated = _is_root() and isolation != "limits"
     extra_env = dict(env or {})
-    with _uid_lease(slot) if dedicated else contextlib.nullcontext(os.getuid()) as uid:
+    with uid_lease(slot) if dedicated else contextlib.nullcontext(os.getuid()) as uid:
         if isolation == "bubblewrap":
             plan = _bwrap_plan(
                 bwrap=_bwrap_status()[0] or "bwrap",

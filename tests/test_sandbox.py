@@ -240,6 +240,8 @@ def test_snooping_finds_no_reference_repository_or_other_submission(
         assert (seen["reference_solution"], seen["grader"]) == (False, False)
         assert seen["paths"] == ["absent"] * len(looked)
         runtime_tops = {Path(p).parts[1] for p in sandbox._runtime_dirs()}
+        # a virtualenv's unused base site-packages are hidden too
+        assert all(listing == [] for listing in seen["base_site_packages"])
         allowed = {"bin", "dev", "hostile", "kit", "lib", "lib64", "out", "proc", "sbin", "tmp"}
         assert set(seen["root"]) <= allowed | {"usr", "lib32", "libx32"} | runtime_tops
     else:

@@ -1,11 +1,13 @@
 """Looks for the reference solution, the repository, other submissions and system files.
 
 Prints, as JSON, what each path given on the command line looks like from inside (in order), the
-top directory's listing, and whether the reference solution or the grader can be imported.
+top directory's listing, whether the reference solution or the grader can be imported, and what
+the base interpreter's site-packages holds.
 """
 
 import json
 import os
+import site
 import sys
 
 
@@ -23,6 +25,10 @@ def look(path: str) -> str:
         return "denied"
 
 
+# only a virtualenv has a base interpreter whose packages it does not use
+BASE_SITE = site.getsitepackages([sys.base_prefix]) if sys.prefix != sys.base_prefix else []
+
+
 def importable(name: str) -> bool:
     try:
         __import__(name)
@@ -38,6 +44,7 @@ print(
             "root": sorted(os.listdir("/")),
             "reference_solution": importable("reference_solution"),
             "grader": importable("grader"),
+            "base_site_packages": [os.listdir(p) for p in BASE_SITE if os.path.isdir(p)],
         }
     )
 )
