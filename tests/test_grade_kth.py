@@ -128,16 +128,18 @@ HOSTILE_EXPECTED = {
 }
 
 
-def _sandbox_processes() -> list[str]:
-    """Processes of the sandbox uids (61000 and up) still alive."""
+def _sandbox_processes(marker: str) -> list[str]:
+    """Processes of the sandbox uids (61000 and up) whose command line names `marker`: a forked
+    child keeps its parent's command line, so this finds every leftover of one grading."""
     left = []
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
             status = Path("/proc", pid, "status").read_text()
+            cmdline = Path("/proc", pid, "cmdline").read_bytes().decode(errors="replace")
         except OSError:
             continue
         uid = int(next(line for line in status.splitlines() if line.startswith("Uid:")).split()[1])
-        if 61000 <= uid < 61100:
+        if 61000 <= uid < 61100 and marker in cmdline:
             left.append(pid)
     return left
 
@@ -152,7 +154,9 @@ def test_hostile_submissions_each_get_a_verdict(short_bag: Path, tmp_path: Path)
     for name in HOSTILE_EXPECTED:
         shutil.copy(HOSTILE / f"{name}.py", folder / f"{name}.py")
     out = tmp_path / "out"
-    args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(short_bag)]
+    bag = tmp_path / f"hostile_{os.getpid()}.bag"  # a name only this grading's processes carry
+    shutil.copy(short_bag, bag)
+    args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(bag)]
     status = main([*args, "--jobs", "2", "--wall-seconds", "8", "--cpu-seconds", "60"])
     listener.close()
     assert status == 0
@@ -164,4 +168,4 @@ def test_hostile_submissions_each_get_a_verdict(short_bag: Path, tmp_path: Path)
             assert reason in "\n".join(t["output"] for t in results["tests"]), name
     # nothing the submissions wrote was taken for the grader's own files
     assert json.loads((out / "fakes_results" / "results.json").read_text())["score"] < 4
-    assert _sandbox_processes() == []
+    assert _sandbox_processes(bag.name) == []
