@@ -4,6 +4,7 @@ worlds; the Berkeley lab room)."""
 from __future__ import annotations
 
 import argparse
+import secrets
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -40,6 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "  occugrid sim kth --all --out bags/kth          the kit's four stage bags\n"
             "  occugrid sim kth --stage 3 --seed 7 --out s3.bag\n"
             "  occugrid sim kth --random-seed 1234 --out hidden.bag --preview\n"
+            "  occugrid sim kth --hidden 4 --out hidden_kth    fresh hidden stages and maps\n"
         ),
     )
     world = kth.add_mutually_exclusive_group(required=True)
@@ -54,6 +56,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--all",
         action="store_true",
         help="the four stages with the kit's committed seeds, as OUT/stage_1.bag .. stage_4.bag",
+    )
+    world.add_argument(
+        "--hidden",
+        type=int,
+        metavar="N",
+        help=(
+            "N fresh random worlds as OUT/hidden_1.bag .. hidden_N.bag, with the reference's "
+            "correct maps in OUT/correct_maps/ (give the folder to `occugrid grade --hidden`; "
+            "never to students). Seeds from --seed, or fresh ones, printed"
+        ),
+    )
+    kth.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        help="with --hidden: the reference mapping.py for the maps (default: the kit's)",
     )
     kth.add_argument(
         "--seed",
@@ -170,6 +188,8 @@ def sim_kth_command(args: argparse.Namespace) -> int:
             msg = f"{', '.join(existing)}: exist already; remove them or choose another --out"
             raise SimError(msg)
         args.out.mkdir(parents=True, exist_ok=True)
+    elif args.hidden is not None:
+        return _hidden_stages(args, duration)
     elif args.stage is not None:
         seed = record.KTH_STAGE_SEEDS[args.stage] if args.seed is None else args.seed
         jobs = [(worlds.kth_stage(args.stage), seed, args.out)]
@@ -183,6 +203,37 @@ def sim_kth_command(args: argparse.Namespace) -> int:
         _report(summary)
         if args.preview:
             _write_preview(world, seed, path)
+    return 0
+
+
+def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
+    """Fresh random worlds and seeds, recorded, with their correct maps beside them."""
+    from occugrid import paths  # noqa: PLC0415
+    from occugrid.commands.maps import make_kth_maps  # noqa: PLC0415
+    from occugrid.sim import record, worlds  # noqa: PLC0415
+
+    if args.hidden < 1:
+        msg = f"--hidden needs at least one stage, got {args.hidden}"
+        raise SimError(msg)
+    if args.format != "ros1":
+        msg = "--hidden writes ROS1 bags (the grader's format for hidden stages)"
+        raise SimError(msg)
+    if args.out.exists() and any(args.out.iterdir()):
+        msg = f"{args.out}: exists and is not empty; choose a new folder for hidden stages"
+        raise SimError(msg)
+    reference = args.reference or paths.reference_solution("kth")
+    base = args.seed if args.seed is not None else secrets.randbelow(2**31)
+    print(f"hidden stages from seed {base} (keep it to remake them)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    for k in range(1, args.hidden + 1):
+        seed = base + k
+        bag = args.out / f"hidden_{k}.bag"
+        summary = record.record_kth_bag(
+            worlds.random_world(seed), seed, duration, bag, progress=_progress(bag)
+        )
+        _report(summary)
+        for path in make_kth_maps(bag, reference, args.out / "correct_maps" / bag.stem):
+            print(f"wrote {path}")
     return 0
 
 
