@@ -1,0 +1,51 @@
+"""`occugrid release`: build the student bundle of a lab from an instructor's checkout.
+
+It needs the reference solution only to prove that none of it is in the bundle; it never copies
+it, the hidden bags or the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from occugrid import paths
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "release",
+        help="build the student bundle of a lab (instructors)",
+        description=(
+            "Write the folder to hand to students: the template, the public bags, their correct "
+            "maps, the notebooks that run without the reference, a README (docs/students.md) "
+            "and the kit itself, installable with `pip install -e .` from the folder alone, "
+            "with `occugrid check`. Nothing of the reference solution, no hidden bags, no "
+            "tests: the bundle is searched for every reference function students must write "
+            "(also with renamed variables) and its distinctive lines, and not written if one "
+            "is found."
+        ),
+    )
+    labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
+    kth = labs.add_parser("kth", help="DD2410 Mapping: mapping.py, bags/kth, correct_maps/kth")
+    kth.add_argument(
+        "--out", type=Path, required=True, help="the bundle folder to write; must not exist"
+    )
+    kth.set_defaults(func=release_command)
+
+
+def release_command(args: argparse.Namespace) -> int:
+    paths.reference_solution(args.lab)  # a student's copy of the kit has none: say so plainly
+    from grader.release import build_bundle  # noqa: PLC0415  # keeps --help fast
+
+    bundle = build_bundle(paths.kit_root(), args.lab, args.out)
+    size = sum((bundle.path / name).stat().st_size for name in bundle.files)
+    print(f"wrote {bundle.path}: {len(bundle.files)} files, {size / 1e6:.1f} MB")
+    for name, why in bundle.left_out.items():
+        print(f"  left out {name}: {why}")
+    print(
+        f"checked: none of the reference's {bundle.checked_functions} functions students write, "
+        f"nor any of its {bundle.checked_lines} distinctive lines, is in the bundle"
+    )
+    print(f"students: cd {bundle.path} && pip install -e . && occugrid check {args.lab}")
+    return 0

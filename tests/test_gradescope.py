@@ -1,0 +1,159 @@
+"""The Gradescope autograder zip: its layout, and run_autograder unpacked into a stand-in for
+/autograder grading a correct and a broken submission, with a valid results.json whatever
+happens. Grades on one 3-second hidden bag, so the per-cell Python solution takes seconds."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from grader.kth import MISTAKES
+from occugrid.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+KNOWN = ROOT / "tests" / "submissions" / "kth"
+BAG = "stage_4_short"
+
+
+@pytest.fixture(scope="module")
+def autograder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    hidden = tmp_path_factory.mktemp("hidden")
+    bag = hidden / f"{BAG}.bag"
+    assert main(["sim", "kth", "--stage", "4", "--duration", "3", "--out", str(bag)]) == 0
+    out = tmp_path_factory.mktemp("zip") / "autograder.zip"
+    args = ["gradescope", "kth", "--out", str(out), "--hidden", str(hidden), "--only-hidden"]
+    assert main([*args, "--wall-seconds", "60"]) == 0
+    return out
+
+
+def _unpack(autograder: Path, root: Path, submission: Path | None) -> Path:
+    """A stand-in for /autograder: the zip in source/, the submission in submission/."""
+    with zipfile.ZipFile(autograder) as archive:
+        archive.extractall(root / "source")
+    (root / "submission").mkdir()
+    if submission is not None:
+        shutil.copy(submission, root / "submission" / "mapping.py")
+    return root
+
+
+def _run_autograder(root: Path, python: str = sys.executable) -> dict:
+    env = {
+        **os.environ,
+        "AUTOGRADER_ROOT": str(root),
+        "OCCUGRID_PYTHON": python,
+        # the zip's own copy of the kit, as setup.sh would install it
+        "PYTHONPATH": str(root / "source" / "kit"),
+    }
+    done = subprocess.run(
+        ["bash", str(root / "source" / "run_autograder")],
+        env=env,
+        cwd=root,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    return json.loads((root / "results" / "results.json").read_text())
+
+
+def test_zip_has_the_scripts_at_its_root_and_the_graders_files(autograder: Path) -> None:
+    with zipfile.ZipFile(autograder) as archive:
+        names = set(archive.namelist())
+        modes = {i.filename: i.external_attr >> 16 for i in archive.infolist()}
+        config = json.loads(archive.read("autograder.json"))
+    for script in ("setup.sh", "run_autograder"):
+        assert script in names
+        assert modes[script] & 0o777 == 0o755
+        assert stat.S_ISREG(modes[script])
+    assert {
+        "kit/pyproject.toml",
+        "kit/README.md",
+        "kit/occugrid/cli.py",
+        "kit/grader/kth_mistakes.py",
+        "kit/grader/gradescope/run.py",
+        "reference_solution/kth/mapping.py",
+        f"hidden/{BAG}.bag",
+    } <= names
+    assert not [n for n in names if n.startswith(("bags/", "tests/", "student_template/"))]
+    assert not [n for n in names if "__pycache__" in n]
+    cached = {n.split("/")[2] for n in names if n.startswith("reference-cache/")}
+    assert cached == {"Mapping", *MISTAKES}
+    assert config["bags"] == [{"path": f"hidden/{BAG}.bag", "hidden": True}]
+    assert config["limits"]["wall_seconds"] == 60
+    assert config["time_budget_seconds"] == 60 + 120
+    with zipfile.ZipFile(autograder) as archive:
+        assert "@TIME_BUDGET@" not in archive.read("run_autograder").decode()
+        assert 'BUDGET="${OCCUGRID_TIME_BUDGET:-180}"' in archive.read("run_autograder").decode()
+
+
+def test_correct_submission_gets_c_with_the_reference_runs_from_the_zip(
+    autograder: Path, tmp_path: Path
+) -> None:
+    root = _unpack(autograder, tmp_path, KNOWN / "percell_c.py")
+    cache_before = sorted(p.name for p in (root / "source" / "reference-cache").iterdir())
+    results = _run_autograder(root)
+    assert results["score"] == 4.0
+    assert results["extra_data"]["grade"] == "C"
+    assert results["extra_data"]["bags"] == {BAG: "C"}
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 4
+    assert {t["visibility"] for t in results["tests"]} == {"after_published"}
+    assert results["output"].startswith("DD2410 Mapping: grade C (tolerance 0 pixels)")
+    # no new reference runs: the one cache entry made when the zip was built was used
+    assert sorted(p.name for p in (root / "source" / "reference-cache").iterdir()) == cache_before
+    assert stat.S_IMODE((root / "source").stat().st_mode) == 0o700
+
+
+def test_broken_submission_gets_zero_and_its_error(autograder: Path, tmp_path: Path) -> None:
+    broken = tmp_path / "broken.py"
+    broken.write_text("class Mapping:\n    def update_map(self, grid_map, pose, scan)\n")
+    root = _unpack(autograder, tmp_path / "root", broken)
+    results = _run_autograder(root)
+    assert results["score"] == 0.0
+    assert results["extra_data"]["grade"] == "F"
+    assert [t["status"] for t in results["tests"]] == ["failed"] * 4
+    assert all("mapping.py:2: syntax error" in t["output"] for t in results["tests"])
+
+
+def test_submission_without_mapping_py_gets_zero_and_the_reason(
+    autograder: Path, tmp_path: Path
+) -> None:
+    root = _unpack(autograder, tmp_path, None)
+    (root / "submission" / "notes.txt").write_text("forgot the code")
+    results = _run_autograder(root)
+    assert results["score"] == 0.0
+    assert results["tests"] == []
+    assert results["output"].startswith("Could not grade this submission: ")
+    assert "no mapping.py in the submission" in results["output"]
+
+
+def test_missing_kit_still_leaves_a_valid_results_json(autograder: Path, tmp_path: Path) -> None:
+    root = _unpack(autograder, tmp_path, KNOWN / "percell_c.py")
+    results = _run_autograder(root, python=str(tmp_path / "no-such-python"))
+    assert results["score"] == 0.0
+    assert results["tests"] == []
+    assert results["extra_data"] == {"grade": "F", "autograder_error": True}
+    assert "the kit is not installed" in results["output"]
+    assert "did setup.sh run" in results["output"]
+
+
+def test_grader_that_dies_still_leaves_a_valid_results_json(
+    autograder: Path, tmp_path: Path
+) -> None:
+    root = _unpack(autograder, tmp_path, KNOWN / "percell_c.py")
+    fake = tmp_path / "dying-python"
+    fake.write_text("#!/bin/sh\necho 'grader: out of memory, \"killed\"' >&2\nkill -9 $$\n")
+    fake.chmod(0o755)
+    results = _run_autograder(root, python=str(fake))
+    assert results["score"] == 0.0
+    assert results["output"].startswith(
+        "The autograder could not grade this submission (the grader stopped with exit status 137)"
+    )
+    assert "grader: out of memory, killed" in results["output"]
