@@ -180,8 +180,9 @@ def bag_verdict(bag: BagGrade) -> str:
 def _criterion_line(name: str, criterion: Criterion) -> str:
     state = "passed" if criterion.passed else "failed"
     line = f"  {name:<25}{state}  {criterion.detail}"
-    if not criterion.passed and criterion.first_scan is not None:
-        line += f" (first wrong after scan {criterion.first_scan})"
+    first = criterion.first_scan
+    if not criterion.passed and first is not None and not criterion.detail.startswith("scan "):
+        line += f" (first wrong after scan {first})"
     return line
 
 

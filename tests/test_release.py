@@ -1,0 +1,220 @@
+"""The student bundle: what students need, nothing of the reference solution (checked here
+independently of the release's own leak check), and installable on its own. The one slow test
+of this file installs a bundle into a fresh virtualenv and runs the self-check from it."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from grader.release import LABS, reference_leaks
+from occugrid.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "reference_solution" / "kth" / "mapping.py"
+# the helpers the course's mapping.py hands out (facts/kth-dd2410.md); students write the rest
+GIVEN = {"__init__", "get_yaw", "raytrace", "add_to_map", "is_in_bounds"}
+DISTINCTIVE = (
+    "rays = raytrace_many(robot, np.column_stack([end_x, end_y]))",
+    "near |= padded[r + dy : r + dy + height, r + dx : r + dx + width]",
+    "used = (ranges > float(scan.range_min)) & (ranges < float(scan.range_max))",
+    "end_x = ((r * cos_a + x - origin.position.x) / resolution).astype(np.int64)",
+    "update.data = grid_map[x0 : x1 + 1, y0 : y1 + 1].flatten()",
+    "class MappingE(Mapping):",
+    "from mapping import",
+)
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("release") / "dd2410"
+    assert main(["release", "kth", "--out", str(out)]) == 0
+    return out
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+
+
+def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> None:
+    files = _files(bundle)
+    assert {f.split("/")[0] for f in files} == {
+        "README.md",
+        "pyproject.toml",
+        "images",
+        "occugrid",
+        "grader",
+        "student_template",
+        "bags",
+        "correct_maps",
+        "notebooks",
+    }
+    assert [f for f in files if f.startswith("student_template/")] == [
+        "student_template/kth/mapping.py"
+    ]
+    assert [f for f in files if f.endswith(".bag")] == [
+        f"bags/kth/stage_{n}.bag" for n in range(1, 5)
+    ]
+    assert [f for f in files if f.startswith("correct_maps/")] == [
+        f"correct_maps/kth/stage_{n}/{m}.png"
+        for n in range(1, 5)
+        for m in ("c_inflated_map", "c_map", "e_map")
+    ]
+    assert (bundle / "README.md").read_text() == (ROOT / "docs" / "students.md").read_text()
+    assert (bundle / "student_template/kth/mapping.py").read_bytes() == (
+        ROOT / "student_template/kth/mapping.py"
+    ).read_bytes()
+
+
+def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: Path) -> None:
+    files = _files(bundle)
+    assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
+    assert "berkeley" not in {part for f in files for part in f.split("/")[:2]}
+    assert [f for f in files if f.startswith("grader/")] == [
+        f"grader/{name}.py"
+        for name in (
+            "__init__",
+            "capture",
+            "check",
+            "kth",
+            "kth_compare",
+            "limits",
+            "report",
+            "results",
+            "runs",
+            "sandbox",
+        )
+    ]
+    # notebook 02 runs the reference solution, so it cannot run in a student's kit
+    assert [f for f in files if f.startswith("notebooks/")] == ["notebooks/01_log_odds.ipynb"]
+
+
+def _body_dump(node: ast.FunctionDef | ast.AsyncFunctionDef) -> str:
+    body = node.body
+    if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]
+    return ast.dump(ast.Module(body=body, type_ignores=[]))
+
+
+def _function_bodies(code: str) -> list[str]:
+    try:
+        tree = ast.parse(code)
+    except SyntaxError:
+        return []
+    return [
+        _body_dump(node)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.body
+    ]
+
+
+def test_no_reference_function_body_is_in_the_bundle(bundle: Path) -> None:
+    tree = ast.parse(REFERENCE.read_text())
+    secret = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and node.name not in GIVEN:
+            dump = _body_dump(node)
+            if dump.count("(") > 4:  # `return grid_map` (MappingE.inflate_map) is anyone's
+                secret[dump] = node.name
+    assert sorted(set(secret.values())) == ["_in_bounds", "inflate_map", "scan_cells", "update_map"]
+    found = []
+    for path in bundle.rglob("*"):
+        if path.suffix == ".py":
+            codes = [path.read_text()]
+        elif path.suffix == ".ipynb":
+            cells = json.loads(path.read_text())["cells"]
+            codes = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
+        else:
+            continue
+        found += [(path.name, secret[b]) for c in codes for b in _function_bodies(c) if b in secret]
+    assert found == []
+
+
+def test_no_distinctive_reference_line_is_in_the_bundle(bundle: Path) -> None:
+    reference = REFERENCE.read_text()
+    assert all(line in reference for line in DISTINCTIVE[:-1])
+    found = []
+    for path in bundle.rglob("*"):
+        if path.is_file() and path.suffix not in (".bag", ".png"):
+            text = path.read_text()
+            found += [(path.name, line) for line in DISTINCTIVE if line in text]
+    assert found == []
+    assert REFERENCE.read_bytes() not in {p.read_bytes() for p in bundle.rglob("*.py")}
+
+
+def test_leak_check_finds_a_reference_function_with_renamed_variables(
+    bundle: Path, tmp_path: Path
+) -> None:
+    tampered = tmp_path / "tampered"
+    shutil.copytree(bundle / "student_template", tampered / "student_template")
+    source = REFERENCE.read_text()
+    inflate = next(
+        n for n in ast.walk(ast.parse(source)) if getattr(n, "name", "") == "inflate_map"
+    )
+    copied = ast.get_source_segment(source, inflate).replace("inflated", "bigger")
+    (tampered / "helpers.py").write_text("import copy\nimport numpy as np\n\n\n" + copied)
+    spec = LABS["kth"]
+    public = [ROOT / spec.template, ROOT / "occugrid"]
+    leaks = reference_leaks(tampered, ROOT / spec.reference, spec.given, public)
+    assert "helpers.py: inflate_map is mapping.py:Mapping.inflate_map" in leaks
+    assert reference_leaks(bundle, ROOT / spec.reference, spec.given, public) == []
+
+
+def test_release_refuses_an_existing_folder(bundle: Path, capsys) -> None:
+    assert main(["release", "kth", "--out", str(bundle)]) == 2
+    assert "exists already" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
+    bundle: Path, tmp_path: Path
+) -> None:
+    """The one slow test: pip install -e from the bundle alone (~15 s), then the self-check of
+    the untouched template on the four public bags."""
+    venv = tmp_path / "venv"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "OCCUGRID_ROOT")}
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
+    subprocess.run(
+        [venv / "bin" / "pip", "install", "--quiet", "-e", str(bundle)],
+        check=True,
+        capture_output=True,
+        env=env,
+    )
+    done = subprocess.run(
+        [venv / "bin" / "occugrid", "check", "kth", "--out", str(tmp_path / "check")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert [line for line in lines if line.startswith("stage_")] == [
+        f"stage_{n}: F" for n in range(1, 5)
+    ]
+    assert "Grade on these bags: F (the course's grade also counts its hidden bags)" in lines
+    assert lines[0].startswith(f"DD2410 self-check of {bundle / 'student_template/kth/mapping.py'}")
+    assert sorted(p.name for p in (tmp_path / "check").iterdir()) == [
+        "report.html",
+        "stage_1",
+        "stage_2",
+        "stage_3",
+        "stage_4",
+    ]
+    where = subprocess.run(
+        [venv / "bin" / "python", "-c", "import occugrid, grader; print(grader.__file__)"],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert where.stdout.strip() == str(bundle / "grader" / "__init__.py")
