@@ -12,13 +12,15 @@ import json
 import math
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import nbformat
 import numpy as np
 import pytest
 from nbclient import NotebookClient
 
-from occugrid import paths
+from occugrid import bags, paths
+from occugrid.assignments.berkeley import run_berkeley
 from occugrid.assignments.kth import read_pairs, run_kth
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, get_yaw, raytrace, raytrace_many
 from occugrid.render import load_kth_map
@@ -185,6 +187,175 @@ def test_parameter_effects_on_saturation() -> None:
     assert found["expected_scans_to_saturate_downsampled"] == 5 / 0.1
     # 4000 negative-binomial draws: standard error 0.34 scans.
     assert abs(found["simulated_mean_scans_to_saturate_downsampled"] - 50) < 2
+
+
+# --- 01 on the lab's node and bags: the runner run here on the original bags ---------------
+
+BERKELEY_LAUNCH = paths.template_solution("berkeley") / "launch" / "demo.launch"
+# Runs of the notebook recomputed here (each takes a second or two).
+RECOMPUTED_LAB_RUNS = ["drift 200", "x_num 200", "random_downsample 0.02", "trust misses 0.6/0.1"]
+
+
+def np_logit(p: float) -> float:
+    # The lab's ProbabilityToLogOdds, float for float: what a map's clamped values equal.
+    return float(np.log(p / (1.0 - p)))
+
+
+@functools.cache
+def lab_grid(bag: str, overrides: tuple[tuple[str, str], ...]) -> np.ndarray:
+    """The reference's map of a kit bag (the whole bag, not the notebook's cut)."""
+    run = run_berkeley(
+        paths.bags_dir("berkeley") / bag,
+        paths.reference_solution("berkeley"),
+        overrides=dict(overrides),
+    )
+    assert run.scans == 517
+    return run.grid
+
+
+def lab_run_grid(label: str) -> np.ndarray:
+    found = log_odds_results()["lab_runs"][label]
+    assert found["solution"] == "reference"
+    return lab_grid(found["bag"], tuple(sorted(found["overrides"].items())))
+
+
+def test_launch_constants_are_read_from_demo_launch() -> None:
+    root = ElementTree.parse(BERKELEY_LAUNCH).getroot()
+    defaults = {arg.get("name"): arg.get("default") for arg in root.iter("arg")}
+    found = log_odds_results()
+    assert len(defaults) == 15
+    assert found["launch_args"] == defaults
+    assert found["launch_node"] == "/" + root.find("node").get("name") == "/mapper"
+    assert found["launch_update_probabilities"] == {
+        "occupied": float(defaults["occupied_update"]),
+        "occupied_threshold": float(defaults["occupied_threshold"]),
+        "free": float(defaults["free_update"]),
+        "free_threshold": float(defaults["free_threshold"]),
+    }
+    assert found["launch_update_probabilities"] == {
+        "occupied": 0.7, "occupied_threshold": 0.97, "free": 0.3, "free_threshold": 0.03
+    }  # fmt: skip
+    assert found["occupied_update"] == np_logit(float(defaults["occupied_update"]))
+    assert found["free_threshold"] == np_logit(float(defaults["free_threshold"]))
+
+
+def test_lab_node_updates_the_one_ray_example_scan_by_scan() -> None:
+    up, down, ceiling, floor = logit(0.7), logit(0.3), logit(0.97), logit(0.03)
+    lo = [0.0] * 10
+    expected = []
+    for end in [3, 3, 3, 7, 7, None, 7, 7, 7, 7]:
+        if end is not None:
+            lo[:end] = [max(floor, v + down) for v in lo[:end]]
+            lo[end] = min(ceiling, lo[end] + up)
+        expected.append([round(1 / (1 + math.exp(-v)), 4) for v in lo])
+    found = log_odds_results()
+    assert found["node_ray_scans"] == 10
+    assert found["node_ray_p"] == expected
+    assert found["node_ray_p"][-1] == found["ray_final_p"]
+    assert found["node_ray_exact"] is True
+    assert found["node_other_voxels_changed"] == 0
+
+
+@pytest.mark.parametrize("label", RECOMPUTED_LAB_RUNS)
+def test_lab_run_counts_are_the_runners_on_the_kit_bag(label: str) -> None:
+    found = log_odds_results()["lab_runs"][label]
+    grid = lab_run_grid(label)
+    threshold = np_logit(float(found["overrides"].get("occupied_threshold", "0.97")))
+    assert found["occupied"] == int(np.count_nonzero(grid > 0))
+    assert found["free"] == int(np.count_nonzero(grid < 0))
+    assert found["saturated"] == int(np.count_nonzero(grid == threshold))
+    assert found["saturated"] > 0
+
+
+def test_parameter_effects_on_the_lab_bag() -> None:
+    found = log_odds_results()
+    runs = found["lab_runs"]
+    assert found["voxel_size_m"] == {"25": 0.8, "50": 0.4, "100": 0.2, "200": 0.1}
+    by_size = [runs[f"x_num {n}"]["occupied"] for n in (25, 50, 100, 200)]
+    assert by_size == sorted(set(by_size))  # finer voxels, more of them on the walls
+    defaults = runs["x_num 100"]
+    assert defaults["overrides"] == {"x_num": "100", "y_num": "100", "random_downsample": "1.0"}
+    trust_hits, trust_misses = runs["trust hits 0.9/0.4"], runs["trust misses 0.6/0.1"]
+    assert trust_misses["occupied"] < defaults["occupied"] < trust_hits["occupied"]
+    for counts in (found["downsample_saturated_at_20s"], found["downsample_saturated_final"]):
+        assert counts["0.02"] < counts["0.1"] < counts["1.0"]
+    assert found["downsample_saturated_final"] == {
+        str(f): runs[label]["saturated"]
+        for f, label in ((0.02, "random_downsample 0.02"), (0.1, "random_downsample 0.1"),
+                         (1.0, "x_num 100"))
+    }  # fmt: skip
+
+
+def pose_tracks(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y, yaw) of /odom and /ground_truth at the stamps both have."""
+    tracks: dict[str, dict[int, tuple[float, float, float]]] = {"/odom": {}, "/ground_truth": {}}
+    for message in bags.read_messages(bag, list(tracks)):
+        pose = message.msg.pose.pose
+        stamp = message.msg.header.stamp.to_nsec()
+        tracks[message.topic][stamp] = (pose.position.x, pose.position.y, get_yaw(pose.orientation))
+    shared = sorted(set(tracks["/odom"]) & set(tracks["/ground_truth"]))
+    assert len(shared) == len(tracks["/ground_truth"]) == 1034
+    odom = np.array([tracks["/odom"][s] for s in shared])
+    truth = np.array([tracks["/ground_truth"][s] for s in shared])
+    return odom, truth
+
+
+def test_odometry_drift_measured_on_the_bags() -> None:
+    found = log_odds_results()["odometry_errors"]
+    for bag in ("lab_room.bag", "lab_room_nodrift.bag"):
+        odom, truth = pose_tracks(paths.bags_dir("berkeley") / bag)
+        off = [math.dist(a[:2], b[:2]) for a, b in zip(odom, truth, strict=True)]
+        turn = [
+            abs(math.degrees(math.remainder(a[2] - b[2], math.tau)))
+            for a, b in zip(odom, truth, strict=True)
+        ]
+        assert found[bag] == pytest.approx(
+            {"max_m": max(off), "final_m": off[-1], "max_deg": max(turn), "final_deg": turn[-1]},
+            abs=6e-4,
+        )
+    # The bag's README: at worst 0.22 m and 4.8 degrees off, 0.14 m and 0.7 degrees at the end.
+    drift = found["lab_room.bag"]
+    assert [round(drift["max_m"], 2), round(drift["final_m"], 2)] == [0.22, 0.14]
+    assert [round(drift["max_deg"], 1), round(drift["final_deg"], 1)] == [4.8, 0.7]
+    assert found["lab_room_nodrift.bag"] == dict.fromkeys(drift, 0.0)
+
+
+def test_drift_moves_walls_between_the_fine_maps() -> None:
+    found = log_odds_results()
+    drift, perfect = lab_run_grid("drift 200") > 0, lab_run_grid("x_num 200") > 0
+    assert found["drift_only_occupied"] == int(np.count_nonzero(drift & ~perfect))
+    assert found["nodrift_only_occupied"] == int(np.count_nonzero(perfect & ~drift))
+    assert found["drift_only_occupied"] > 300
+
+
+def test_latest_transform_lags_the_scan_and_smears_the_map() -> None:
+    tf_stamps: list[int] = []
+    tf_yaws: list[float] = []
+    scans: list[tuple[int, int]] = []  # (scan stamp, index of the last /tf before it)
+    bag = paths.bags_dir("berkeley") / "lab_room_nodrift.bag"
+    for message in bags.read_messages(bag, ["/tf", "/scan"]):
+        if message.topic == "/tf":
+            (t,) = message.msg.transforms
+            tf_stamps.append(t.header.stamp.to_nsec())
+            tf_yaws.append(get_yaw(t.transform.rotation))
+        else:
+            scans.append((message.msg.header.stamp.to_nsec(), len(tf_stamps) - 1))
+    yaws = np.unwrap(tf_yaws)
+    lags = [(tf_stamps[k] - s) / 1e9 for s, k in scans]
+    turned = [math.degrees(abs(yaws[k] - float(np.interp(s, tf_stamps, yaws)))) for s, k in scans]
+    found = log_odds_results()
+    assert len(scans) == 517
+    assert found["latest_tf_median_lag_s"] == pytest.approx(float(np.median(lags)), abs=6e-5)
+    assert found["latest_tf_max_yaw_lag_deg"] == pytest.approx(max(turned), abs=6e-4)
+    # The README: about 0.11 s after the scan (less the odometry's 1/30 s), 4-6 degrees.
+    assert 0.07 < found["latest_tf_median_lag_s"] < 0.12
+    assert 4 < found["latest_tf_max_yaw_lag_deg"] < 7
+    runs = found["lab_runs"]
+    stamped = runs["x_num 200, TF at the scan's stamp"]
+    assert stamped["solution"] == "occupancy_grid_2d.py"
+    assert stamped["overrides"] == runs["x_num 200"]["overrides"]
+    assert stamped["occupied"] < runs["x_num 200"]["occupied"]
+    assert found["latest_only_occupied"] > 2 * found["stamped_only_occupied"]
 
 
 # --- 02: the DD2410 mechanics, checked against an independent replay of the same stage ------
