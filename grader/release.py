@@ -1,12 +1,12 @@
 """The student bundle of a lab, and the proof that nothing of the reference solution is in it.
 
 A bundle holds the template, the public bags and their correct maps, the notebooks that run
-without the reference, the student README (docs/students.md) and the part of the kit a student
-uses (`occugrid` and the grader modules `occugrid check` imports), installable with pip from the
-bundle alone. It must never hold the reference solution, hidden bags or maps, tests, or a grader
-file only the grading side uses (grader/kth_mistakes.py imports the reference): a bundle in
-which the leak check finds a reference function or a distinctive line of it is not written.
-"""
+without the reference, the students' guide as README.md (docs/students.md for kth) and the part
+of the kit a student uses (`occugrid` and the grader modules `occugrid check` imports),
+installable with pip from the bundle alone. It must never hold the reference solution, hidden
+bags or maps, tests, or a grader file only the grading side uses (grader/kth_mistakes.py imports
+the reference): a bundle in which the leak check finds a reference function or a distinctive
+line of it is not written."""
 
 from __future__ import annotations
 
@@ -21,7 +21,6 @@ from pathlib import Path
 from occugrid.errors import OccugridError
 
 SKIPPED = {"__pycache__", ".DS_Store", ".ipynb_checkpoints", ".pytest_cache"}
-STUDENT_README = "docs/students.md"
 DOC_IMAGES = "docs/images"
 # commands that only make instructor artefacts: their grader code is not a student's
 INSTRUCTOR_ONLY = ("occugrid/commands/release.py", "occugrid/commands/gradescope.py")
@@ -44,6 +43,7 @@ class Lab:
     reference: str
     # qualified names of the reference's functions the template hands out as they are
     given: frozenset[str]
+    readme: str = "docs/students.md"  # becomes the bundle's README.md
 
 
 LABS = {
@@ -133,15 +133,15 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         msg = f"{out}: exists already; remove it or choose another --out"
         raise ReleaseError(msg)
-    for needed in (spec.template, spec.bags, spec.correct_maps, spec.reference, STUDENT_README):
+    for needed in (spec.template, spec.bags, spec.correct_maps, spec.reference, spec.readme):
         if not (kit / needed).exists():
             msg = f"{kit / needed}: missing; make a bundle from a checkout of the kit"
             raise ReleaseError(msg)
     partial = out.with_name(f".{out.name}.partial")
     shutil.rmtree(partial, ignore_errors=True)
     bundle = Bundle(partial)
-    copies = [(kit / "pyproject.toml", "pyproject.toml"), (kit / STUDENT_README, "README.md")]
-    # docs/students.md links its pictures as images/..., which holds beside README.md too
+    copies = [(kit / "pyproject.toml", "pyproject.toml"), (kit / spec.readme, "README.md")]
+    # the students' guide in docs/ links its pictures as images/..., beside README.md too
     copies += [(p, f"images/{p.name}") for p in _files(kit / DOC_IMAGES)]
     for folder in ("occugrid", spec.template, spec.bags, spec.correct_maps):
         copies += [(p, p.relative_to(kit).as_posix()) for p in _files(kit / folder)]

@@ -45,7 +45,7 @@ def _files(folder: Path) -> list[str]:
 
 def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> None:
     files = _files(bundle)
-    assert {f.split("/")[0] for f in files} == {
+    assert {f.split("/")[0] for f in files} - {"notebooks"} == {
         "README.md",
         "pyproject.toml",
         "images",
@@ -54,7 +54,6 @@ def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> Non
         "student_template",
         "bags",
         "correct_maps",
-        "notebooks",
     }
     assert [f for f in files if f.startswith("student_template/")] == [
         "student_template/kth/mapping.py"
@@ -92,8 +91,18 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "sandbox",
         )
     ]
-    # notebook 02 runs the reference solution, so it cannot run in a student's kit
-    assert [f for f in files if f.startswith("notebooks/")] == ["notebooks/01_log_odds.ipynb"]
+    # a notebook that runs the reference solution cannot run in a student's kit
+    runnable = [
+        f"notebooks/{nb.name}"
+        for nb in sorted((ROOT / "notebooks").glob("*.ipynb"))
+        if not any(
+            "reference_solution" in "".join(cell["source"])
+            for cell in json.loads(nb.read_text())["cells"]
+            if cell["cell_type"] == "code"
+        )
+    ]
+    assert [f for f in files if f.startswith("notebooks/")] == runnable
+    assert "notebooks/02_raytracing_updates_cspace.ipynb" not in files
 
 
 def _body_dump(node: ast.FunctionDef | ast.AsyncFunctionDef) -> str:

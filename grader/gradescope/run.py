@@ -26,15 +26,11 @@ def read_config(source: Path) -> dict[str, Any]:
     return json.loads((source / CONFIG).read_text(encoding="utf-8"))
 
 
-def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
-    """Gradescope's results of `submission` graded as `source/autograder.json` says."""
+def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path) -> dict[str, Any]:
+    """Gradescope's results of a DD2410 submission graded as `config` says."""
     from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
     from grader.results import kth_results  # noqa: PLC0415
 
-    config = read_config(source)
-    if config["lab"] != "kth":
-        msg = f"this autograder is for {config['lab']!r}, which this kit cannot grade"
-        raise OccugridError(msg)
     limits = dataclasses.replace(Limits(), **config["limits"])
     bags = [source / bag["path"] for bag in config["bags"]]
     hidden = frozenset(Path(b["path"]).stem for b in config["bags"] if b["hidden"])
@@ -43,6 +39,19 @@ def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
         submission, bags, references, tolerance=config["tolerance"], hidden=hidden, limits=limits
     )
     return kth_results(grade)
+
+
+# lab -> how its submissions are graded from the zip's config
+GRADERS = {"kth": grade_kth_submission}
+
+
+def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
+    """Gradescope's results of `submission` graded as `source/autograder.json` says."""
+    config = read_config(source)
+    if config.get("lab") not in GRADERS:
+        msg = f"this autograder is for {config.get('lab')!r}, which this kit cannot grade"
+        raise OccugridError(msg)
+    return GRADERS[config["lab"]](config, source, submission)
 
 
 def failed_results(message: str, lab: str = "kth") -> dict[str, Any]:

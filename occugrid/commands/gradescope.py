@@ -78,6 +78,11 @@ def gradescope_kth_command(args: argparse.Namespace) -> int:
             msg = "--only-hidden needs hidden bags: give --hidden DIR"
             raise OccugridError(msg)
         bags = [bag for bag in bags if bag.stem in hidden]
+    if not hidden:
+        print(
+            "note: no hidden bags (--hidden DIR): a submission made to fit the public bags "
+            "would pass; make some with `occugrid sim kth --hidden N --out DIR`"
+        )
     print(f"running the reference on {len(bags)} bag(s) for the zip's cache ...")
     built = build_autograder(
         args.out,
