@@ -51,6 +51,7 @@ _TEXT_PARAMS = (
     ("~frames/sensor", "_sensor_frame"),
     ("~frames/fixed", "_fixed_frame"),
 )
+_VECTOR_ROUND_SIZE = 32  # a round of fewer updates is cheaper in plain Python
 _PROBABILITY_PARAMS = (
     ("~update/occupied", "_occupied_update"),
     ("~update/occupied_threshold", "_occupied_threshold"),
@@ -71,6 +72,7 @@ class OccupancyGrid2d:
         self._cube_points = None
         self._cube_colors = None
         self._shown = None
+        self._colour_of = None
 
     # Initialization and loading parameters.
     def Initialize(self):
@@ -221,55 +223,50 @@ class OccupancyGrid2d:
     def TraceRays(self, sensor_x, sensor_y, angles, ranges):
         """The voxel updates of rays from (sensor_x, sensor_y): flat arrays `(ray, cell, hit)`
         with `cell = ii * y_num + jj` inside the grid, each (ray, cell) once, `hit` True for the
-        voxel of the scan point and False for the voxels the ray passes before it.
+        voxel of the scan point and False for the voxels the ray passes before it; sorted by
+        cell, then ray.
 
         In voxel units (u, v) = ((x - x_min) / x_res, (y - y_min) / y_res) the voxel (ii, jj)
-        is the unit square [ii, ii + 1) x [jj, jj + 1). The ray's points are sensor + t (end -
-        sensor) for t in [0, 1]; it enters a new voxel wherever u or v crosses an integer. Sort
-        those crossings along each ray: between two consecutive ones the ray stays inside one
-        voxel, the one holding the middle of that stretch.
+        is the unit square [ii, ii + 1) x [jj, jj + 1) and the ray is (u0, v0) + t (du, dv) for
+        t in [0, 1]. It passes the voxel it starts in, and one more wherever u or v crosses an
+        integer: the voxel just past that crossing, both coordinates taken just past it (so a
+        ray through a voxel corner goes on diagonally, not through the voxels beside the corner).
         """
-        u0 = (sensor_x - self._x_min) / self._x_res
-        v0 = (sensor_y - self._y_min) / self._y_res
-        u1 = (sensor_x + ranges * np.cos(angles) - self._x_min) / self._x_res
-        v1 = (sensor_y + ranges * np.sin(angles) - self._y_min) / self._y_res
+        # rows: u, v; columns: rays
+        origin = np.array([[self._x_min], [self._y_min]])
+        res = np.array([[self._x_res], [self._y_res]])
+        sensor = np.array([[sensor_x], [sensor_y]])
+        a0 = (sensor - origin) / res
+        a1 = (sensor + ranges * np.stack([np.cos(angles), np.sin(angles)]) - origin) / res
+        d = a1 - a0
         n = ranges.size
 
-        ray_u, t_u = _crossings(u0, u1)
-        ray_v, t_v = _crossings(v0, v1)
-        ray = np.concatenate([np.arange(n), np.arange(n), ray_u, ray_v])
-        t = np.concatenate([np.zeros(n), np.ones(n), t_u, t_v])
-        order = np.lexsort((t, ray))
-        ray, t = ray[order], t[order]
-        # Stretches of positive length: a ray through a voxel corner crosses u and v at once,
-        # and the two voxels beside the corner are not passed.
-        stretch = (ray[1:] == ray[:-1]) & (t[1:] > t[:-1])
-        ray_p = ray[:-1][stretch]
-        middle = 0.5 * (t[:-1][stretch] + t[1:][stretch])
-        ii = np.floor(u0 + middle * (u1[ray_p] - u0))
-        jj = np.floor(v0 + middle * (v1[ray_p] - v0))
+        # The start of each ray and each crossing, taken exactly on the integer it crosses.
+        axis, ray_c, line, t = _crossings(a0[:, 0], a1)
+        ray = np.concatenate([np.arange(n), ray_c])
+        step = d[:, ray]
+        point = a0 + np.concatenate([np.zeros(n), t]) * step
+        point[axis, n + np.arange(t.size)] = line
+        ii, jj = _voxel_past(point, step)
 
-        # The scan point's voxel, as PointToVoxel gives it.
-        end_ii, end_jj = np.floor(u1), np.floor(v1)
-        passed = (ii != end_ii[ray_p]) | (jj != end_jj[ray_p])
-        free_rays, free_cells = self._inside(ray_p[passed], ii[passed], jj[passed])
-        hit_rays, hit_cells = self._inside(np.arange(n), end_ii, end_jj)
-
-        # Once per ray: a ray is straight, so it enters a voxel once, but two stretches around
-        # a crossing computed a hair off could fall into one voxel.
-        key = np.unique(free_rays * self._map.size + free_cells)
-        free_rays, free_cells = key // self._map.size, key % self._map.size
-
-        rays = np.concatenate([hit_rays, free_rays])
-        cells = np.concatenate([hit_cells, free_cells])
-        hits = np.concatenate([np.ones(hit_rays.size, bool), np.zeros(free_rays.size, bool)])
-        return rays, cells, hits
-
-    def _inside(self, rays, ii, jj):
-        """The rays and flat cells of voxels (ii, jj) inside the grid (the others are dropped)."""
+        # The scan point's voxel, as PointToVoxel gives it; the ray passes the others.
+        end_ii, end_jj = np.floor(a1)
+        passed = (ii != end_ii[ray]) | (jj != end_jj[ray])
+        ray = np.concatenate([ray[passed], np.arange(n)])
+        ii = np.concatenate([ii[passed], end_ii])
+        jj = np.concatenate([jj[passed], end_jj])
+        hit = np.arange(ray.size) >= ray.size - n
         inside = (ii >= 0) & (ii < self._x_num) & (jj >= 0) & (jj < self._y_num)
-        cells = ii[inside].astype(np.int64) * self._y_num + jj[inside].astype(np.int64)
-        return rays[inside].astype(np.int64), cells
+
+        # Once per ray: a ray is straight and enters a voxel once, but at a corner both of its
+        # crossings give the voxel past it. The key (cell, ray, hit) sorts by cell, then ray.
+        bits = max(n, 1).bit_length()
+        cell = (ii * self._y_num + jj)[inside].astype(np.int64)
+        key = np.sort((cell << (bits + 1)) | (ray[inside] << 1) | hit[inside])
+        fresh = np.ones(key.size, bool)
+        fresh[1:] = key[1:] != key[:-1]
+        key = key[fresh]
+        return (key >> 1) & ((1 << bits) - 1), key >> (bits + 1), (key & 1).astype(bool)
 
     def ApplyUpdates(self, rays, cells, hits):
         """Apply the updates as the lab's loop does: ray after ray, each clamped at once.
@@ -279,29 +276,35 @@ class OccupancyGrid2d:
         round touch the same voxel, and each voxel sees the same float operations in the same
         order as in the sequential loop. A run of m equal updates of one voxel acts as at most
         `cap` of them: once a value reaches its threshold, more of the same leave it there
-        exactly. That keeps the rounds few (the sensor's voxel, which every ray passes, takes
-        about ten).
+        exactly, and a run that starts there does nothing. That keeps the rounds few: the
+        voxels near the sensor, which most rays pass, are free already after a few scans.
         """
         if cells.size == 0:
             return
-        order = np.lexsort((rays, cells))
+        order = np.argsort(cells * (int(rays.max()) + 1) + rays, kind="stable")
         cells, hits = cells[order], hits[order]
         flat = self._map.reshape(-1)
 
         runs = np.flatnonzero(
             np.concatenate([[True], (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])])
         )
-        length = np.diff(np.append(runs, cells.size))
         run_cells, run_hits = cells[runs], hits[runs]
-        length = np.minimum(length, self._saturation_caps(flat[run_cells], run_hits))
+        first = np.concatenate([[True], run_cells[1:] != run_cells[:-1]])
+        caps = self._saturation_caps(flat[run_cells], run_hits, first)
+        length = np.minimum(np.diff(np.append(runs, cells.size)), caps)
         op_cells = np.repeat(run_cells, length)
         op_hits = np.repeat(run_hits, length)
+        if op_cells.size == 0:
+            return
 
-        first = np.flatnonzero(np.concatenate([[True], op_cells[1:] != op_cells[:-1]]))
-        rank = np.arange(op_cells.size) - np.repeat(first, np.diff(np.append(first, op_cells.size)))
+        starts = np.flatnonzero(np.concatenate([[True], op_cells[1:] != op_cells[:-1]]))
+        rank = np.arange(op_cells.size) - np.repeat(
+            starts, np.diff(np.append(starts, op_cells.size))
+        )
+        rounds = int(np.count_nonzero(np.bincount(rank) >= _VECTOR_ROUND_SIZE))
         by_round = np.argsort(rank, kind="stable")
-        bounds = np.searchsorted(rank[by_round], np.arange(rank.max() + 2))
-        for k in range(rank.max() + 1):
+        bounds = np.searchsorted(rank[by_round], np.arange(rounds + 1))
+        for k in range(rounds):
             ops = by_round[bounds[k] : bounds[k + 1]]
             c, h = op_cells[ops], op_hits[ops]
             v = flat[c]
@@ -311,18 +314,46 @@ class OccupancyGrid2d:
                 np.maximum(self._free_threshold, v + self._free_update),
             )
 
-    def _saturation_caps(self, values, hits):
-        """For each run, how many of its updates can change the voxel: enough to go from the
-        lowest to the highest value a voxel can take in this scan (no limit when an update
-        does not move towards its threshold)."""
-        high = max(self._occupied_threshold, float(values.max()))
-        low = min(self._free_threshold, float(values.min()))
-        big = np.iinfo(np.int64).max
-        occupied = self._occupied_update
-        free = -self._free_update
-        cap_hit = int(np.ceil((high - low) / occupied)) + 2 if occupied > 0 else big
-        cap_free = int(np.ceil((high - low) / free)) + 2 if free > 0 else big
-        return np.where(hits, cap_hit, cap_free)
+        # The few voxels with more updates than the others (where hits and misses of many rays
+        # alternate) finish one after the other: the same float operations in Python.
+        tail = np.flatnonzero(rank >= rounds)
+        high, up = float(self._occupied_threshold), float(self._occupied_update)
+        low, down = float(self._free_threshold), float(self._free_update)
+        voxel, value = -1, 0.0
+        for c, h in zip(op_cells[tail].tolist(), op_hits[tail].tolist(), strict=True):
+            if c != voxel:
+                if voxel >= 0:
+                    flat[voxel] = value
+                voxel, value = c, float(flat[c])
+            # min(high, value + up) and max(low, value + down), as the lab writes them
+            if h:
+                value += up
+                if value > high:  # noqa: PLR1730  # faster than min() on floats
+                    value = high
+            else:
+                value += down
+                if value < low:  # noqa: PLR1730
+                    value = low
+        if voxel >= 0:
+            flat[voxel] = value
+
+    def _saturation_caps(self, values, hits, first):
+        """For each run of equal updates, how many of them can change the voxel: as many as
+        it takes from where the run can start to its threshold, plus one for rounding. A
+        voxel's first run starts from its value before the scan, later runs anywhere between
+        the lowest and highest value of the scan. No limit when an update does not move
+        towards its threshold (parameters the lab never uses)."""
+        occupied, free = self._occupied_update, self._free_update
+        high_mark, low_mark = self._occupied_threshold, self._free_threshold
+        if not (occupied > 0 > free):
+            return np.full(values.size, np.iinfo(np.int64).max)
+        step = np.where(hits, occupied, -free)
+        high = max(high_mark, float(values.max()))
+        low = min(low_mark, float(values.min()))
+        anywhere = np.floor((high - low) / step) + 2
+        room = np.where(hits, high_mark - values, values - low_mark)
+        start = np.where(room == 0, 0, np.floor(np.maximum(room, 0) / step) + 2)
+        return np.where(first, start, anywhere).astype(np.int64)
 
     # Convert (x, y) coordinates in fixed frame to grid coordinates.
     def PointToVoxel(self, x, y):
@@ -373,34 +404,55 @@ class OccupancyGrid2d:
         m.scale.z = 0.01
 
         # The cubes are the lab's (one per voxel at its centre, ii outer and jj inner, coloured
-        # by Colormap), but the centres never move and most colours do not change from one scan
-        # to the next: build the points once and a new colour only where the probability moved.
-        probability = self.LogOddsToProbability(self._map).ravel()
+        # by Colormap), but the centres never move and few voxels change from one scan to the
+        # next: the points are built once, and a colour only for a voxel whose value moved.
+        # A map takes few distinct values (sums of the updates, clamped), so colours are
+        # shared between voxels of equal value.
+        values = self._map.ravel()
         if self._cube_points is None:
-            ii, jj = np.divmod(np.arange(self._map.size), self._y_num)
+            ii, jj = np.divmod(np.arange(values.size), self._y_num)
             xs, ys = self.VoxelCenter(ii, jj)
             self._cube_points = [
                 Point(x, y, 0.0) for x, y in zip(xs.tolist(), ys.tolist(), strict=True)
             ]
-            self._cube_colors = [None] * self._map.size
-            self._shown = np.full(self._map.size, np.nan)
-        changed = np.flatnonzero(probability != self._shown)
-        for k, p in zip(changed.tolist(), probability[changed].tolist(), strict=True):
-            self._cube_colors[k] = ColorRGBA(p, 0.1, 1.0 - p, 0.75)
-        self._shown[changed] = probability[changed]
+            self._cube_colors = [None] * values.size
+            self._shown = np.full(values.size, np.nan)
+            self._colour_of = {}
+        changed = np.flatnonzero(values != self._shown)
+        probabilities = self.LogOddsToProbability(values[changed]).tolist()
+        if len(self._colour_of) > 4096:
+            self._colour_of.clear()
+        for k, p in zip(changed.tolist(), probabilities, strict=True):
+            colour = self._colour_of.get(p)
+            if colour is None:
+                colour = self._colour_of[p] = ColorRGBA(p, 0.1, 1.0 - p, 0.75)
+            self._cube_colors[k] = colour
+        self._shown[changed] = values[changed]
 
-        # New lists each time: a published message is never changed afterwards.
-        m.points = list(self._cube_points)
+        # The points are never changed, so every marker can share them; the colours are
+        # copied, since the next scan replaces some.
+        m.points = self._cube_points
         m.colors = list(self._cube_colors)
         self._vis_pub.publish(m)
 
 
 def _crossings(a0, a1):
-    """Where each ray from coordinate `a0` (a number) to `a1[k]` crosses an integer: the ray
-    index k and the fraction t in (0, 1] of the way, for every integer in (min, max]."""
-    low = np.floor(np.minimum(a0, a1))
-    count = (np.floor(np.maximum(a0, a1)) - low).astype(np.int64)
-    ray = np.repeat(np.arange(a1.size), count)
-    step = np.arange(ray.size) - np.repeat(np.cumsum(count) - count, count)
-    line = low[ray] + 1.0 + step
-    return ray, (line - a0) / (a1[ray] - a0)
+    """Where rays from `a0[axis]` to `a1[axis, k]` cross an integer, for every integer in
+    (min, max] on each axis: the axis, the ray index k, the integer, the fraction t of the way."""
+    start = a0[:, None]
+    low = np.floor(np.minimum(start, a1))
+    count = (np.floor(np.maximum(start, a1)) - low).astype(np.int64).ravel()
+    index = np.repeat(np.arange(count.size), count)
+    line = (
+        low.ravel()[index]
+        + 1.0
+        + (np.arange(index.size) - np.repeat(np.cumsum(count) - count, count))
+    )
+    axis, ray = np.divmod(index, max(a1.shape[1], 1))
+    return axis, ray, line, (line - a0[axis]) / (a1.ravel()[index] - a0[axis])
+
+
+def _voxel_past(a, d):
+    """The integer cell of coordinate `a` just past it when moving by `d`: floor when growing
+    (or still), ceil - 1 when shrinking, so a point on a cell boundary counts where it goes."""
+    return np.where(d < 0, np.ceil(a) - 1.0, np.floor(a))
