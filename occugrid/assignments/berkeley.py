@@ -113,7 +113,8 @@ class BerkeleyRun:
     notes: list[str] = field(default_factory=list)
     frames: list[AnimationFrame] = field(default_factory=list)
     scans: int = 0
-    callback_seconds: float = 0.0
+    callback_seconds: float = 0.0  # wall time inside SensorCallback
+    callback_cpu_seconds: float = 0.0  # the CPU time of the same (steadier on a busy machine)
     visualize_seconds: float = 0.0
     replay_seconds: float = 0.0
 
@@ -121,6 +122,7 @@ class BerkeleyRun:
         return {
             "scans": self.scans,
             "callback_seconds": round(self.callback_seconds, 6),
+            "callback_cpu_seconds": round(self.callback_cpu_seconds, 6),
             "visualize_seconds": round(self.visualize_seconds, 6),
             "replay_seconds": round(self.replay_seconds, 6),
             "callback_errors": len(self.callback_errors),
@@ -217,6 +219,7 @@ class _Probe:
     initialize_errors: list[str] = field(default_factory=list)
     scans: int = 0
     callback_seconds: float = 0.0
+    callback_cpu_seconds: float = 0.0
     visualize_seconds: float = 0.0
     visualize_depth: int = 0
     after_scan: Callable[[Any, Any], None] | None = None
@@ -294,6 +297,7 @@ def run_berkeley(
         run.callback_errors = list(master.callback_errors)
         run.scans = probe.scans
         run.callback_seconds = probe.callback_seconds
+        run.callback_cpu_seconds = probe.callback_cpu_seconds
         run.visualize_seconds = probe.visualize_seconds
         run.replay_seconds = time.perf_counter() - started
     if status not in (0, None):
@@ -399,11 +403,12 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
         @functools.wraps(callback)
         def SensorCallback(self: Any, msg: Any, *args: Any, **kwargs: Any) -> Any:
             probe.scans += 1
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             try:
                 return callback(self, msg, *args, **kwargs)
             finally:
                 probe.callback_seconds += time.perf_counter() - t0
+                probe.callback_cpu_seconds += time.thread_time() - c0
                 if probe.after_scan is not None:
                     probe.after_scan(self, msg)
 
