@@ -62,9 +62,18 @@ def test_the_mcap_recording_gives_the_same_map_as_the_ros1_bag() -> None:
 
 
 @shipped
-def test_the_drift_free_map_has_free_space_inside_walls() -> None:
-    for name in ("lab_room", "lab_room_nodrift"):
-        grid = np.load(MAPS / name / "map.npy", allow_pickle=False)
-        assert grid.shape == (25, 25)
-        assert (grid > 0).any() and (grid < 0).any()
-        assert grid.max() <= np.log(0.97 / 0.03) and grid.min() >= np.log(0.03 / 0.97)
+def test_the_maps_show_the_room_and_the_drift() -> None:
+    high, low = np.log(0.97 / (1 - 0.97)), np.log(0.03 / (1 - 0.03))
+    maps = {
+        n: np.load(MAPS / n / "map.npy", allow_pickle=False)
+        for n in ("lab_room", "lab_room_nodrift")
+    }
+    for grid in maps.values():
+        assert grid.shape == (25, 25) and grid.dtype == np.float64
+        assert grid.min() >= low and grid.max() <= high
+        assert grid[12, 12] == low  # the start, at the origin of odom: seen free every scan
+        # the west wall's inner face at x = -3.5 m is in voxel column (10 - 3.5) / 0.8 -> 8
+        assert np.count_nonzero(grid[8, 10:17] == high) >= 5
+        assert not grid[:5].any() and not grid[:, :5].any()  # nothing beyond the room
+    # the drift smears walls: the same drive gives another map
+    assert np.count_nonzero(maps["lab_room"] != maps["lab_room_nodrift"]) > 10

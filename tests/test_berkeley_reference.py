@@ -273,14 +273,20 @@ def test_traversal_is_the_limit_of_a_fine_walk() -> None:
     assert extra == 0
 
 
-def test_ray_order_updates_equal_the_sequential_loop_bit_for_bit() -> None:
+@pytest.mark.parametrize(
+    ("count", "n_rays", "n_voxels"),
+    [(30, 20, 10), (900, 60, 40), (6000, 360, 600)],  # in Python only, mixed, mostly rounds
+)
+def test_ray_order_updates_equal_the_sequential_loop_bit_for_bit(
+    count: int, n_rays: int, n_voxels: int
+) -> None:
     grid, _ = new_grid()
     assert grid.Initialize()
     rng = np.random.default_rng(11)
     flat = grid._map.reshape(-1)
     for _ in range(20):
         flat[:] = rng.choice([L, H, 0.0, 1.3, -2.9], flat.size)
-        pairs = {(int(r), int(c)) for r, c in rng.integers(0, [60, 40], size=(900, 2))}
+        pairs = {(int(r), int(c)) for r, c in rng.integers(0, [n_rays, n_voxels], size=(count, 2))}
         rays = np.array([r for r, _ in sorted(pairs)])
         cells = np.array([c for _, c in sorted(pairs)])
         hits = rng.random(rays.size) < 0.4
