@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 
-from grader.kth import MISTAKES
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,7 +84,7 @@ def test_zip_has_the_scripts_at_its_root_and_the_graders_files(autograder: Path)
     assert not [n for n in names if n.startswith(("bags/", "tests/", "student_template/"))]
     assert not [n for n in names if "__pycache__" in n]
     cached = {n.split("/")[2] for n in names if n.startswith("reference-cache/")}
-    assert cached == {"Mapping", *MISTAKES}
+    assert cached == {"Mapping"}
     assert config["bags"] == [{"path": f"hidden/{BAG}.bag", "hidden": True}]
     assert config["limits"]["wall_seconds"] == 60
     assert config["time_budget_seconds"] == 60 + 120
@@ -107,8 +106,23 @@ def test_correct_submission_gets_c_with_the_reference_runs_from_the_zip(
     assert {t["visibility"] for t in results["tests"]} == {"after_published"}
     assert results["output"].startswith("DD2410 Mapping: grade C (tolerance 0 pixels)")
     # no new reference runs: the one cache entry made when the zip was built was used
-    assert sorted(p.name for p in (root / "source" / "reference-cache").iterdir()) == cache_before
+    cache = root / "source" / "reference-cache"
+    assert sorted(p.name for p in cache.iterdir()) == cache_before
+    assert [p.name for p in cache.glob("*/*")] == ["Mapping"]
     assert stat.S_IMODE((root / "source").stat().st_mode) == 0o700
+
+
+def test_e_submission_gets_e_and_hints_from_variants_run_in_the_container(
+    autograder: Path, tmp_path: Path
+) -> None:
+    root = _unpack(autograder, tmp_path, KNOWN / "e_only.py")
+    results = _run_autograder(root)
+    assert results["extra_data"]["grade"] == "E"
+    assert results["score"] == 1.0
+    assert "Your map has no free space." in results["tests"][1]["output"]
+    # the map criterion failed, so the variant that explains map mistakes ran here
+    cache = root / "source" / "reference-cache"
+    assert sorted(p.name for p in cache.glob("*/*")) == ["Interleaved", "Mapping"]
 
 
 def test_broken_submission_gets_zero_and_its_error(autograder: Path, tmp_path: Path) -> None:

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import occugrid
 from grader.gradescope.run import CONFIG
-from grader.kth import MISTAKES, ReferenceRuns
+from grader.kth import ReferenceRuns
 from grader.sandbox import Limits
-from occugrid.errors import OccugridError, SubmissionError
+from occugrid.errors import OccugridError
 
 TEMPLATES = Path(__file__).parent
 SCRIPTS = ("setup.sh", "run_autograder")
@@ -58,15 +58,12 @@ def time_budget(bags: int, limits: Limits) -> int:
 
 
 def _reference_runs(stage: Path, bags: list[Path], reference: Path, limits: Limits) -> None:
-    """The reference's runs, and its known-mistake variants' (for hints), cached in the zip."""
+    """The reference's runs, cached in the zip: every grading needs them. The known-mistake
+    variants run in the container only when a submission fails (for the hints): cached, they
+    would make the unpacked autograder some 20 times larger."""
     runs = ReferenceRuns(reference, stage / "reference-cache", limits)
     for bag in bags:
         runs.capture(bag)  # a failing reference is an error: nothing could be graded
-        for variant in MISTAKES:
-            try:
-                runs.capture(bag, variant)
-            except SubmissionError:
-                continue  # that hint is then never given, as when grading locally
 
 
 def build_autograder(
