@@ -10,6 +10,7 @@ import shutil
 import stat
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -43,9 +44,10 @@ def _unpack(autograder: Path, root: Path, submission: Path | None) -> Path:
     return root
 
 
-def _run_autograder(root: Path, python: str = sys.executable) -> dict:
+def _run_autograder(root: Path, python: str = sys.executable, sandbox: str = "auto") -> dict:
     env = {
         **os.environ,
+        "OCCUGRID_SANDBOX": sandbox,
         "AUTOGRADER_ROOT": str(root),
         "OCCUGRID_PYTHON": python,
         # the zip's own copy of the kit, as setup.sh would install it
@@ -134,6 +136,35 @@ def test_broken_submission_gets_zero_and_its_error(autograder: Path, tmp_path: P
     assert results["extra_data"]["grade"] == "F"
     assert [t["status"] for t in results["tests"]] == ["failed"] * 4
     assert all("mapping.py:2: syntax error" in t["output"] for t in results["tests"])
+
+
+def test_without_bubblewrap_the_reference_is_out_of_the_submissions_reach(
+    autograder: Path, tmp_path: Path
+) -> None:
+    # Gradescope's containers may refuse bubblewrap; the sandbox then drops to its own uid, and
+    # run_autograder's chmod keeps /autograder/source from it. The stand-in root is in a folder
+    # every user may enter, as /autograder is (pytest's own tmp_path is not).
+    shared = Path(tempfile.mkdtemp(prefix="occugrid-autograder-test-", dir="/tmp"))
+    shared.chmod(0o755)
+    root = shared / "root"
+    reference = root / "source" / "reference_solution" / "kth" / "mapping.py"
+    snooper = tmp_path / "snooper.py"
+    snooper.write_text(
+        "try:\n"
+        f"    open({str(reference)!r}).read()\n"
+        "    found = 'READ THE REFERENCE'\n"
+        "except OSError as exc:\n"
+        "    found = 'refused: ' + type(exc).__name__\n"
+        "raise RuntimeError(found)\n"
+    )
+    try:
+        _unpack(autograder, root, snooper)
+        assert reference.stat().st_mode & 0o004  # readable by anyone until run_autograder runs
+        results = _run_autograder(root, sandbox="limits")
+    finally:
+        shutil.rmtree(shared)
+    assert results["extra_data"]["isolation"] == "limits-uid"
+    assert "RuntimeError: refused: PermissionError" in results["tests"][0]["output"]
 
 
 def test_submission_without_mapping_py_gets_zero_and_the_reason(
