@@ -30,7 +30,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
-    kth = labs.add_parser("kth", help="DD2410 Mapping: grades E, C or F")
+    kth = labs.add_parser(
+        "kth",
+        help="DD2410 Mapping: grades E, C or F",
+        description=(
+            "Build the DD2410 autograder: graded on the public bags (or --bags) and the hidden "
+            "bags of --hidden, as `occugrid grade kth` grades; the reference's runs are made "
+            "now and shipped in the zip. Prints the timeout to set on Gradescope."
+        ),
+    )
     kth.add_argument("--out", type=Path, required=True, help="the zip to write (autograder.zip)")
     kth.add_argument(
         "--bags",

@@ -27,7 +27,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
-    kth = labs.add_parser("kth", help="DD2410 Mapping: mapping.py, bags/kth, correct_maps/kth")
+    kth = labs.add_parser(
+        "kth",
+        help="DD2410 Mapping: mapping.py, bags/kth, correct_maps/kth",
+        description=(
+            "Write the DD2410 bundle: student_template/kth, bags/kth, correct_maps/kth, the "
+            "runnable notebooks, docs/students.md as README.md with its pictures, pyproject.toml, "
+            "occugrid/ and the grader modules `occugrid check` imports. Lists what it left out."
+        ),
+    )
     kth.add_argument(
         "--out", type=Path, required=True, help="the bundle folder to write; must not exist"
     )
