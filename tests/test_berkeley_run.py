@@ -25,7 +25,9 @@ LAB_BAG = ROOT / "bags" / "berkeley" / "lab_room_nodrift.bag"
 # A map agrees with the reference when, over the voxels either touched, at most 8 % have another
 # sign and the mean |difference| is at most 0.45. Measured on the kit's two lab bags at 25 x 25
 # and 100 x 100: the handout's walk with steps of 1/2 to 1/50 voxel stays within 5.9 % and 0.37
-# (a step of a whole voxel reaches 9.3 % and 0.55); the bug variants are at 11 % and 0.68 or more.
+# (a step of a whole voxel reaches 9.3 % and 0.55); the bug variants have a mean of 0.50 (not
+# once per ray, drift-free bag, 100 x 100, where only 7.2 % change sign) to thousands. The
+# grader's single-ray checks catch the once-per-ray rule more sharply than any map tolerance.
 SIGN_TOLERANCE, MEAN_TOLERANCE = 0.08, 0.45
 OCCUPIED_THRESHOLD = float(np.log(0.97 / (1.0 - 0.97)))
 
