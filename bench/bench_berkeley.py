@@ -65,7 +65,7 @@ def load_class(path: Path, name: str) -> type:
 
 
 def visualize_seconds(size: int, grid: np.ndarray, calls: int, lab: bool) -> float:
-    """Seconds per Visualize of the reference (or, with `lab`, of the lab's given Visualize run
+    """CPU seconds per Visualize of the reference (or, with `lab`, of the lab's given Visualize run
     on the same object) on a size x size grid whose map changes where a scan would change it
     (the voxels `grid`, scaled to this size, holds as touched, a few at a time)."""
     import rospy  # noqa: PLC0415  # from SITE_DIR
@@ -87,9 +87,9 @@ def visualize_seconds(size: int, grid: np.ndarray, calls: int, lab: bool) -> flo
     for _ in range(calls):
         cells = rng.choice(touched, per_scan)
         mapper._map.reshape(-1)[cells] += rng.choice([-0.85, 0.85], per_scan)
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         (visualize if lab else type(mapper).Visualize)(mapper)
-        total += time.perf_counter() - t0
+        total += time.thread_time() - t0
     return total / calls
 
 
@@ -144,14 +144,14 @@ def main() -> None:
         f"{sign.mean():.1%} of another sign, mean |difference| {diff.mean():.3f}"
     )
     print(
-        f"reference Visualize in the 200 x 200 run: {fine.visualize_seconds / fine.scans * 1e3:.2f}"
-        f" ms/scan; its SensorCallback {fine.callback_seconds / fine.scans * 1e3:.2f} ms/scan"
+        f"reference on a 200 x 200 grid: SensorCallback {fine.callback_cpu_seconds / n * 1e3:.2f} "
+        f"ms/scan CPU, Visualize {fine.visualize_seconds / n * 1e3:.2f} ms/scan wall"
     )
     for size in (25, 200):
         ours = visualize_seconds(size, ref.grid, 50, lab=False)
         lab = visualize_seconds(size, ref.grid, 50 if size == 25 else 3, lab=True)
         print(
-            f"Visualize {size} x {size}: reference {ours * 1e3:.2f} ms/scan, "
+            f"Visualize {size} x {size} (CPU): reference {ours * 1e3:.2f} ms/scan, "
             f"the lab's {lab * 1e3:.1f} ms/scan ({lab / ours:.0f}x)"
         )
 
