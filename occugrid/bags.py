@@ -145,6 +145,7 @@ def write_bag(
         msg = f"{path}: exists already; remove it or choose another output path"
         raise BagError(msg)
     latched = set(latched)
+    path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "ros1":
         return _write_ros1(path, records, latched)
     if fmt == "mcap":

@@ -126,3 +126,8 @@ def test_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys, kind: str, tiny
     assert err.count("\n") == 1
     assert err.startswith(f"occugrid: error: {bag}: ")
     assert "Traceback" not in err
+
+
+def test_writer_makes_missing_parent_folders(tmp_path: Path, tiny_records) -> None:
+    path = bags.write_bag(tmp_path / "new" / "folder" / "tiny.bag", tiny_records)
+    assert len(_summary(path)) == len(tiny_records)
