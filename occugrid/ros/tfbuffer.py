@@ -92,10 +92,18 @@ def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The vector v rotated by the unit quaternion q."""
-    u = np.asarray(q[:3], dtype=np.float64)
-    w = float(q[3])
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    ux, uy, uz, w = (float(c) for c in q)
+    vx, vy, vz = (float(c) for c in v)
+    # v + 2w (u x v) + u x (2 u x v), written out: np.cross costs ~15 us a call on 3-vectors,
+    # and every lookup of every scan rotates several times
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    return np.array(
+        [
+            vx + w * tx + (uy * tz - uz * ty),
+            vy + w * ty + (uz * tx - ux * tz),
+            vz + w * tz + (ux * ty - uy * tx),
+        ]
+    )
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, ratio: float) -> np.ndarray:
