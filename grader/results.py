@@ -80,6 +80,11 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "grade": grade.grade,
             "tolerance": grade.tolerance,
             "isolation": grade.isolation,
+            # time the submission spent in its own update_map and inflate_map, all bags
+            "callback_seconds": round(
+                sum(float(b.mine.stats.get("callback_seconds", 0.0)) for b in grade.bags if b.mine),
+                3,
+            ),
             "bags": {
                 b.bag: ("C" if b.c_passed else "E" if b.e_passed else "F") for b in grade.bags
             },
