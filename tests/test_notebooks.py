@@ -10,6 +10,8 @@ from __future__ import annotations
 import functools
 import json
 import math
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -22,6 +24,7 @@ from nbclient import NotebookClient
 from occugrid import bags, paths
 from occugrid.assignments.berkeley import run_berkeley
 from occugrid.assignments.kth import read_pairs, run_kth
+from occugrid.cli import main as cli_main
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, get_yaw, raytrace, raytrace_many
 from occugrid.render import load_kth_map
 from occugrid.sim.worlds import kth_stage
@@ -365,9 +368,9 @@ class StageReplay:
     """The stage replayed here with the course's conventions written out per beam (float64 in
     the course's order, math.cos/sin), with `int` or `round` for world -> cell."""
 
-    def __init__(self, stage: int) -> None:
+    def __init__(self, stage: int, bag: Path | None = None) -> None:
         self.stage = stage
-        self.bag = paths.bags_dir("kth") / f"stage_{stage}.bag"
+        self.bag = bag or paths.bags_dir("kth") / f"stage_{stage}.bag"
         self.pairs, _ = read_pairs(self.bag)
 
     def cells(self, scan: Any, odom: Any, to_cell: Any) -> tuple[tuple[int, int], np.ndarray]:
@@ -529,3 +532,129 @@ def test_inflation_disc_and_stage_c_space() -> None:
     inflated = correct_map("c_inflated_map")
     assert found["stage_c_space"] == int(np.count_nonzero(inflated == CSP))
     assert found["stage_occupied"] == int(np.count_nonzero(inflated == OCC))
+
+
+# --- 03: the grading walkthrough, its numbers recomputed on the same short bag --------------
+
+GRADING_NOTEBOOK = NOTEBOOKS / "03_grading_walkthrough.ipynb"
+KNOWN_KTH = Path(__file__).resolve().parent / "submissions" / "kth"
+SHORT = "stage_4_short"
+HIDDEN = "hidden_1"
+
+
+@functools.cache
+def grading_results() -> dict[str, Any]:
+    return results(GRADING_NOTEBOOK)
+
+
+@functools.cache
+def short_stage() -> tuple[StageReplay, dict[str, Any]]:
+    """The notebook's short bag made again (the simulator writes the same bag for the same
+    command), the course's rules replayed on it, and run_kth's runs of the reference and of the
+    two buggy submissions, in this process."""
+    folder = Path(tempfile.mkdtemp(prefix="occugrid-test-nb03-"))
+    try:
+        bag = folder / f"{SHORT}.bag"
+        args = ["sim", "kth", "--stage", "4", "--duration", "3", "--out", str(bag)]
+        assert cli_main(args) == 0
+        replay = StageReplay(4, bag)
+        solutions = {
+            "reference": paths.reference_solution("kth"),
+            "round": KNOWN_KTH / "round_instead_of_int.py",
+            "interleaved": KNOWN_KTH / "interleaved.py",
+        }
+        runs = {name: run_kth(bag, path) for name, path in solutions.items()}
+    finally:
+        shutil.rmtree(folder)
+    return replay, runs
+
+
+def test_walkthrough_grades_are_the_known_ones() -> None:
+    found = grading_results()
+    assert found["round_grade"] == "F"
+    assert found["round_bag_grades"] == {SHORT: "F"}
+    assert found["class_grades"] == {"correct": "C", "interleaved": "E"}
+    assert found["class_bag_grades"]["correct"] == {SHORT: "C", HIDDEN: "C"}
+    assert found["class_bag_grades"]["interleaved"][SHORT] == "E"
+    # Every endpoint is written (E at least); whether a random world shows its order is luck.
+    assert found["class_bag_grades"]["interleaved"][HIDDEN] in ("E", "C")
+    assert [row["student"] for row in found["gradebook"]] == ["correct", "interleaved"]
+    for row in found["gradebook"]:
+        student = row["student"]
+        assert row["grade"] == found["class_grades"][student]
+        assert float(row["score"]) == found["class_scores"][student]
+        assert {b: row[b] for b in (SHORT, HIDDEN)} == found["class_bag_grades"][student]
+    assert found["class_scores"]["correct"] == 8.0
+    assert found["round_score"] == 1.0
+    assert found["round_statuses"] == {
+        f"{SHORT}: occupied cells (E)": "failed",
+        f"{SHORT}: map with free space (C)": "failed",
+        f"{SHORT}: map updates (C)": "passed",  # round's updates agree with its own map
+        f"{SHORT}: inflated map (C)": "failed",
+    }
+
+
+def test_walkthrough_hints_and_reports() -> None:
+    found = grading_results()
+    assert found["round_hint_given"] is True
+    assert found["round_hint_names_round"] is True
+    assert found["interleaved_hint_given"] is True
+    assert found["correct_report_says_grade_c"] is True
+    assert found["round_report_images"] == 9  # yours, correct, difference; three maps
+
+
+def test_hidden_stage_tests_wait_for_publication() -> None:
+    found = grading_results()
+    assert found["hidden_files"] == [
+        f"correct_maps/{HIDDEN}/c_inflated_map.png",
+        f"correct_maps/{HIDDEN}/c_map.png",
+        f"correct_maps/{HIDDEN}/e_map.png",
+        f"{HIDDEN}.bag",
+    ]
+    assert found["round_visibility"] == {SHORT: ["visible"]}
+    for student in ("correct", "interleaved"):
+        assert found["class_visibility"][student] == {
+            SHORT: ["visible"],
+            HIDDEN: ["after_published"],
+        }
+    assert found["class_summaries_hide_the_hidden_bag"] == {"correct": True, "interleaved": True}
+
+
+def test_round_diff_images_mark_the_cells_that_differ() -> None:
+    replay, runs = short_stage()
+    found = grading_results()
+    reference, buggy = runs["reference"], runs["round"]
+    inside = {(x, y) for x in range(W) for y in range(H)}
+
+    def occupied_ever(to_cell: Any) -> set[tuple[int, int]]:
+        cells: set[tuple[int, int]] = set()
+        for scan, odom in replay.pairs:
+            _, ends = replay.cells(scan, odom, to_cell)
+            cells.update(map(tuple, ends.tolist()))
+        return cells & inside
+
+    expected = {
+        "occupied": len(occupied_ever(round) ^ occupied_ever(int)),
+        "final": int(np.count_nonzero(buggy.grid != reference.grid)),
+        "inflated": int(np.count_nonzero(buggy.inflated != reference.inflated)),
+    }
+    assert np.array_equal(reference.grid, replay.run(int, free=True))
+    assert found["round_cells_in_results"] == expected
+    assert found["round_cells_in_diff_images"] == expected
+    assert expected["final"] > 1000
+
+
+def test_interleaved_differs_in_the_cells_the_image_shows() -> None:
+    _, runs = short_stage()
+    found = grading_results()
+    reference, buggy = runs["reference"], runs["interleaved"]
+    differing = np.argwhere(buggy.grid != reference.grid)  # rows (y, x)
+    expected = {
+        "occupied": 0,
+        "final": len(differing),
+        "inflated": int(np.count_nonzero(buggy.inflated != reference.inflated)),
+    }
+    assert found["interleaved_cells_in_results"] == expected
+    assert found["interleaved_cells_in_diff_images"] == expected
+    assert found["interleaved_differing_cells"] == sorted([int(x), int(y)] for y, x in differing)
+    assert 0 < expected["final"] < 10
