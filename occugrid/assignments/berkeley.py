@@ -223,6 +223,7 @@ class _Probe:
     visualize_seconds: float = 0.0
     visualize_depth: int = 0
     after_scan: Callable[[Any, Any], None] | None = None
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None
 
 
 def run_berkeley(
@@ -234,13 +235,16 @@ def run_berkeley(
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
 ) -> BerkeleyRun:
     """Run the lab's node on `bag` as `roslaunch mapping demo.launch name:=value ...` would.
 
     `seed` seeds numpy's global generator first (the lab's random_downsample draws from it;
     None leaves it alone). With `animate`, up to `max_frames` frames of the map building are
-    kept. Raises `NodeError` when the node crashes or exits with an error status (the partial
-    run is its `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input.
+    kept. `on_initialize(instance, result, error)` is called when the class's `Initialize`
+    returns (`error` None) or raises (`result` None), before the node goes on. Raises
+    `NodeError` when the node crashes or exits with an error status (the partial run is its
+    `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input.
     """
     started = time.perf_counter()
     bag = Path(bag)
@@ -267,7 +271,7 @@ def run_berkeley(
             markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
 
     master.add_publish_listener(on_publish)
-    probe = _Probe()
+    probe = _Probe(on_initialize=on_initialize)
     if animate:
         probe.after_scan = _frame_recorder(
             master, run=run, config=config, launch_node=launch_node, records=records,
@@ -389,11 +393,18 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
         def Initialize(self: Any, *args: Any, **kwargs: Any) -> Any:
             master = node.current()
             first = len(master.log)
-            result = initialize(self, *args, **kwargs)
+            try:
+                result = initialize(self, *args, **kwargs)
+            except BaseException as exc:
+                if probe.on_initialize is not None:
+                    probe.on_initialize(self, None, exc)
+                raise
             probe.initialize_results.append(result)
             probe.initialize_errors = [
                 r.text for r in master.log[first:] if r.level in ("ERROR", "FATAL")
             ]
+            if probe.on_initialize is not None:
+                probe.on_initialize(self, result, None)
             return result
 
         cls.Initialize = Initialize  # type: ignore[attr-defined]
