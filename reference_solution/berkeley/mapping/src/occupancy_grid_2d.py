@@ -51,7 +51,6 @@ _TEXT_PARAMS = (
     ("~frames/sensor", "_sensor_frame"),
     ("~frames/fixed", "_fixed_frame"),
 )
-_VECTOR_ROUND_SIZE = 32  # a round of fewer updates is cheaper in plain Python
 _PROBABILITY_PARAMS = (
     ("~update/occupied", "_occupied_update"),
     ("~update/occupied_threshold", "_occupied_threshold"),
@@ -90,6 +89,8 @@ class OccupancyGrid2d:
 
         # Set up the map: log-odds 0 everywhere, i.e. every voxel unknown.
         self._map = np.zeros((self._x_num, self._y_num))
+        # (value, hit, count) -> value after `count` such updates, filled by ApplyUpdates.
+        self._run_ends = {}
 
         self._initialized = True
         return True
@@ -272,88 +273,53 @@ class OccupancyGrid2d:
         """Apply the updates as the lab's loop does: ray after ray, each clamped at once.
 
         Updates of different voxels commute, so only each voxel's own sequence matters, in ray
-        order. Round k applies the k-th update of every voxel that has one: no two updates of a
-        round touch the same voxel, and each voxel sees the same float operations in the same
-        order as in the sequential loop. A run of m equal updates of one voxel acts as at most
-        `cap` of them: once a value reaches its threshold, more of the same leave it there
-        exactly, and a run that starts there does nothing. That keeps the rounds few: the
-        voxels near the sensor, which most rays pass, are free already after a few scans.
+        order. That sequence is a few runs of equal updates (free while rays pass the voxel,
+        occupied while they end in it), and m equal updates from the value l always end at the
+        same value: `_RunEnd` computes it with the lab's float operations, one update after the
+        other, and it is remembered. The map takes few distinct values (sums of the updates,
+        clamped), so after a few scans nearly every run is one dictionary look-up.
         """
         if cells.size == 0:
             return
         order = np.argsort(cells * (int(rays.max()) + 1) + rays, kind="stable")
         cells, hits = cells[order], hits[order]
+
+        # A run starts at each new voxel and wherever the kind of update changes.
+        starts = np.ones(cells.size, bool)
+        starts[1:] = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
+        starts = np.flatnonzero(starts)
+        lengths = np.diff(starts, append=cells.size)
+
         flat = self._map.reshape(-1)
-
-        runs = np.flatnonzero(
-            np.concatenate([[True], (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])])
-        )
-        run_cells, run_hits = cells[runs], hits[runs]
-        first = np.concatenate([[True], run_cells[1:] != run_cells[:-1]])
-        caps = self._saturation_caps(flat[run_cells], run_hits, first)
-        length = np.minimum(np.diff(np.append(runs, cells.size)), caps)
-        op_cells = np.repeat(run_cells, length)
-        op_hits = np.repeat(run_hits, length)
-        if op_cells.size == 0:
-            return
-
-        starts = np.flatnonzero(np.concatenate([[True], op_cells[1:] != op_cells[:-1]]))
-        rank = np.arange(op_cells.size) - np.repeat(
-            starts, np.diff(np.append(starts, op_cells.size))
-        )
-        rounds = int(np.count_nonzero(np.bincount(rank) >= _VECTOR_ROUND_SIZE))
-        by_round = np.argsort(rank, kind="stable")
-        bounds = np.searchsorted(rank[by_round], np.arange(rounds + 1))
-        for k in range(rounds):
-            ops = by_round[bounds[k] : bounds[k + 1]]
-            c, h = op_cells[ops], op_hits[ops]
-            v = flat[c]
-            flat[c] = np.where(
-                h,
-                np.minimum(self._occupied_threshold, v + self._occupied_update),
-                np.maximum(self._free_threshold, v + self._free_update),
-            )
-
-        # The few voxels with more updates than the others (where hits and misses of many rays
-        # alternate) finish one after the other: the same float operations in Python.
-        tail = np.flatnonzero(rank >= rounds)
-        high, up = float(self._occupied_threshold), float(self._occupied_update)
-        low, down = float(self._free_threshold), float(self._free_update)
+        ends = self._run_ends
+        if len(ends) > 65536:  # only with parameters that make the map take many values
+            ends.clear()
         voxel, value = -1, 0.0
-        for c, h in zip(op_cells[tail].tolist(), op_hits[tail].tolist(), strict=True):
+        runs = zip(cells[starts].tolist(), hits[starts].tolist(), lengths.tolist(), strict=True)
+        for c, h, m in runs:
             if c != voxel:
                 if voxel >= 0:
                     flat[voxel] = value
                 voxel, value = c, float(flat[c])
-            # min(high, value + up) and max(low, value + down), as the lab writes them
-            if h:
-                value += up
-                if value > high:  # noqa: PLR1730  # faster than min() on floats
-                    value = high
-            else:
-                value += down
-                if value < low:  # noqa: PLR1730
-                    value = low
-        if voxel >= 0:
-            flat[voxel] = value
+            end = ends.get((value, h, m))
+            if end is None:
+                end = ends[value, h, m] = self._RunEnd(value, h, m)
+            value = end
+        flat[voxel] = value
 
-    def _saturation_caps(self, values, hits, first):
-        """For each run of equal updates, how many of them can change the voxel: as many as
-        it takes from where the run can start to its threshold, plus one for rounding. A
-        voxel's first run starts from its value before the scan, later runs anywhere between
-        the lowest and highest value of the scan. No limit when an update does not move
-        towards its threshold (parameters the lab never uses)."""
-        occupied, free = self._occupied_update, self._free_update
-        high_mark, low_mark = self._occupied_threshold, self._free_threshold
-        if not (occupied > 0 > free):
-            return np.full(values.size, np.iinfo(np.int64).max)
-        step = np.where(hits, occupied, -free)
-        high = max(high_mark, float(values.max()))
-        low = min(low_mark, float(values.min()))
-        anywhere = np.floor((high - low) / step) + 2
-        room = np.where(hits, high_mark - values, values - low_mark)
-        start = np.where(room == 0, 0, np.floor(np.maximum(room, 0) / step) + 2)
-        return np.where(first, start, anywhere).astype(np.int64)
+    def _RunEnd(self, value, hit, count):
+        """The value after `count` occupied (`hit`) or free updates from `value`, each clamped:
+        min(occupied_threshold, l + occupied_update) or max(free_threshold, l + free_update), as
+        the lab writes them. Once an update leaves the value as it is, so do all the others."""
+        for _ in range(count):
+            if hit:
+                new = min(float(self._occupied_threshold), value + float(self._occupied_update))
+            else:
+                new = max(float(self._free_threshold), value + float(self._free_update))
+            if new == value:
+                break
+            value = new
+        return value
 
     # Convert (x, y) coordinates in fixed frame to grid coordinates.
     def PointToVoxel(self, x, y):
