@@ -26,6 +26,10 @@ from occugrid.ros.tfbuffer import (
 )
 
 TransformStamped = msg_class("geometry_msgs/msg/TransformStamped")
+_Header = msg_class("std_msgs/msg/Header")
+_TransformMsg = msg_class("geometry_msgs/msg/Transform")
+_Vector3 = msg_class("geometry_msgs/msg/Vector3")
+_Quaternion = msg_class("geometry_msgs/msg/Quaternion")
 TFMessage = msg_class("tf2_msgs/msg/TFMessage")
 
 __all__ = [
@@ -52,14 +56,14 @@ def _stamp_ns(time: Any) -> int:
 
 
 def _to_msg(target: str, source: str, value: _Transform) -> Any:
-    out = TransformStamped()
-    out.header.stamp = rospy.Time(0, value.stamp)
-    out.header.frame_id = target
-    out.child_frame_id = source
-    t, q = out.transform.translation, out.transform.rotation
-    t.x, t.y, t.z = (float(v) for v in value.translation)
-    q.x, q.y, q.z, q.w = (float(v) for v in value.rotation)
-    return out
+    # Every field given: a message's defaults cost more than the lookup (one lookup per scan).
+    x, y, z = (float(v) for v in value.translation)
+    qx, qy, qz, qw = (float(v) for v in value.rotation)
+    return TransformStamped(
+        _Header(0, rospy.Time(0, value.stamp), target),
+        source,
+        _TransformMsg(_Vector3(x, y, z), _Quaternion(qx, qy, qz, qw)),
+    )
 
 
 class Buffer:
