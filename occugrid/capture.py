@@ -5,12 +5,23 @@ sandbox. It replays the bag through the solution and writes `DIR/capture.npz` (n
 only, so `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution
 fails, `DIR/error.json` says how. The grader validates all of it before it compares anything:
 this module runs next to untrusted code and decides nothing.
+
+`python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
+runs the Berkeley lab's node once per run of the plan (a bag, a launch file, `name:=value`
+overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_map` as float64,
+when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter attributes
+the node held after it as numbers and strings, how the node ended, scans, callback errors, the
+marker topic). `LAB` is the lab's own package (the student template's), for what a submission
+lacks.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -24,6 +35,31 @@ from occugrid.grid import KTH_CELLS, GridMap, written_cells
 CAPTURE_FILE = "capture.npz"
 STATS_FILE = "stats.json"
 ERROR_FILE = "error.json"
+RUN_FILE = "run.json"
+MAP_ARRAY = "map"
+TEXT_LIMIT = 2000  # characters kept of a message or traceback
+VALUE_TEXT_LIMIT = 200  # of a string attribute's value
+
+# The attributes LoadParameters sets (the lab's table), reported after Initialize.
+BERKELEY_ATTRIBUTES = (
+    "_random_downsample",
+    "_x_num",
+    "_x_min",
+    "_x_max",
+    "_x_res",
+    "_y_num",
+    "_y_min",
+    "_y_max",
+    "_y_res",
+    "_occupied_update",
+    "_occupied_threshold",
+    "_free_update",
+    "_free_threshold",
+    "_sensor_topic",
+    "_vis_topic",
+    "_sensor_frame",
+    "_fixed_frame",
+)
 
 
 class KthRecorder:
@@ -91,20 +127,144 @@ def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping
     (out / STATS_FILE).write_text(json.dumps(run.stats()))
 
 
+def describe_value(value: Any) -> dict[str, Any]:
+    """A value as JSON the grader can check: its kind, the value when it is a number, a bool or
+    a string (bounded), and the Python type's name."""
+    kind = type(value)
+    described: dict[str, Any] = {"pytype": f"{kind.__module__}.{kind.__qualname__}"[:100]}
+    if isinstance(value, bool | np.bool_):
+        described.update(type="bool", value=bool(value))
+    elif isinstance(value, int | np.integer):
+        number = int(value)
+        described.update(type="int", value=number if abs(number) < 2**53 else str(number)[:40])
+    elif isinstance(value, float | np.floating):
+        number = float(value)
+        described.update(type="float", value=number if math.isfinite(number) else repr(number))
+    elif isinstance(value, str):
+        described.update(type="str", value=value[:VALUE_TEXT_LIMIT])
+    elif value is None:
+        described.update(type="none", value=None)
+    else:
+        described.update(type="other", value=None)
+    return described
+
+
+def _exception_text(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"[:TEXT_LIMIT]
+
+
+class _InitializeWatch:
+    """What the node's Initialize did, and the attributes the instance held right after it."""
+
+    def __init__(self) -> None:
+        self.called = False
+        self.result: dict[str, Any] | None = None
+        self.raised: str | None = None
+        self.attributes: dict[str, dict[str, Any]] = {}
+
+    def __call__(self, instance: Any, result: Any, error: BaseException | None) -> None:
+        self.called = True
+        self.result = None if error is not None else describe_value(result)
+        self.raised = None if error is None else _exception_text(error)
+        self.attributes = {}
+        for name in BERKELEY_ATTRIBUTES:
+            try:
+                value = getattr(instance, name)
+            except AttributeError:
+                continue
+            except Exception as exc:  # a property of the student's that raises
+                self.attributes[name] = {"type": "error", "value": _exception_text(exc)}
+                continue
+            self.attributes[name] = describe_value(value)
+
+    def as_json(self) -> dict[str, Any]:
+        return {"called": self.called, "result": self.result, "raised": self.raised}
+
+
+def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
+    """One run of the plan: the node on its bag; the map, then run.json, written into `out`."""
+    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # after the lab is set
+    from occugrid.errors import NodeError  # noqa: PLC0415
+
+    watch = _InitializeWatch()
+    record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
+    run = None
+    try:
+        run = run_berkeley(
+            spec["bag"],
+            solution,
+            launch=spec.get("launch"),
+            overrides=spec.get("overrides") or {},
+            seed=spec.get("seed", 0),
+            on_initialize=watch,
+        )
+    except NodeError as exc:
+        run = getattr(exc, "run", None)
+        text = str(exc)
+        status = re.search(r"exited with status (-?\d+)", text)
+        record.update(
+            failure="exited" if status else "crashed",
+            message=text[:TEXT_LIMIT],
+            exit_status=int(status.group(1)) if status else None,
+        )
+    except OccugridError as exc:
+        record.update(failure="error", message=str(exc)[:TEXT_LIMIT], exit_status=None)
+    except BaseException:  # the solution's own failure, even a SystemExit at import
+        record.update(failure="error", message=traceback.format_exc()[-TEXT_LIMIT:])
+        record["exit_status"] = None
+    grid = None if run is None else run.grid
+    if grid is not None:
+        np.savez(out / CAPTURE_FILE, allow_pickle=False, **{MAP_ARRAY: grid.astype(np.float64)})
+    errors = [] if run is None else run.callback_errors
+    record.update(
+        initialize=watch.as_json(),
+        attributes=watch.attributes,
+        map_shape=None if grid is None else [int(n) for n in grid.shape],
+        scans=0 if run is None else run.scans,
+        callback_errors=len(errors),
+        first_callback_error=errors[0][-TEXT_LIMIT:] if errors else "",
+        marker_topic=None if run is None or run.marker is None else run.marker.topic[:200],
+        notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
+        callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
+    )
+    (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
+
+
+def capture_berkeley(solution: Path, plan: Path, lab: Path, out: Path) -> None:
+    """Every run of `plan` (JSON: `{"runs": [{"name", "bag", "launch", "overrides", "seed"}]}`)
+    in order, each into `out/<name>/`; `lab` is the lab's package (`.../berkeley/mapping`)."""
+    # the kit's template lives outside the kit's package inside the sandbox
+    os.environ["OCCUGRID_ROOT"] = str(lab.resolve().parents[2])
+    runs = json.loads(plan.read_text())["runs"]
+    for spec in runs:
+        folder = out / spec["name"]
+        folder.mkdir(parents=True, exist_ok=True)
+        _berkeley_run(spec, solution, folder)
+
+
 def _write_error(out: Path, kind: str, message: str) -> None:
     (out / ERROR_FILE).write_text(json.dumps({"kind": kind, "message": message[-4000:]}))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m occugrid.capture")
-    parser.add_argument("lab", choices=["kth"])
-    parser.add_argument("--solution", type=Path, required=True)
-    parser.add_argument("--bag", type=Path, required=True)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--class", dest="class_name", default="Mapping")
+    labs = parser.add_subparsers(dest="lab", required=True)
+    kth = labs.add_parser("kth")
+    kth.add_argument("--solution", type=Path, required=True)
+    kth.add_argument("--bag", type=Path, required=True)
+    kth.add_argument("--out", type=Path, required=True)
+    kth.add_argument("--class", dest="class_name", default="Mapping")
+    berkeley = labs.add_parser("berkeley")
+    berkeley.add_argument("--solution", type=Path, required=True)
+    berkeley.add_argument("--plan", type=Path, required=True)
+    berkeley.add_argument("--lab", type=Path, required=True)
+    berkeley.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     try:
-        capture_kth(args.bag, args.solution, args.out, args.class_name)
+        if args.lab == "kth":
+            capture_kth(args.bag, args.solution, args.out, args.class_name)
+        else:
+            capture_berkeley(args.solution, args.plan, args.lab, args.out)
     except OccugridError as exc:
         _write_error(args.out, type(exc).__name__, str(exc))
         return 3
