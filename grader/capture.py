@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from occugrid.capture import CAPTURE_FILE, ERROR_FILE, STATS_FILE
+from occugrid.capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 from occugrid.errors import OccugridError
 
 MAX_JSON_BYTES = 64 * 1024
@@ -172,3 +172,180 @@ def _ragged(
         msg = f"{CAPTURE_FILE}: {flat} holds cells outside the map"
         raise CaptureError(msg)
     return Ragged(off, data)
+
+
+# -- Berkeley: one run of the lab's node per folder ---------------------------------------------
+
+_VALUE_KINDS = {"bool", "int", "float", "str", "none", "other", "error"}
+_FAILURES = {"", "exited", "crashed", "error"}
+MAX_MAP_CELLS = 4_000_000
+
+
+@dataclass(frozen=True)
+class ReportedValue:
+    """A value the node held, as the run reported it: its kind, the value (a number, bool or
+    string; None for other kinds) and the Python type's name."""
+
+    kind: str
+    value: Any
+    pytype: str
+
+    @property
+    def is_number(self) -> bool:
+        return self.kind in ("int", "float") and isinstance(self.value, int | float)
+
+    def show(self) -> str:
+        """The value for a report: as Python would print it, with its type when unusual."""
+        if self.kind == "str":
+            return repr(self.value)
+        if self.kind in ("int", "float", "bool"):
+            return (
+                f"{self.value!r}"
+                if self.pytype.startswith("builtins.")
+                else (f"{self.value!r} ({self.pytype})")
+            )
+        if self.kind == "error":
+            return f"reading it raised {self.value}"
+        return f"a {self.pytype}"
+
+
+@dataclass(frozen=True)
+class BerkeleyRunCapture:
+    """One validated run of the Berkeley lab's node on one bag."""
+
+    failure: str  # "" when the node ran to the end of the bag; "exited", "crashed", "error"
+    message: str
+    exit_status: int | None
+    initialize_called: bool
+    initialize_result: ReportedValue | None  # None when Initialize raised or never ran
+    initialize_raised: str | None
+    attributes: dict[str, ReportedValue]
+    grid: np.ndarray | None  # float64 (x_num, y_num)
+    scans: int
+    callback_errors: int
+    first_callback_error: str
+    marker_topic: str | None
+    notes: list[str]
+    callback_seconds: float
+
+
+def _value(data: Any, where: str) -> ReportedValue:
+    if not isinstance(data, dict) or data.get("type") not in _VALUE_KINDS:
+        msg = f"{where} is not a reported value"
+        raise CaptureError(msg)
+    kind, value, pytype = data["type"], data.get("value"), data.get("pytype", "")
+    allowed: dict[str, tuple[type, ...]] = {
+        "bool": (bool,),
+        "int": (int, str),
+        "float": (int, float, str),
+        "str": (str,),
+        "error": (str,),
+        "none": (type(None),),
+        "other": (type(None),),
+    }
+    if not isinstance(value, allowed[kind]) or (kind != "bool" and isinstance(value, bool)):
+        msg = f"{where}: a {kind} value cannot be {type(value).__name__}"
+        raise CaptureError(msg)
+    if not isinstance(pytype, str):
+        msg = f"{where}: its type name is not a string"
+        raise CaptureError(msg)
+    return ReportedValue(kind, value[:2000] if isinstance(value, str) else value, pytype[:100])
+
+
+def _typed(data: dict[str, Any], key: str, kinds: tuple[type, ...]) -> Any:
+    value = data.get(key)
+    if not isinstance(value, kinds) or (bool not in kinds and isinstance(value, bool)):
+        msg = f"{RUN_FILE}: {key} is {type(value).__name__}"
+        raise CaptureError(msg)
+    return value
+
+
+def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunCapture:
+    """The validated run in `folder` (its run.json and, when it reports a map, capture.npz)."""
+    path = folder / RUN_FILE
+    if not path.is_file():
+        msg = f"the run wrote no {RUN_FILE}"
+        raise CaptureError(msg)
+    data = _read_json(path)
+    failure = _typed(data, "failure", (str,))
+    if failure not in _FAILURES:
+        msg = f"{RUN_FILE}: unknown failure {failure[:40]!r}"
+        raise CaptureError(msg)
+    init = _typed(data, "initialize", (dict,))
+    called = _typed(init, "called", (bool,))
+    result = init.get("result")
+    raised = init.get("raised")
+    if raised is not None and not isinstance(raised, str):
+        msg = f"{RUN_FILE}: initialize.raised is {type(raised).__name__}"
+        raise CaptureError(msg)
+    reported = _typed(data, "attributes", (dict,))
+    unknown = set(reported) - set(attributes)
+    if unknown:
+        msg = f"{RUN_FILE}: unknown attributes {sorted(unknown)[:5]}"
+        raise CaptureError(msg)
+    values = {
+        name: _value(reported[name], f"attribute {name}") for name in attributes if name in reported
+    }
+    shape = data.get("map_shape")
+    grid = None
+    if shape is not None:
+        valid = (
+            isinstance(shape, list)
+            and len(shape) == 2
+            and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
+            and shape[0] * shape[1] <= MAX_MAP_CELLS
+        )
+        if not valid:
+            msg = f"{RUN_FILE}: map_shape {str(shape)[:40]} is not a 2-D shape"
+            raise CaptureError(msg)
+        grid = _load_map(folder, (shape[0], shape[1]))
+    elif (folder / CAPTURE_FILE).exists():
+        msg = f"{CAPTURE_FILE} is there but {RUN_FILE} reports no map"
+        raise CaptureError(msg)
+    exit_status = data.get("exit_status")
+    if exit_status is not None and (
+        not isinstance(exit_status, int) or isinstance(exit_status, bool)
+    ):
+        msg = f"{RUN_FILE}: exit_status is {type(exit_status).__name__}"
+        raise CaptureError(msg)
+    notes = _typed(data, "notes", (list,))
+    marker = data.get("marker_topic")
+    if marker is not None and not isinstance(marker, str):
+        msg = f"{RUN_FILE}: marker_topic is {type(marker).__name__}"
+        raise CaptureError(msg)
+    return BerkeleyRunCapture(
+        failure=failure,
+        message=_typed(data, "message", (str,))[:4000],
+        exit_status=exit_status,
+        initialize_called=called,
+        initialize_result=None if result is None else _value(result, "Initialize's result"),
+        initialize_raised=None if raised is None else raised[:2000],
+        attributes=values,
+        grid=grid,
+        scans=max(0, _typed(data, "scans", (int,))),
+        callback_errors=max(0, _typed(data, "callback_errors", (int,))),
+        first_callback_error=_typed(data, "first_callback_error", (str,))[-2000:],
+        marker_topic=None if marker is None else marker[:200],
+        notes=[str(n)[:2000] for n in notes[:10]],
+        callback_seconds=float(_typed(data, "callback_seconds", (int, float))),
+    )
+
+
+def _load_map(folder: Path, shape: tuple[int, int]) -> np.ndarray:
+    path = folder / CAPTURE_FILE
+    if not path.is_file():
+        msg = f"{RUN_FILE} reports a map but there is no {CAPTURE_FILE}"
+        raise CaptureError(msg)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if npz.files != [MAP_ARRAY]:
+                msg = f"{CAPTURE_FILE} holds {sorted(npz.files)[:5]}, expected ['{MAP_ARRAY}']"
+                raise CaptureError(msg)
+            grid = npz[MAP_ARRAY]
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        msg = f"{CAPTURE_FILE} is unreadable ({exc})"
+        raise CaptureError(msg) from exc
+    if grid.dtype != np.float64 or grid.shape != shape:
+        msg = f"{CAPTURE_FILE}: the map is {grid.dtype} {grid.shape}, expected float64 {shape}"
+        raise CaptureError(msg)
+    return grid
