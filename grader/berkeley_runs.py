@@ -1,0 +1,173 @@
+"""Run the Berkeley lab's node, a submission's or the reference's, on a list of bags in one sandbox.
+
+One sandboxed process (`python -m occugrid.capture berkeley`) goes through the runs of a plan in
+order; it sees the solution's files, the lab's package, the bags and launch files, read-only,
+and writes one folder per run. A run that finished is used even when a later one hung or the
+process died: each gets its own verdict. This module never imports or executes the solution.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from grader.capture import BerkeleyRunCapture, CaptureError, load_berkeley_run
+from grader.runs import describe_failure
+from grader.sandbox import Limits, SandboxResult, run_sandboxed
+from occugrid import paths
+from occugrid.capture import BERKELEY_ATTRIBUTES, RUN_FILE
+from occugrid.errors import SubmissionError
+
+SOLUTION_INSIDE = "/solution"
+LAB_INSIDE = "/lab/student_template/berkeley/mapping"
+PLAN_INSIDE = "/plan/plan.json"
+MODULE_FILE = "occupancy_grid_2d.py"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the node: a bag, the launch file, `name:=value` overrides and numpy's seed."""
+
+    name: str
+    bag: Path
+    launch: Path
+    overrides: dict[str, str] = field(default_factory=dict)
+    seed: int = 0
+
+    def key(self) -> str:
+        """What makes two runs of one solution give the same result: the bag's and the launch
+        file's bytes, the overrides and the seed."""
+        digest = hashlib.sha256()
+        for path in (self.bag, self.launch):
+            digest.update(tree_digest(path).encode())
+        digest.update(json.dumps([self.overrides, self.seed], sort_keys=True).encode())
+        return digest.hexdigest()[:20]
+
+
+@dataclass
+class PlanOutcome:
+    """The validated runs of a plan, and for every run without one, why."""
+
+    runs: dict[str, BerkeleyRunCapture]
+    problems: dict[str, str]
+    sandbox: SandboxResult
+
+
+def tree_digest(path: Path) -> str:
+    """The SHA-256 of a file's bytes, or of every file under a folder with its relative name."""
+    if path.is_file():
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = hashlib.sha256()
+    for file in sorted(p for p in path.rglob("*") if p.is_file()):
+        digest.update(str(file.relative_to(path)).encode())
+        digest.update(file.read_bytes())
+    return digest.hexdigest()
+
+
+def _symlinks(folder: str, names: list[str]) -> list[str]:
+    return [n for n in names if Path(folder, n).is_symlink()]
+
+
+def copy_solution(solution: Path, into: Path) -> Path:
+    """A private copy of the solution's files, without symbolic links (which could point the
+    sandbox's process at files outside the submission when there is no mount namespace)."""
+    if solution.is_symlink():
+        msg = f"{solution}: the submission is a symbolic link; submit the file itself"
+        raise SubmissionError(msg)
+    if solution.is_dir():
+        return Path(shutil.copytree(solution, into / "mapping", ignore=_symlinks))
+    into.mkdir(parents=True, exist_ok=True)
+    return Path(shutil.copyfile(solution, into / MODULE_FILE))
+
+
+def solution_inside(solution: Path) -> str:
+    """Where the sandbox sees a solution: a package folder, or the lab's one file."""
+    if solution.is_dir():
+        return f"{SOLUTION_INSIDE}/mapping"
+    return f"{SOLUTION_INSIDE}/{MODULE_FILE}"
+
+
+def run_berkeley_plan(
+    solution: Path,
+    specs: list[RunSpec],
+    out: Path,
+    *,
+    limits: Limits | None = None,
+    slot: int = 0,
+) -> PlanOutcome:
+    """Run every spec on `solution` (a package folder or an `occupancy_grid_2d.py`) in one
+    sandboxed process, each into `out/<name>`, and validate what came back."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="occugrid-plan-") as tmp_name:
+        tmp = Path(tmp_name)
+        copy = copy_solution(solution, tmp / "solution")
+        readonly: dict[Path, str] = {
+            copy: solution_inside(solution),
+            paths.template_solution("berkeley"): LAB_INSIDE,
+        }
+        inside: dict[Path, str] = {}
+        for spec in specs:
+            for kind, path in (("bags", spec.bag), ("launch", spec.launch)):
+                if path not in inside:
+                    inside[path] = f"/{kind}/{len(inside)}_{path.name}"
+                    readonly[path] = inside[path]
+        plan = {
+            "runs": [
+                {
+                    "name": spec.name,
+                    "bag": inside[spec.bag],
+                    "launch": inside[spec.launch],
+                    "overrides": spec.overrides,
+                    "seed": spec.seed,
+                }
+                for spec in specs
+            ]
+        }
+        plan_file = tmp / "plan.json"
+        plan_file.write_text(json.dumps(plan))
+        readonly[plan_file] = PLAN_INSIDE
+        argv = [
+            "-m",
+            "occugrid.capture",
+            "berkeley",
+            "--solution",
+            solution_inside(solution),
+            "--plan",
+            PLAN_INSIDE,
+            "--lab",
+            LAB_INSIDE,
+            "--out",
+            "/out",
+        ]
+        limits = limits or Limits()
+        result = run_sandboxed(argv, readonly=readonly, writable_dir=out, limits=limits, slot=slot)
+    runs: dict[str, BerkeleyRunCapture] = {}
+    problems: dict[str, str] = {}
+    stopped = describe_failure(result, out)
+    for spec in specs:
+        folder = out / spec.name
+        if not (folder / RUN_FILE).is_file():
+            problems[spec.name] = stopped or (
+                f"it ended before this run (exit status {result.returncode}): does the code "
+                "call exit() or os._exit()?"
+            )
+            continue
+        try:
+            runs[spec.name] = load_berkeley_run(folder, BERKELEY_ATTRIBUTES)
+        except CaptureError as exc:
+            problems[spec.name] = f"its output could not be used: {exc}"
+    return PlanOutcome(runs, problems, result)
+
+
+def copy_run(source: Path, target: Path) -> None:
+    """Keep a finished run's folder (for the reference's cache), replacing what was there."""
+    partial = target.with_name(target.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    shutil.copytree(source, partial)
+    (partial / "complete").write_text("")
+    shutil.rmtree(target, ignore_errors=True)
+    partial.rename(target)
