@@ -1,0 +1,951 @@
+"""Grade one Berkeley C106A lab 6 submission: checkpoint 1 (parameters) and checkpoint 2 (the map).
+
+Every run of the submission's node and of the reference's happens in the sandbox
+(`grader.berkeley_runs`); the grader reads back numbers and strings only, and decides here.
+
+Checkpoint 1, on a tiny bag (`grader.berkeley_scenarios`), with the lab's own demo.launch:
+- with the launch file's defaults, and again with every arg overridden on the command line
+  (`PARAMETER_OVERRIDES`), `Initialize()` returns True and every attribute of the lab's table
+  holds the value the grader computes from the launch file itself: the numbers as numbers
+  (`_x_num`, `_y_num` integers), `_x_res = (x_max - x_min) / x_num`, the four update values as
+  log-odds `log(p / (1 - p))`, topics and frames as strings; the node handles the scans of its
+  sensor topic (2 on /scan, 3 on /scan_alt), publishes its map on its vis topic, and its `_map`
+  has the shape (x_num, y_num);
+- with each of `MISSING_PARAMETERS` left out of the launch file, `Initialize()` returns False
+  (it neither raises nor returns True).
+
+Checkpoint 2:
+- targeted scans (`SCENARIOS`, `random_downsample` 1.0): the map equals the reference's on the
+  same bag voxel by voxel within `EXACT` (1e-9): one ray along +x, one at 45 degrees, a rotated
+  robot away from the origin, hits and misses until saturation, two rays through the same
+  voxels, NaN ranges, ranges beyond range_max and below range_min;
+- downsampling: with random_downsample 0.3, 480 rays that each end in a voxel of their own; the
+  number of rays the map shows kept (an end voxel's log-odds over occupied_update) must be
+  inside the central 99.9 % of Binomial(480, 0.3): 112 to 178 rays (`downsampling_band`);
+- the bags, with `random_downsample` 1.0 and the launch defaults (25 x 25 voxels of 0.8 m): over
+  the voxels either map touched, at most `BAG_TOLERANCE` (12 %) differ from the reference's by
+  more than one update step (|logit(0.7)| = 0.847), at most `SIGN_TOLERANCE` (10 %) differ in
+  sign (occupied / unknown / free), and no voxel lies beyond the thresholds.
+
+The bag tolerance, measured (lab_room.bag, lab_room_nodrift.bag, bags of seeds 7 and 8812, a 10 s
+and a 20 s drive, at 25 x 25 and at 50 x 50 and 40 x 40 voxels): the handout's walk
+(`tests/submissions/berkeley/perray_walk.py`, numpy.arange steps of a quarter voxel) and the same
+walk with steps of 0.05, 0.1 and 0.5 voxels differ from the reference's exact traversal by more
+than one step on at most 8.5 % of the touched voxels (0.5-voxel steps on lab_room_nodrift.bag;
+quarter-voxel steps: at most 5.9 %), and in sign on at most 5.9 % (quarter steps: 3.4 %). The
+typical bugs differ by more than one step on at least 18.4 % (not once per ray, 40 x 40 voxels;
+25 x 25: at least 23.0 %), resolution (max - min) / (num - 1) 27.8 %, pose ignored 42 %, no
+clamping 98 %; in sign the bugs other than no clamping differ on at least 14.7 %.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tempfile
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import occugrid
+from grader import berkeley_scenarios as inputs_
+from grader.berkeley_runs import MODULE_FILE, RunSpec, copy_run, run_berkeley_plan, tree_digest
+from grader.berkeley_scenarios import (
+    DOWNSAMPLE,
+    MISSING_PARAMETERS,
+    PARAMETER_BAG_SCANS,
+    PARAMETER_OVERRIDES,
+    SCENARIO_OVERRIDES,
+    SCENARIOS,
+    Scenario,
+)
+from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
+from grader.sandbox import Limits
+from occugrid import capture as child
+from occugrid import paths
+from occugrid.capture import BERKELEY_ATTRIBUTES
+from occugrid.errors import SubmissionError
+from occugrid.ros import node
+from occugrid.ros.launch import load_launch
+
+BAG_TOLERANCE = 0.12
+SIGN_TOLERANCE = 0.10
+EXACT = 1e-9
+DOWNSAMPLE_ALPHA = 0.001
+BAG_OVERRIDES = {"random_downsample": "1.0"}
+MAX_ROWS = 14  # voxels listed per targeted scan
+
+
+# -- what the parameters must be ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Expected:
+    """The value an attribute must hold after Initialize, and where it comes from."""
+
+    attribute: str
+    source: str
+    kind: str  # "int", "number" or "str"
+    value: Any
+
+    def show(self) -> str:
+        return repr(self.value) if self.kind != "number" else f"{self.value:.6g}"
+
+
+def logit(p: float) -> float:
+    return math.log(p / (1.0 - p))
+
+
+def lab_package() -> Path:
+    return paths.template_solution("berkeley")
+
+
+def lab_launch() -> Path:
+    return lab_package() / "launch" / "demo.launch"
+
+
+def launch_parameters(overrides: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """The mapper node's private parameters (`x/num` -> 25) as the lab's demo.launch sets them."""
+    config = load_launch(lab_launch(), overrides, packages={"mapping": lab_package()})
+    mapper = next(n for n in config.nodes if n.type == "mapping_node.py")
+    prefix = node.canonicalize(mapper.name) + "/"
+    return {k[len(prefix) :]: v for k, v in config.params.items() if k.startswith(prefix)}
+
+
+def expected_parameters(overrides: Mapping[str, str] | None = None) -> list[Expected]:
+    """The lab's table of attributes, with the values the launch file (and `overrides`) give."""
+    p = launch_parameters(overrides)
+    table = [
+        Expected(
+            "_random_downsample", "~random_downsample", "number", float(p["random_downsample"])
+        )
+    ]
+    for axis in ("x", "y"):
+        num, low, high = int(p[f"{axis}/num"]), float(p[f"{axis}/min"]), float(p[f"{axis}/max"])
+        table += [
+            Expected(f"_{axis}_num", f"~{axis}/num", "int", num),
+            Expected(f"_{axis}_min", f"~{axis}/min", "number", low),
+            Expected(f"_{axis}_max", f"~{axis}/max", "number", high),
+            Expected(
+                f"_{axis}_res",
+                f"(~{axis}/max - ~{axis}/min) / ~{axis}/num",
+                "number",
+                (high - low) / num,
+            ),
+        ]
+    for attribute, key in (
+        ("_occupied_update", "update/occupied"),
+        ("_occupied_threshold", "update/occupied_threshold"),
+        ("_free_update", "update/free"),
+        ("_free_threshold", "update/free_threshold"),
+    ):
+        table.append(Expected(attribute, f"logit(~{key})", "number", logit(float(p[key]))))
+    for attribute, key in (
+        ("_sensor_topic", "topics/sensor"),
+        ("_vis_topic", "topics/vis"),
+        ("_sensor_frame", "frames/sensor"),
+        ("_fixed_frame", "frames/fixed"),
+    ):
+        table.append(Expected(attribute, f"~{key}", "str", str(p[key])))
+    assert tuple(e.attribute for e in table) == BERKELEY_ATTRIBUTES
+    return table
+
+
+def attribute_problem(expected: Expected, got: ReportedValue | None) -> str:
+    """Why the reported value is wrong (empty when it is right)."""
+    if got is None:
+        return "not set"
+    if expected.kind == "str":
+        if got.kind != "str":
+            return f"a {got.pytype}, expected a string"
+        return "" if got.value == expected.value else "another value"
+    if not got.is_number:
+        return f"a {got.pytype}, expected a number"
+    if expected.kind == "int" and got.kind != "int":
+        return f"a {got.pytype}, expected an integer (np.zeros((x_num, y_num)) needs one)"
+    close = math.isclose(float(got.value), float(expected.value), rel_tol=1e-9, abs_tol=1e-12)
+    return "" if close else "another value"
+
+
+# -- results ------------------------------------------------------------------------------------
+
+
+@dataclass(kw_only=True)
+class Result:
+    """One test of the grade: its checkpoint, name, verdict and what the student reads."""
+
+    checkpoint: str
+    name: str
+    passed: bool
+    detail: str
+    hidden: bool = False
+
+
+@dataclass
+class ParameterRow:
+    expected: Expected
+    got: ReportedValue | None
+    problem: str
+
+
+@dataclass(kw_only=True)
+class ParameterResult(Result):
+    """A run with all parameters set: the attribute table and how the node used it."""
+
+    overrides: dict[str, str]
+    rows: list[ParameterRow] = field(default_factory=list)
+
+
+@dataclass(kw_only=True)
+class MissingResult(Result):
+    parameter: str
+
+
+@dataclass
+class VoxelRow:
+    ii: int
+    jj: int
+    expected: float
+    got: float
+
+    @property
+    def right(self) -> bool:
+        return abs(self.expected - self.got) <= EXACT
+
+
+@dataclass(kw_only=True)
+class ScenarioResult(Result):
+    scenario: Scenario
+    rows: list[VoxelRow] = field(default_factory=list)
+    differing: int = 0
+    mine: np.ndarray | None = None
+    right: np.ndarray | None = None
+
+
+@dataclass(kw_only=True)
+class DownsamplingResult(Result):
+    kept: int | None
+    trials: int
+    band: tuple[int, int]
+
+
+@dataclass(kw_only=True)
+class BagResult(Result):
+    bag: str
+    touched: int = 0
+    beyond_step: int = 0
+    other_sign: int = 0
+    outside_thresholds: int = 0
+    mine: np.ndarray | None = None
+    right: np.ndarray | None = None
+    bounds: tuple[float, float, float, float] = (-10.0, 10.0, -10.0, 10.0)
+
+
+@dataclass
+class BerkeleyGrade:
+    """The verdict of one submission: every test, the hints, how it was run."""
+
+    submission: Path
+    results: list[Result]
+    hints: list[str]
+    tolerance: float
+    sign_tolerance: float
+    isolation: str
+    isolation_note: str
+    callback_seconds: float = 0.0
+
+    @property
+    def checkpoints(self) -> dict[str, bool]:
+        verdict = {}
+        for checkpoint in ("1", "2"):
+            mine = [r for r in self.results if r.checkpoint == checkpoint]
+            verdict[checkpoint] = bool(mine) and all(r.passed for r in mine)
+        return verdict
+
+    def of(self, kind: type) -> list[Any]:
+        return [r for r in self.results if isinstance(r, kind)]
+
+
+# -- the grader's own inputs and the reference's runs -------------------------------------------
+
+
+class BerkeleyInputs:
+    """The grader's bags and launch files (written once per grading session) and its runs."""
+
+    def __init__(self, folder: Path | None = None) -> None:
+        self._tmp = None
+        if folder is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-")
+            folder = Path(self._tmp.name)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.folder = folder
+        self.launch = lab_launch()
+        self.parameter_bag = inputs_.write_parameter_bag(folder / "parameters.bag")
+        self.scenario_bags = {
+            s.name: inputs_.write_scenario_bag(s, folder / f"{s.name}.bag")
+            for s in (*SCENARIOS, DOWNSAMPLE)
+        }
+        self.launch_without = {
+            p: inputs_.write_launch_without(
+                self.launch, p, folder / f"without_{p.replace('/', '_')}.launch"
+            )
+            for p in MISSING_PARAMETERS
+        }
+
+    def parameter_specs(self) -> list[RunSpec]:
+        """The runs without a parameter first: they end at Initialize, before any callback that
+        could hang."""
+        bag = self.parameter_bag
+        specs = [
+            RunSpec(f"without_{p.replace('/', '_')}", bag, launch)
+            for p, launch in self.launch_without.items()
+        ]
+        return [
+            *specs,
+            RunSpec("parameters_defaults", bag, self.launch),
+            RunSpec("parameters_overrides", bag, self.launch, dict(PARAMETER_OVERRIDES)),
+        ]
+
+    def scenario_specs(self) -> list[RunSpec]:
+        return [
+            RunSpec(s.name, self.scenario_bags[s.name], self.launch, dict(SCENARIO_OVERRIDES))
+            for s in SCENARIOS
+        ]
+
+    def downsampling_spec(self) -> RunSpec:
+        overrides = dict(inputs_.DOWNSAMPLE_OVERRIDES)
+        return RunSpec(DOWNSAMPLE.name, self.scenario_bags[DOWNSAMPLE.name], self.launch, overrides)
+
+    def bag_specs(self, bags: list[Path]) -> list[RunSpec]:
+        return [RunSpec(bag_run_name(b), b, self.launch, dict(BAG_OVERRIDES)) for b in bags]
+
+
+def bag_name(bag: Path) -> str:
+    return bag.stem if bag.is_file() else bag.name
+
+
+def bag_run_name(bag: Path) -> str:
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in bag_name(bag))
+    return f"bag_{safe}"
+
+
+class BerkeleyReference:
+    """The reference's runs, each done once and cached on disk under a key of the reference, the
+    kit's runner and the run (bag, launch file, overrides, seed)."""
+
+    def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
+        self.reference = reference
+        self.limits = limits
+        self._tmp = None
+        if cache_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-ref-")
+            cache_dir = Path(self._tmp.name)
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        self.cache_dir = cache_dir
+        self._memo: dict[str, BerkeleyRunCapture] = {}
+        self._lock = threading.Lock()  # grade-all's workers share one cache
+        from occugrid.assignments import berkeley as runner  # noqa: PLC0415
+
+        parts = [tree_digest(reference), occugrid.__version__]
+        parts += [tree_digest(Path(m.__file__ or "")) for m in (child, runner)]
+        self._salt = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:12]
+
+    def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
+        with self._lock:
+            found: dict[str, BerkeleyRunCapture] = {}
+            todo: list[tuple[RunSpec, Path]] = []
+            for spec in specs:
+                key = f"berkeley-{self._salt}-{spec.key()}"
+                folder = self.cache_dir / key
+                if key in self._memo:
+                    found[spec.name] = self._memo[key]
+                elif (folder / "complete").exists():
+                    found[spec.name] = self._memo[key] = load_berkeley_run(
+                        folder, BERKELEY_ATTRIBUTES
+                    )
+                else:
+                    todo.append((spec, folder))
+            if todo:
+                with tempfile.TemporaryDirectory(prefix=".run-", dir=self.cache_dir) as tmp:
+                    outcome = run_berkeley_plan(
+                        self.reference,
+                        [s for s, _ in todo],
+                        Path(tmp),
+                        limits=self.limits,
+                        slot=slot,
+                    )
+                    for spec, folder in todo:
+                        run = outcome.runs.get(spec.name)
+                        if run is None or run.failure or run.grid is None:
+                            why = outcome.problems.get(spec.name) or (run.message if run else "")
+                            msg = f"the reference failed on {spec.name}: {why or 'no map'}"
+                            raise SubmissionError(msg)
+                        copy_run(Path(tmp) / spec.name, folder)
+                        found[spec.name] = self._memo[folder.name] = run
+            return found
+
+
+# -- the submission -----------------------------------------------------------------------------
+
+
+def find_berkeley_submission(path: Path) -> Path:
+    """The solution to run: the lab's package folder (or the folder holding its
+    occupancy_grid_2d.py), or one .py file used as occupancy_grid_2d.py."""
+    if path.is_file():
+        if path.suffix != ".py":
+            msg = f"{path}: a Berkeley submission is occupancy_grid_2d.py or the mapping package"
+            raise SubmissionError(msg)
+        return path
+    if not path.is_dir():
+        msg = f"{path}: no such submission file or folder"
+        raise SubmissionError(msg)
+    found = sorted(
+        p
+        for p in path.rglob(MODULE_FILE)
+        if "__MACOSX" not in p.parts and not any(part.startswith(".") for part in p.parts[-4:])
+    )
+    if len(found) == 1:
+        module = found[0]
+        return module.parent.parent if module.parent.name == "src" else module.parent
+    if found:
+        listed = ", ".join(str(p.relative_to(path)) for p in found)
+        msg = f"{path}: several {MODULE_FILE} files ({listed}); keep one"
+        raise SubmissionError(msg)
+    scripts = sorted(path.rglob("*.py"))
+    if len(scripts) == 1:
+        return scripts[0]
+    msg = f"{path}: no {MODULE_FILE} in the submission"
+    raise SubmissionError(msg)
+
+
+# -- checkpoint 1 -------------------------------------------------------------------------------
+
+
+def _initialize_story(run: BerkeleyRunCapture) -> str:
+    """How Initialize ended, in a sentence."""
+    if not run.initialize_called:
+        return f"Initialize() never ran: {_first_line(run.message) or 'the node stopped first'}"
+    if run.initialize_raised is not None:
+        return f"Initialize() raised {run.initialize_raised}"
+    result = run.initialize_result
+    return f"Initialize() returned {result.show() if result else 'nothing'}"
+
+
+def _returned(run: BerkeleyRunCapture, value: bool) -> bool:
+    result = run.initialize_result
+    return (
+        run.initialize_called
+        and run.initialize_raised is None
+        and result is not None
+        and result.kind == "bool"
+        and result.value is value
+    )
+
+
+def _first_line(text: str) -> str:
+    return text.strip().splitlines()[0] if text.strip() else ""
+
+
+def check_parameters(
+    name: str,
+    overrides: dict[str, str],
+    run: BerkeleyRunCapture | None,
+    problem: str,
+) -> ParameterResult:
+    """Initialize() True, every attribute right, the node on its topics, the map's shape."""
+    expected = expected_parameters(overrides)
+    result = ParameterResult(
+        checkpoint="1", name=name, passed=False, detail="", overrides=overrides
+    )
+    if run is None:
+        result.detail = f"The run gave nothing to check: {problem}"
+        return result
+    lines: list[str] = []
+    if not _returned(run, True):
+        lines.append(f"{_initialize_story(run)}, expected True.")
+        if run.failure and run.initialize_called and run.initialize_raised is None:
+            lines.append(_first_line(run.message))
+    for exp in expected:
+        got = run.attributes.get(exp.attribute)
+        why = attribute_problem(exp, got) if run.initialize_called else "not set"
+        result.rows.append(ParameterRow(exp, got, why))
+        if why and run.initialize_called:
+            shown = got.show() if got is not None else "not set"
+            lines.append(
+                f"self.{exp.attribute} = {shown}: expected {exp.show()} ({exp.source})"
+                + ("" if why in ("another value", "not set") else f": {why}")
+            )
+    params = {e.attribute: e.value for e in expected}
+    if run.initialize_called and run.initialize_raised is None and _returned(run, True):
+        topic = params["_sensor_topic"]
+        scans = PARAMETER_BAG_SCANS.get(topic, 0)
+        if run.scans != scans:
+            lines.append(
+                f"SensorCallback ran {run.scans} times; the bag has {scans} scans on "
+                f"{topic}, the sensor topic: subscribe to self._sensor_topic."
+            )
+        vis = params["_vis_topic"]
+        if run.marker_topic is not None and run.marker_topic != vis:
+            lines.append(
+                f"The map was published on {run.marker_topic}, expected {vis}: publish "
+                "on self._vis_topic."
+            )
+        shape = (params["_x_num"], params["_y_num"])
+        if run.grid is None:
+            lines.append("Initialize() made no self._map.")
+        elif run.grid.shape != shape:
+            lines.append(
+                f"self._map has shape {run.grid.shape}, expected {shape}: np.zeros((x_num, y_num))."
+            )
+    result.passed = not lines
+    if result.passed:
+        result.detail = (
+            f"Initialize() returned True; all {len(expected)} attributes hold the expected "
+            "values; the node handled its sensor topic's scans and built a map of shape "
+            f"({params['_x_num']}, {params['_y_num']})."
+        )
+    else:
+        result.detail = "\n".join(lines)
+    return result
+
+
+def check_missing(parameter: str, run: BerkeleyRunCapture | None, problem: str) -> MissingResult:
+    """Initialize() returns False, without raising, when `parameter` is not set."""
+    name = f"Checkpoint 1: Initialize() returns False without ~{parameter}"
+    result = MissingResult(checkpoint="1", name=name, passed=False, detail="", parameter=parameter)
+    if run is None:
+        result.detail = f"The run gave nothing to check: {problem}"
+    elif _returned(run, False):
+        result.passed = True
+        result.detail = f"Initialize() returned False when ~{parameter} was not set."
+    elif run.initialize_raised is not None:
+        result.detail = (
+            f"{_initialize_story(run)} when ~{parameter} was not set: check "
+            f"rospy.has_param('~{parameter}') first and return False when it is missing."
+        )
+    elif _returned(run, True):
+        result.detail = (
+            f"Initialize() returned True although ~{parameter} was not set: LoadParameters "
+            f"must return False when rospy.has_param('~{parameter}') is False (no default "
+            "value of your own)."
+        )
+    else:
+        result.detail = f"{_initialize_story(run)} when ~{parameter} was not set, expected False."
+    return result
+
+
+# -- checkpoint 2 -------------------------------------------------------------------------------
+
+
+def check_scenario(
+    scenario: Scenario,
+    run: BerkeleyRunCapture | None,
+    problem: str,
+    right: BerkeleyRunCapture,
+    basis: ScenarioResult | None = None,
+) -> ScenarioResult:
+    """The map of a targeted scan equals the reference's, voxel by voxel. `basis` is the
+    result of the single ray this scan builds on: when that failed, this one's hint is not
+    the point."""
+    name = f"Checkpoint 2: {scenario.title}"
+    result = ScenarioResult(checkpoint="2", name=name, passed=False, detail="", scenario=scenario)
+    result.right = right.grid
+    if run is None:
+        result.detail = f"The run gave nothing to check: {problem}"
+        return result
+    if run.grid is None:
+        result.detail = (
+            f"The node built no map: {_first_line(run.message) or _initialize_story(run)}"
+        )
+        return result
+    assert right.grid is not None
+    result.mine = run.grid
+    if run.grid.shape != right.grid.shape:
+        result.detail = (
+            f"The map has shape {run.grid.shape}, expected {right.grid.shape} (x_num:=40 "
+            "y_num:=40 on the command line; see checkpoint 1)."
+        )
+        return result
+    differ = np.abs(run.grid - right.grid) > EXACT
+    differ |= np.isnan(run.grid)
+    shown = differ | (right.grid != 0) | (run.grid != 0)
+    wrong_first = sorted(np.argwhere(shown).tolist(), key=lambda c: not differ[c[0], c[1]])
+    result.rows = [
+        VoxelRow(ii, jj, float(right.grid[ii, jj]), float(run.grid[ii, jj]))
+        for ii, jj in wrong_first[:MAX_ROWS]
+    ]
+    result.differing = int(differ.sum())
+    result.passed = result.differing == 0
+    lines = [f"{scenario.checks}."]
+    if result.passed:
+        lines.append(f"All {int(shown.sum())} updated voxels hold the expected log-odds.")
+    else:
+        lines.append(f"{result.differing} voxels differ from the expected log-odds:")
+        lines += [
+            f"  voxel ({r.ii}, {r.jj}): expected {r.expected:+.4f}, got {r.got:+.4f}"
+            for r in result.rows
+            if not r.right
+        ][:8]
+        if basis is None or basis.passed:
+            lines.append(scenario.hint)
+        else:
+            lines.append(
+                f"This scan builds on '{basis.scenario.title}': make that one right first."
+            )
+    if run.callback_errors:
+        lines.append(
+            f"SensorCallback raised on {run.callback_errors} scans: "
+            f"{_last_line(run.first_callback_error)}"
+        )
+    result.detail = "\n".join(lines)
+    return result
+
+
+def _last_line(text: str) -> str:
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+    return lines[-1].strip() if lines else ""
+
+
+def downsampling_band(trials: int, p: float, alpha: float = DOWNSAMPLE_ALPHA) -> tuple[int, int]:
+    """The counts k with P(X < k) and P(X > k) both above alpha / 2, X ~ Binomial(trials, p)."""
+    pmf = [math.comb(trials, k) * p**k * (1 - p) ** (trials - k) for k in range(trials + 1)]
+    below = np.cumsum(pmf)
+    low = int(np.searchsorted(below, alpha / 2, side="right"))
+    above = np.cumsum(pmf[::-1])[::-1]
+    high = int(np.flatnonzero(above > alpha / 2)[-1])
+    return low, high
+
+
+def check_downsampling(
+    run: BerkeleyRunCapture | None, problem: str, basis: ScenarioResult | None = None
+) -> DownsamplingResult:
+    """The number of rays the map shows kept is plausible for random_downsample 0.3: each kept
+    ray adds occupied_update to its own end voxel (when `basis`, one ray, is right)."""
+    trials = inputs_.DOWNSAMPLE_BEAMS * inputs_.DOWNSAMPLE_SCANS
+    band = downsampling_band(trials, inputs_.DOWNSAMPLE_FRACTION)
+    name = "Checkpoint 2: random_downsample honoured"
+    result = DownsamplingResult(
+        checkpoint="2", name=name, passed=False, detail="", kept=None, trials=trials, band=band
+    )
+    if run is None or run.grid is None:
+        why = problem if run is None else _first_line(run.message) or "the node built no map"
+        result.detail = f"The run gave nothing to check: {why}"
+        return result
+    shape = (inputs_.DOWNSAMPLE_GRID["x_num"], inputs_.DOWNSAMPLE_GRID["y_num"])
+    if run.grid.shape != shape:
+        result.detail = f"The map has shape {run.grid.shape}, expected {shape}."
+        return result
+    hit = logit(0.7)
+    ends = run.grid[run.grid > 0]
+    kept = int(np.round(ends / hit).sum()) if ends.size else 0
+    result.kept = kept
+    result.passed = band[0] <= kept <= band[1]
+    share = kept / trials
+    lines = [
+        f"{DOWNSAMPLE.checks}: the map shows {kept} of {trials} rays kept ({share:.1%}); with "
+        f"random_downsample {inputs_.DOWNSAMPLE_FRACTION} a count from {band[0]} to {band[1]} "
+        f"is expected (99.9 % of the time)."
+    ]
+    if not result.passed and (basis is None or basis.passed):
+        lines.append(DOWNSAMPLE.hint)
+    elif not result.passed:
+        lines.append(
+            f"The count reads each ray's end voxel, as in '{basis.scenario.title}': make that "
+            "one right first."
+        )
+    result.detail = "\n".join(lines)
+    return result
+
+
+def check_bag(
+    bag: Path,
+    *,
+    run: BerkeleyRunCapture | None,
+    problem: str,
+    right: BerkeleyRunCapture,
+    tolerance: float,
+    sign_tolerance: float,
+    hidden: bool,
+) -> BagResult:
+    """The map on a bag agrees with the reference's within the tolerance."""
+    name = f"Checkpoint 2: {bag_name(bag)}: map within tolerance"
+    result = BagResult(
+        checkpoint="2", name=name, passed=False, detail="", hidden=hidden, bag=bag_name(bag)
+    )
+    result.right = right.grid
+    defaults = {e.attribute: e.value for e in expected_parameters(BAG_OVERRIDES)}
+    result.bounds = (defaults["_x_min"], defaults["_x_max"], defaults["_y_min"], defaults["_y_max"])
+    if run is None:
+        result.detail = f"The run gave nothing to compare: {problem}"
+        return result
+    if run.grid is None:
+        result.detail = (
+            f"The node built no map: {_first_line(run.message) or _initialize_story(run)}"
+        )
+        return result
+    assert right.grid is not None
+    result.mine = run.grid
+    if run.grid.shape != right.grid.shape:
+        result.detail = f"The map has shape {run.grid.shape}, expected {right.grid.shape}."
+        return result
+    mine, ref = run.grid, right.grid
+    step = max(abs(defaults["_occupied_update"]), abs(defaults["_free_update"]))
+    touched = (mine != 0) | (ref != 0) | np.isnan(mine)
+    with np.errstate(invalid="ignore"):
+        gap = np.where(np.isnan(mine), np.inf, np.abs(mine - ref))
+        sign = np.sign(np.round(np.nan_to_num(mine, nan=np.inf), 9)) != np.sign(np.round(ref, 9))
+    high, low = defaults["_occupied_threshold"], defaults["_free_threshold"]
+    result.touched = int(touched.sum())
+    result.beyond_step = int((gap > step + EXACT).sum())
+    result.other_sign = int((sign & touched).sum())
+    result.outside_thresholds = int(((mine > high + EXACT) | (mine < low - EXACT)).sum())
+    n = max(result.touched, 1)
+    far, signs = result.beyond_step / n, result.other_sign / n
+    result.passed = far <= tolerance and signs <= sign_tolerance and not result.outside_thresholds
+    result.detail = (
+        f"Of the {result.touched} voxels either map updated, {result.beyond_step} ({far:.1%}) "
+        f"differ from the reference's by more than one update step (allowed {tolerance:.0%}) "
+        f"and {result.other_sign} ({signs:.1%}) in sign (allowed {sign_tolerance:.0%}); "
+        f"{result.outside_thresholds} lie beyond the thresholds (allowed 0)."
+    )
+    if run.callback_errors:
+        result.detail += (
+            f"\nSensorCallback raised on {run.callback_errors} scans: "
+            f"{_last_line(run.first_callback_error)}"
+        )
+    return result
+
+
+# -- hints --------------------------------------------------------------------------------------
+
+HINT_RESOLUTION = (
+    "Your resolution is (max - min) / (num - 1): the num voxels span [min, max], so each is "
+    "(max - min) / num wide (self._x_res = (self._x_max - self._x_min) / self._x_num)."
+)
+HINT_LOG_ODDS = (
+    "The update values and thresholds are probabilities in the launch file: store them as "
+    "log-odds with self.ProbabilityToLogOdds(...)."
+)
+HINT_CLAMPING = (
+    "Your map has log-odds beyond the thresholds: clamp after every update, "
+    "min(occupied_threshold, l + occupied_update) and max(free_threshold, l + free_update)."
+)
+HINT_ONCE_PER_RAY = (
+    "Voxels got several updates from one ray: every step of your walk that lands in a voxel "
+    "already updated by this ray must be skipped (keep a set of the voxels the ray updated)."
+)
+HINT_ONCE_PER_SCAN = (
+    "Two rays through the same voxel gave it only one update: the voxels are updated once "
+    "per ray, not once per scan (start the set of updated voxels afresh for every ray)."
+)
+HINT_POSE = {
+    "pose": "Your rays start at the origin of the fixed frame, at the angles of the sensor "
+    "frame: use the sensor's pose from TF (translation x, y and the yaw from "
+    "euler_from_quaternion).",
+    "yaw": "Your rays start at the sensor but ignore the robot's heading: the ray's angle is "
+    "yaw + angle_min + idx * angle_increment.",
+    "translation": "Your rays turn with the robot but start at the origin: add the sensor's "
+    "position (pose.transform.translation.x, .y) to each point of the ray.",
+}
+
+
+def _ray_ends(x: float, y: float, yaw: float, sweep: inputs_.Sweep) -> list[tuple[float, float]]:
+    return [
+        (
+            x + r * math.cos(yaw + sweep.angle_min + k * sweep.angle_increment),
+            y + r * math.sin(yaw + sweep.angle_min + k * sweep.angle_increment),
+        )
+        for k, r in enumerate(sweep.ranges)
+    ]
+
+
+def _occupied_near(grid: np.ndarray, ends: list[tuple[float, float]]) -> bool:
+    """Whether the positive voxels of `grid` are the voxels at `ends` (one voxel of slack)."""
+    occupied = np.argwhere(grid > 0)
+    if len(occupied) != len(ends):
+        return False
+    origin = np.array([inputs_.GRID["x_min"], inputs_.GRID["y_min"]])
+    res = inputs_.RESOLUTION
+    centres = origin + (occupied + 0.5) * res
+    return all(np.min(np.hypot(*(centres - np.array(e)).T)) < res for e in ends)
+
+
+def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
+    """The mistakes the results show: (the checkpoints whose failed tests they explain, what to
+    do about it)."""
+    found: list[tuple[str, str]] = []
+    params = {r.name: r for r in grade_results if isinstance(r, ParameterResult)}
+    defaults = next((r for r in params.values() if not r.overrides), None)
+    if defaults is not None:
+        got = {row.expected.attribute: row.got for row in defaults.rows}
+        lab = launch_parameters()
+        for axis in ("x", "y"):
+            value = got.get(f"_{axis}_res")
+            num, low, high = lab[f"{axis}/num"], lab[f"{axis}/min"], lab[f"{axis}/max"]
+            if (
+                value is not None
+                and value.is_number
+                and num > 1
+                and math.isclose(float(value.value), (high - low) / (num - 1), rel_tol=1e-9)
+            ):
+                found.append(("12", HINT_RESOLUTION))
+                break
+        update = got.get("_occupied_update")
+        if update is not None and update.is_number and math.isclose(float(update.value), 0.7):
+            found.append(("12", HINT_LOG_ODDS))
+    overridden = next((r for r in params.values() if r.overrides), None)
+    if overridden is not None and defaults is not None:
+        default_values = {row.expected.attribute: row.expected for row in defaults.rows}
+        stuck = [
+            row.expected
+            for row in overridden.rows
+            if row.problem
+            and row.got is not None
+            and default_values[row.expected.attribute].value != row.expected.value
+            and attribute_problem(default_values[row.expected.attribute], row.got) == ""
+        ]
+        if stuck:
+            names = ", ".join(f"self.{e.attribute} ({e.source})" for e in stuck)
+            text = (
+                f"These kept the launch file's default under command-line overrides: {names}. "
+                "Read each from its private parameter, e.g. rospy.get_param('~x/num'), with no "
+                "default of your own: the arg names (x_num) are not the parameter names (x/num)."
+            )
+            found.append(("1", text))
+    scenarios = {r.scenario.name: r for r in grade_results if isinstance(r, ScenarioResult)}
+    maps = [r.mine for r in scenarios.values() if r.mine is not None]
+    maps += [r.mine for r in grade_results if isinstance(r, BagResult) and r.mine is not None]
+    high, low = logit(0.97), logit(0.03)
+    if any(np.any((m > high + EXACT) | (m < low - EXACT)) for m in maps):
+        found.append(("2", HINT_CLAMPING))
+    free = logit(0.3)
+    single = scenarios.get("ray_along_x")
+    if single is not None and single.mine is not None and single.right is not None:
+        once = np.abs(single.right - free) <= EXACT
+        if single.mine.shape == single.right.shape and np.any(single.mine[once] < free - EXACT):
+            found.append(("2", HINT_ONCE_PER_RAY))
+    two = scenarios.get("two_rays_same_voxels")
+    if (
+        two is not None
+        and two.mine is not None
+        and two.right is not None
+        and ("2", HINT_ONCE_PER_RAY) not in found
+    ):
+        twice = np.abs(two.right - 2 * free) <= EXACT
+        if two.mine.shape == two.right.shape and np.any(np.abs(two.mine[twice] - free) <= EXACT):
+            found.append(("2", HINT_ONCE_PER_SCAN))
+    rotated = scenarios.get("rotated_robot")
+    if rotated is not None and not rotated.passed and rotated.mine is not None:
+        sweep = rotated.scenario.sweeps[0]
+        x, y, yaw = rotated.scenario.pose
+        for mistake, ends in (
+            ("pose", _ray_ends(0.0, 0.0, 0.0, sweep)),
+            ("yaw", _ray_ends(x, y, 0.0, sweep)),
+            ("translation", _ray_ends(0.0, 0.0, yaw, sweep)),
+        ):
+            if rotated.mine.shape == (inputs_.GRID["x_num"], inputs_.GRID["y_num"]) and (
+                _occupied_near(rotated.mine, ends)
+            ):
+                found.append(("2", HINT_POSE[mistake]))
+                break
+    return list(dict.fromkeys(found))
+
+
+# -- grading ------------------------------------------------------------------------------------
+
+
+def grade_berkeley(
+    submission: Path,
+    bags: list[Path],
+    reference: BerkeleyReference,
+    inputs: BerkeleyInputs,
+    *,
+    tolerance: float = BAG_TOLERANCE,
+    sign_tolerance: float = SIGN_TOLERANCE,
+    hidden: frozenset[str] = frozenset(),
+    limits: Limits | None = None,
+    slot: int = 0,
+    workdir: Path | None = None,
+) -> BerkeleyGrade:
+    """Run the submission's node in the sandbox for both checkpoints and grade every test."""
+    solution = find_berkeley_submission(submission)
+    limits = limits or Limits()
+    scenario_specs = inputs.scenario_specs()
+    bag_specs = inputs.bag_specs(bags)
+    right = reference.runs(scenario_specs + bag_specs, slot)
+    results: list[Result] = []
+    with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
+        first = run_berkeley_plan(
+            solution,
+            inputs.parameter_specs(),
+            Path(tmp) / "checkpoint1",
+            limits=limits,
+            slot=slot,
+        )
+        second = run_berkeley_plan(
+            solution,
+            [*scenario_specs, inputs.downsampling_spec(), *bag_specs],
+            Path(tmp) / "checkpoint2",
+            limits=limits,
+            slot=slot,
+        )
+    runs = {**first.runs, **second.runs}
+    problems = {**first.problems, **second.problems}
+
+    def get(name: str) -> tuple[BerkeleyRunCapture | None, str]:
+        return runs.get(name), problems.get(name, "")
+
+    results.append(
+        check_parameters(
+            "Checkpoint 1: parameters with the launch file's defaults",
+            {},
+            *get("parameters_defaults"),
+        )
+    )
+    listed = " ".join(f"{k}:={v}" for k, v in PARAMETER_OVERRIDES.items())
+    results.append(
+        check_parameters(
+            f"Checkpoint 1: parameters under overrides ({listed})",
+            dict(PARAMETER_OVERRIDES),
+            *get("parameters_overrides"),
+        )
+    )
+    for parameter in MISSING_PARAMETERS:
+        results.append(check_missing(parameter, *get(f"without_{parameter.replace('/', '_')}")))
+    basis = None
+    for scenario in SCENARIOS:
+        done = check_scenario(scenario, *get(scenario.name), right[scenario.name], basis)
+        basis = basis or done
+        results.append(done)
+    results.append(check_downsampling(*get(DOWNSAMPLE.name), basis))
+    for bag, spec in zip(bags, bag_specs, strict=True):
+        run, problem = get(spec.name)
+        compared = check_bag(
+            bag,
+            run=run,
+            problem=problem,
+            right=right[spec.name],
+            tolerance=tolerance,
+            sign_tolerance=sign_tolerance,
+            hidden=bag_name(bag) in hidden,
+        )
+        results.append(compared)
+    hints = find_hints(results)
+    for result in results:
+        if isinstance(result, ParameterResult | BagResult) and not result.passed:
+            result.detail += "".join(f"\n{h}" for cps, h in hints if result.checkpoint in cps)
+    callback = sum(r.callback_seconds for r in second.runs.values())
+    return BerkeleyGrade(
+        submission=solution,
+        results=results,
+        hints=[h for _, h in hints],
+        tolerance=tolerance,
+        sign_tolerance=sign_tolerance,
+        isolation=second.sandbox.isolation,
+        isolation_note=second.sandbox.isolation_note,
+        callback_seconds=callback,
+    )
