@@ -12,11 +12,29 @@ from pathlib import Path
 
 import numpy as np
 
+from grader.berkeley import (
+    EXACT,
+    BagResult,
+    BerkeleyGrade,
+    ParameterResult,
+    Result,
+    ScenarioResult,
+    logit,
+)
 from grader.kth import BagGrade, KthGrade
 from grader.kth_compare import Criterion, occupied_mask
 from grader.results import kth_tests
 from occugrid.grid import KTH_CELLS
-from occugrid.render import DIFF_EXTRA, DIFF_MISSING, DIFF_OTHER, kth_diff_rgb, kth_rgb, png_bytes
+from occugrid.render import (
+    DIFF_EXTRA,
+    DIFF_MISSING,
+    DIFF_OTHER,
+    berkeley_map_figure,
+    berkeley_map_rgb,
+    kth_diff_rgb,
+    kth_rgb,
+    png_bytes,
+)
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1400px; color: #222; }
@@ -129,4 +147,187 @@ def kth_report_html(grade: KthGrade) -> str:
 
 def write_kth_report(grade: KthGrade, path: Path) -> Path:
     path.write_text(kth_report_html(grade), encoding="utf-8")
+    return path
+
+
+# -- Berkeley lab 6 ----------------------------------------------------------------------------
+
+DIFF_NEAR = (255, 205, 120)  # differs by at most one update step
+
+
+def berkeley_diff_rgb(mine: np.ndarray, right: np.ndarray, step: float) -> np.ndarray:
+    """Voxel by voxel, x to the right and y up: the correct map's grey where the two agree,
+    light orange where they differ by at most `step`, DIFF_EXTRA where the submission's voxel is
+    more occupied by more than `step`, DIFF_MISSING where it is more free."""
+    mine = np.nan_to_num(np.asarray(mine, dtype=np.float64), nan=0.0)
+    right = np.asarray(right, dtype=np.float64)
+    rgb = berkeley_map_rgb(right).transpose(1, 0, 2)[:, ::-1].copy()  # back to [ii, jj]
+    gap = mine - right
+    rgb[(np.abs(gap) > EXACT) & (np.abs(gap) <= step + EXACT)] = DIFF_NEAR
+    rgb[gap > step + EXACT] = DIFF_EXTRA
+    rgb[gap < -step - EXACT] = DIFF_MISSING
+    return np.ascontiguousarray(rgb.transpose(1, 0, 2)[::-1])
+
+
+def _cells(shape: tuple[int, ...], pixels: int = 300) -> int:
+    return max(1, pixels // max(shape))
+
+
+def _berkeley_img(rgb: np.ndarray, caption: str, width: int = 300) -> str:
+    data = base64.b64encode(png_bytes(rgb)).decode()
+    return (
+        f'<figure><img style="width: {width}px" alt="{html.escape(caption)}" '
+        f'src="data:image/png;base64,{data}"><figcaption>{html.escape(caption)}</figcaption>'
+        "</figure>"
+    )
+
+
+def _verdict(passed: bool) -> str:
+    return '<span class="pass">passed</span>' if passed else '<span class="fail">failed</span>'
+
+
+def _result_row(result: Result) -> str:
+    detail = html.escape(result.detail).replace("\n", "<br>")
+    return (
+        f"<tr><td>{html.escape(result.name)}</td><td>{_verdict(result.passed)}</td>"
+        f"<td>{detail}</td></tr>"
+    )
+
+
+def _parameter_table(grade: BerkeleyGrade) -> str:
+    runs = grade.of(ParameterResult)
+    if not runs:
+        return ""
+    head = "".join(
+        f"<th>expected{' (overrides)' if r.overrides else ''}</th><th>yours</th>" for r in runs
+    )
+    rows = [f"<table><tr><th>attribute</th><th>from</th>{head}</tr>"]
+    for k, row in enumerate(runs[0].rows):
+        cells = [f"<td><code>self.{row.expected.attribute}</code></td>"]
+        cells.append(f"<td><code>{html.escape(row.expected.source)}</code></td>")
+        for run in runs:
+            theirs = run.rows[k]
+            got = theirs.got.show() if theirs.got is not None else "not set"
+            mark = "pass" if not theirs.problem else "fail"
+            cells.append(f"<td>{html.escape(theirs.expected.show())}</td>")
+            cells.append(f"<td class='{mark}'>{html.escape(got)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    rows.append("</table>")
+    return "\n".join(rows)
+
+
+def _scenario_section(result: ScenarioResult) -> str:
+    parts = [
+        f"<h3>{html.escape(result.scenario.title)}: {_verdict(result.passed)}</h3>",
+        f"<p>{html.escape(result.scenario.checks)}.</p>",
+    ]
+    if result.rows:
+        parts.append("<table><tr><th>voxel (ii, jj)</th><th>expected</th><th>yours</th></tr>")
+        parts.extend(
+            f"<tr><td>({r.ii}, {r.jj})</td><td>{r.expected:+.4f}</td>"
+            f"<td class='{'pass' if r.right else 'fail'}'>{r.got:+.4f}</td></tr>"
+            for r in result.rows
+        )
+        parts.append("</table>")
+        if result.differing > sum(not r.right for r in result.rows):
+            parts.append(f"<p>{result.differing} voxels differ in all.</p>")
+    if not result.passed:
+        parts.append(f"<pre>{html.escape(result.detail)}</pre>")
+        if result.mine is not None and result.right is not None:
+            scale = _cells(result.right.shape, 160)
+            parts.append(_berkeley_img(berkeley_map_rgb(_finite(result.mine), scale), "yours", 160))
+            parts.append(_berkeley_img(berkeley_map_rgb(result.right, scale), "expected", 160))
+            if result.mine.shape == result.right.shape:
+                diff = berkeley_diff_rgb(result.mine, result.right, _STEP)
+                parts.append(_berkeley_img(_scaled(diff, scale), "difference", 160))
+    return "\n".join(parts)
+
+
+def _finite(grid: np.ndarray) -> np.ndarray:
+    return np.nan_to_num(np.asarray(grid, dtype=np.float64), nan=0.0)
+
+
+def _scaled(rgb: np.ndarray, scale: int) -> np.ndarray:
+    return np.repeat(np.repeat(rgb, scale, axis=0), scale, axis=1)
+
+
+def _bag_figures(result: BagResult) -> str:
+    title = html.escape(result.bag) + (" (hidden bag)" if result.hidden else "")
+    parts = [f"<h3>{title}: {_verdict(result.passed)}</h3>"]
+    parts.append(f"<p>{html.escape(result.detail).replace(chr(10), '<br>')}</p>")
+    if result.mine is None or result.right is None:
+        return "\n".join(parts)
+    parts.append(
+        _berkeley_img(
+            berkeley_map_figure(_finite(result.mine), result.bounds, "yours"), "yours", 360
+        )
+    )
+    parts.append(
+        _berkeley_img(
+            berkeley_map_figure(result.right, result.bounds, "reference"), "reference", 360
+        )
+    )
+    if result.mine.shape == result.right.shape:
+        scale = _cells(result.right.shape)
+        diff = _scaled(berkeley_diff_rgb(result.mine, result.right, _STEP), scale)
+        parts.append(_berkeley_img(diff, "difference", 300))
+    return "\n".join(parts)
+
+
+_STEP = abs(logit(0.7))
+
+
+def berkeley_report_html(grade: BerkeleyGrade) -> str:
+    checkpoints = grade.checkpoints
+    total = sum(r.passed for r in grade.results)
+    badges = " ".join(
+        f"<span class='grade {'pass' if ok else 'fail'}'>Checkpoint {k} "
+        f"{'passed' if ok else 'not passed'}</span><br>"
+        for k, ok in checkpoints.items()
+    )
+    legend = " &nbsp; ".join(
+        [
+            _swatch(DIFF_NEAR, "differs by at most one update step"),
+            _swatch(DIFF_EXTRA, "yours more occupied by more than one step"),
+            _swatch(DIFF_MISSING, "yours more free by more than one step"),
+        ]
+    )
+    body = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>Berkeley lab 6: {html.escape(grade.submission.name)}</title>",
+        f"<style>{_STYLE}</style></head><body>",
+        "<h1>Berkeley lab 6: occupancy grid</h1>",
+        f"<p>{html.escape(str(grade.submission))}</p>",
+        f"<p>{badges}</p>",
+        f"<p>{total} of {len(grade.results)} tests passed. The node runs with the lab's own "
+        "demo.launch. Checkpoint 1: the parameters (launch defaults, command-line overrides, "
+        "Initialize() False when one is missing). Checkpoint 2: targeted scans exactly, "
+        "random_downsample statistically, and the bags within tolerance (at most "
+        f"{grade.tolerance:.0%} of the updated voxels more than one update step off the "
+        f"reference's, at most {grade.sign_tolerance:.0%} of another sign, none beyond the "
+        "thresholds).</p>",
+    ]
+    body.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in grade.hints)
+    body.append("<h2>Checkpoint 1: parameters</h2>")
+    body.append("<table><tr><th>test</th><th></th><th>detail</th></tr>")
+    body.extend(_result_row(r) for r in grade.results if r.checkpoint == "1")
+    body.append("</table>")
+    body.append("<h3>The attributes after Initialize()</h3>")
+    body.append(_parameter_table(grade))
+    body.append("<h2>Checkpoint 2: the map</h2>")
+    body.append("<table><tr><th>test</th><th></th><th>detail</th></tr>")
+    body.extend(_result_row(r) for r in grade.results if r.checkpoint == "2")
+    body.append("</table>")
+    body.append("<h3>Targeted scans (40 x 40 voxels of 0.2 m, every ray kept)</h3>")
+    body.extend(_scenario_section(r) for r in grade.of(ScenarioResult))
+    body.append("<h3>The bags (launch defaults, random_downsample 1.0)</h3>")
+    body.append(f"<p>Difference images: {legend}. Images have +y up.</p>")
+    body.extend(_bag_figures(r) for r in grade.of(BagResult))
+    body.append(f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>")
+    body.append("</body></html>")
+    return "\n".join(body)
+
+
+def write_berkeley_report(grade: BerkeleyGrade, path: Path) -> Path:
+    path.write_text(berkeley_report_html(grade), encoding="utf-8")
     return path

@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from grader.berkeley import BagResult, BerkeleyGrade
 from grader.kth import BagGrade, KthGrade
 
 
@@ -88,6 +89,51 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "bags": {
                 b.bag: ("C" if b.c_passed else "E" if b.e_passed else "F") for b in grade.bags
             },
+        },
+    }
+
+
+def berkeley_tests(grade: BerkeleyGrade) -> list[dict[str, Any]]:
+    """One test per check: parameters, each missing parameter, each targeted scan, the
+    downsampling, each bag."""
+    return [_test(r.name, r.passed, r.detail, r.hidden) for r in grade.results]
+
+
+def berkeley_summary(grade: BerkeleyGrade) -> str:
+    """A few lines for a terminal or the top of Gradescope's page."""
+    checkpoints = grade.checkpoints
+    lines = [
+        "Berkeley lab 6 (occupancy grid): "
+        + ", ".join(
+            f"checkpoint {k} {'passed' if v else 'not passed'}" for k, v in checkpoints.items()
+        )
+    ]
+    for checkpoint in ("1", "2"):
+        failed = [r for r in grade.results if r.checkpoint == checkpoint and not r.passed]
+        for result in failed:
+            lines.append(f"  failed: {result.name}" + (" (hidden bag)" if result.hidden else ""))
+    lines.extend(f"  hint: {hint}" for hint in grade.hints)
+    if grade.isolation_note:
+        lines.append(f"Sandbox: {grade.isolation_note}")
+    return "\n".join(lines)
+
+
+def berkeley_results(grade: BerkeleyGrade) -> dict[str, Any]:
+    tests = berkeley_tests(grade)
+    return {
+        "score": sum(t["score"] for t in tests),
+        "output": berkeley_summary(grade),
+        "stdout_visibility": "hidden",
+        "visibility": "visible",
+        "tests": tests,
+        "extra_data": {
+            "lab": "berkeley",
+            "checkpoints": grade.checkpoints,
+            "tolerance": grade.tolerance,
+            "sign_tolerance": grade.sign_tolerance,
+            "isolation": grade.isolation,
+            "bags": {b.bag: "pass" if b.passed else "fail" for b in grade.of(BagResult)},
+            "callback_seconds": round(grade.callback_seconds, 3),
         },
     }
 
