@@ -82,6 +82,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument("--out", type=Path, required=True, help="folder for results and report")
     add_kth_grading_arguments(kth)
     kth.set_defaults(func=grade_kth_command)
+    berkeley = labs.add_parser(
+        "berkeley",
+        help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map)",
+        description=(
+            "Grade a Berkeley lab 6 submission (the mapping package folder, or its "
+            "occupancy_grid_2d.py). Checkpoint 1: the parameters under the launch defaults and "
+            "command-line overrides, Initialize() False when one is missing. Checkpoint 2: "
+            "targeted scans exactly, random_downsample statistically, the map on the bags "
+            "within tolerance of the reference's."
+        ),
+    )
+    berkeley.add_argument("submission", type=Path, help="the student's package or file")
+    berkeley.add_argument("--out", type=Path, required=True, help="folder for results and report")
+    add_berkeley_grading_arguments(berkeley)
+    berkeley.set_defaults(func=grade_berkeley_command)
 
 
 def kth_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
@@ -139,6 +154,131 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     report = write_kth_report(grade, args.out / "report.html")
     results = write_json_atomically(kth_results(grade), args.out / "results.json")
     print(summary(grade))
+    print(f"wrote {results}")
+    print(f"wrote {report}")
+    return 0
+
+
+# -- berkeley -----------------------------------------------------------------------------------
+
+
+def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options `grade berkeley` and `grade-all berkeley` share."""
+    parser.add_argument(
+        "--bags",
+        type=Path,
+        action="append",
+        default=None,
+        help="a bag (.bag file or ROS2 bag folder) or a folder of them to grade the map on "
+        "(repeatable; default: the kit's public bags/berkeley/*.bag plus those of --hidden)",
+    )
+    parser.add_argument(
+        "--hidden",
+        type=Path,
+        default=None,
+        help="a folder of hidden bags (made by `occugrid sim berkeley --seed S`); their tests "
+        "stay hidden until grades are published",
+    )
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        help="share of the updated voxels of a bag's map allowed to differ from the reference's "
+        "by more than one update step (default 0.12)",
+    )
+    parser.add_argument(
+        "--sign-tolerance",
+        type=float,
+        default=None,
+        help="share of the updated voxels allowed to differ in sign (default 0.10)",
+    )
+    parser.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        help="folder to keep the reference's runs in between gradings (default: a temporary one)",
+    )
+    parser.add_argument(
+        "--wall-seconds", type=float, default=None, help="wall-clock limit of each checkpoint's run"
+    )
+    parser.add_argument(
+        "--cpu-seconds", type=float, default=None, help="CPU limit of each checkpoint's run"
+    )
+
+
+def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
+    """The bags to grade the map on, and the names of the hidden ones."""
+    given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
+    public = [bag for path in given for bag in _berkeley_bag_files(path)]
+    hidden = _berkeley_bag_files(args.hidden) if args.hidden else []
+    names = [b.stem if b.is_file() else b.name for b in public + hidden]
+    if len(set(names)) != len(names):
+        msg = f"two bags share a name: {sorted(names)}; rename one"
+        raise OccugridError(msg)
+    return public + hidden, frozenset(b.stem if b.is_file() else b.name for b in hidden)
+
+
+def _berkeley_bag_files(path: Path) -> list[Path]:
+    """A .bag file, a ROS2 bag folder, or a folder of them."""
+    if path.is_file() or (path / "metadata.yaml").is_file():
+        return [path]
+    if not path.is_dir():
+        msg = f"{path}: no such bag or folder"
+        raise OccugridError(msg)
+    found = sorted(path.glob("*.bag")) + sorted(
+        p for p in path.iterdir() if (p / "metadata.yaml").is_file()
+    )
+    if not found:
+        msg = f"{path}: no .bag files or ROS2 bag folders"
+        raise OccugridError(msg)
+    return found
+
+
+def berkeley_tolerances(args: argparse.Namespace) -> tuple[float, float]:
+    from grader.berkeley import BAG_TOLERANCE, SIGN_TOLERANCE  # noqa: PLC0415
+
+    tolerance = BAG_TOLERANCE if args.tolerance is None else args.tolerance
+    sign = SIGN_TOLERANCE if args.sign_tolerance is None else args.sign_tolerance
+    if not (0 <= tolerance <= 1 and 0 <= sign <= 1):
+        msg = "--tolerance and --sign-tolerance are shares of the voxels, from 0 to 1"
+        raise OccugridError(msg)
+    return tolerance, sign
+
+
+def grade_berkeley_command(args: argparse.Namespace) -> int:
+    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.report import write_berkeley_report  # noqa: PLC0415
+    from grader.results import (  # noqa: PLC0415
+        berkeley_results,
+        berkeley_summary,
+        write_json_atomically,
+    )
+
+    bags, hidden = berkeley_bags(args)
+    tolerance, sign = berkeley_tolerances(args)
+    limits = kth_limits(args)
+    reference = args.reference or paths.reference_solution("berkeley")
+    references = BerkeleyReference(reference, args.cache, limits)
+    grade = grade_berkeley(
+        args.submission,
+        bags,
+        references,
+        BerkeleyInputs(),
+        tolerance=tolerance,
+        sign_tolerance=sign,
+        hidden=hidden,
+        limits=limits,
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = write_berkeley_report(grade, args.out / "report.html")
+    results = write_json_atomically(berkeley_results(grade), args.out / "results.json")
+    print(berkeley_summary(grade))
     print(f"wrote {results}")
     print(f"wrote {report}")
     return 0

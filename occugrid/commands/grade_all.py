@@ -19,7 +19,14 @@ from pathlib import Path
 from tqdm import tqdm
 
 from occugrid import paths
-from occugrid.commands.grade import add_kth_grading_arguments, kth_bags, kth_limits
+from occugrid.commands.grade import (
+    add_berkeley_grading_arguments,
+    add_kth_grading_arguments,
+    berkeley_bags,
+    berkeley_tolerances,
+    kth_bags,
+    kth_limits,
+)
 from occugrid.errors import OccugridError
 
 SKIP = {"__MACOSX", ".DS_Store"}
@@ -43,6 +50,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument("--jobs", type=int, default=1, help="submissions graded at once (default 1)")
     add_kth_grading_arguments(kth)
     kth.set_defaults(func=grade_all_kth_command)
+    berkeley = labs.add_parser("berkeley", help="Berkeley lab 6 (checkpoints 1 and 2)")
+    berkeley.add_argument("submissions", type=Path, help="folder with one entry per student")
+    berkeley.add_argument("--out", type=Path, required=True, help="folder for the results")
+    berkeley.add_argument(
+        "--jobs", type=int, default=1, help="submissions graded at once (default 1)"
+    )
+    add_berkeley_grading_arguments(berkeley)
+    berkeley.set_defaults(func=grade_all_berkeley_command)
 
 
 def students(folder: Path) -> dict[str, Path]:
@@ -169,6 +184,131 @@ def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
     writer.writerow(["student", "grade", "score", *bag_names])
     for student, grade, score, bags in rows:
         writer.writerow([student, grade, score, *(bags.get(b, "") for b in bag_names)])
+    target = out / "grades.csv"
+    tmp = target.with_name(".grades.csv.tmp")
+    tmp.write_text(buffer.getvalue())
+    tmp.replace(target)
+    return target
+
+
+# -- berkeley -----------------------------------------------------------------------------------
+
+
+def grade_all_berkeley_command(args: argparse.Namespace) -> int:
+    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.report import write_berkeley_report  # noqa: PLC0415
+    from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
+
+    if args.jobs < 1:
+        msg = "--jobs must be at least 1"
+        raise OccugridError(msg)
+    everyone = students(args.submissions)
+    bags, hidden = berkeley_bags(args)
+    tolerance, sign = berkeley_tolerances(args)
+    limits = kth_limits(args)
+    reference = args.reference or paths.reference_solution("berkeley")
+    references = BerkeleyReference(reference, args.cache or args.out / ".reference-cache", limits)
+    inputs = BerkeleyInputs()
+    # once, before the students share it
+    references.runs(inputs.scenario_specs() + inputs.bag_specs(bags))
+    todo = {s: p for s, p in everyone.items() if not (args.out / s / "results.json").exists()}
+    done_before = len(everyone) - len(todo)
+    if done_before:
+        print(
+            f"{done_before} of {len(everyone)} students already graded; grading the other "
+            f"{len(todo)}"
+        )
+    slots = list(range(args.jobs))
+    lock = threading.Lock()
+
+    def grade_one(student: str, submission: Path) -> str:
+        with lock:
+            slot = slots.pop()
+        try:
+            out = args.out / student
+            out.mkdir(parents=True, exist_ok=True)
+            try:
+                grade = grade_berkeley(
+                    submission,
+                    bags,
+                    references,
+                    inputs,
+                    tolerance=tolerance,
+                    sign_tolerance=sign,
+                    hidden=hidden,
+                    limits=limits,
+                    slot=slot,
+                )
+            except OccugridError as exc:
+                results = _failed_berkeley_results(str(exc))
+                write_json_atomically(results, out / "results.json")
+                return "1: no, 2: no"
+            write_berkeley_report(grade, out / "report.html")
+            write_json_atomically(berkeley_results(grade), out / "results.json")
+            return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
+        finally:
+            with lock:
+                slots.append(slot)
+
+    failures = 0
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
+        bar = tqdm(
+            as_completed(futures),
+            total=len(futures),
+            desc="grading",
+            unit="student",
+            disable=not sys.stderr.isatty(),
+        )
+        for future in bar:
+            student = futures[future]
+            try:
+                verdict = future.result()
+            except Exception:  # a grader bug must not stop the class: record it and go on
+                failures += 1
+                (args.out / student).mkdir(parents=True, exist_ok=True)
+                (args.out / student / "grader-error.txt").write_text(traceback.format_exc())
+                verdict = "error"
+            bar.set_postfix_str(f"{student}: {verdict}")
+            with lock:
+                write_berkeley_gradebook(args.out, everyone)
+    write_berkeley_gradebook(args.out, everyone)
+    print(f"wrote {args.out / 'grades.csv'} ({len(everyone)} students)")
+    if failures:
+        print(f"{failures} students could not be graded: see DIR/<student>/grader-error.txt")
+    return 0
+
+
+def _failed_berkeley_results(message: str) -> dict:
+    return {
+        "score": 0.0,
+        "output": f"Could not grade this submission: {message}",
+        "tests": [],
+        "extra_data": {"lab": "berkeley", "checkpoints": {"1": False, "2": False}, "bags": {}},
+    }
+
+
+def write_berkeley_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
+    """grades.csv (student, checkpoint 1, checkpoint 2, score, one column per bag) from every
+    finished student's results.json, written atomically."""
+    rows = []
+    bag_names: list[str] = []
+    for student in everyone:
+        path = out / student / "results.json"
+        if not path.exists():
+            continue
+        data = json.loads(path.read_text())
+        extra = data.get("extra_data", {})
+        checkpoints = extra.get("checkpoints", {})
+        bags = extra.get("bags", {})
+        bag_names += [b for b in bags if b not in bag_names]
+        rows.append((student, checkpoints, data.get("score", 0.0), bags))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["student", "checkpoint_1", "checkpoint_2", "score", *bag_names])
+    for student, checkpoints, score, bags in rows:
+        marks = ["yes" if checkpoints.get(k) else "no" for k in ("1", "2")]
+        writer.writerow([student, *marks, score, *(bags.get(b, "") for b in bag_names)])
     target = out / "grades.csv"
     tmp = target.with_name(".grades.csv.tmp")
     tmp.write_text(buffer.getvalue())
