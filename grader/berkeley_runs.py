@@ -109,18 +109,18 @@ def run_berkeley_plan(
             copy: solution_inside(solution),
             paths.template_solution("berkeley"): LAB_INSIDE,
         }
-        inside: dict[Path, str] = {}
+        names: dict[Path, str] = {}  # the plan names its files; the command line places them
         for spec in specs:
             for kind, path in (("bags", spec.bag), ("launch", spec.launch)):
-                if path not in inside:
-                    inside[path] = f"/{kind}/{len(inside)}_{path.name}"
-                    readonly[path] = inside[path]
+                if path not in names:
+                    names[path] = f"f{len(names)}"
+                    readonly[path] = f"/{kind}/{len(names) - 1}_{path.name}"
         plan = {
             "runs": [
                 {
                     "name": spec.name,
-                    "bag": inside[spec.bag],
-                    "launch": inside[spec.launch],
+                    "bag": names[spec.bag],
+                    "launch": names[spec.launch],
                     "overrides": spec.overrides,
                     "seed": spec.seed,
                 }
@@ -142,6 +142,8 @@ def run_berkeley_plan(
             LAB_INSIDE,
             "--out",
             "/out",
+            # NAME=PATH as an argument of its own: the sandbox rewrites the path after "="
+            *(arg for path in names for arg in ("--file", f"{names[path]}={readonly[path]}")),
         ]
         limits = limits or Limits()
         result = run_sandboxed(argv, readonly=readonly, writable_dir=out, limits=limits, slot=slot)

@@ -230,16 +230,21 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
 
 
-def capture_berkeley(solution: Path, plan: Path, lab: Path, out: Path) -> None:
-    """Every run of `plan` (JSON: `{"runs": [{"name", "bag", "launch", "overrides", "seed"}]}`)
-    in order, each into `out/<name>/`; `lab` is the lab's package (`.../berkeley/mapping`)."""
+def capture_berkeley(
+    solution: Path, plan: Path, lab: Path, out: Path, files: dict[str, Path]
+) -> None:
+    """Every run of `plan` (JSON: `{"runs": [{"name", "bag", "launch", "overrides", "seed"}]}`,
+    the bag and launch file named by their keys in `files`) in order, each into `out/<name>/`;
+    `lab` is the lab's package (`.../berkeley/mapping`). The paths come from the command line,
+    never from the plan file, since only the command line is translated to the sandbox's."""
     # the kit's template lives outside the kit's package inside the sandbox
-    os.environ["OCCUGRID_ROOT"] = str(lab.resolve().parents[2])
+    os.environ["OCCUGRID_ROOT"] = str(lab.parents[2])
     runs = json.loads(plan.read_text())["runs"]
     for spec in runs:
         folder = out / spec["name"]
         folder.mkdir(parents=True, exist_ok=True)
-        _berkeley_run(spec, solution, folder)
+        located = {**spec, "bag": files[spec["bag"]], "launch": files[spec["launch"]]}
+        _berkeley_run(located, solution, folder)
 
 
 def _write_error(out: Path, kind: str, message: str) -> None:
@@ -259,12 +264,15 @@ def main(argv: list[str] | None = None) -> int:
     berkeley.add_argument("--plan", type=Path, required=True)
     berkeley.add_argument("--lab", type=Path, required=True)
     berkeley.add_argument("--out", type=Path, required=True)
+    berkeley.add_argument("--file", action="append", default=[], metavar="NAME=PATH")
     args = parser.parse_args(argv)
     try:
         if args.lab == "kth":
             capture_kth(args.bag, args.solution, args.out, args.class_name)
         else:
-            capture_berkeley(args.solution, args.plan, args.lab, args.out)
+            files = dict(entry.split("=", 1) for entry in args.file)
+            located = {name: Path(path) for name, path in files.items()}
+            capture_berkeley(args.solution, args.plan, args.lab, args.out, located)
     except OccugridError as exc:
         _write_error(args.out, type(exc).__name__, str(exc))
         return 3
