@@ -392,8 +392,11 @@ def test_hostile_submissions_each_get_a_verdict(
     out = tmp_path / "out"
     bag = tmp_path / f"hostile_{os.getpid()}.bag"  # a name only this grading's processes carry
     shutil.copy(short_bag, bag)
+    (tmp_path / "hidden").mkdir()
+    shutil.copy(short_bag, tmp_path / "hidden" / "hidden_lab.bag")
     args = ["grade-all", "berkeley", str(folder), "--out", str(out), "--bags", str(bag)]
-    assert main([*args, "--cache", str(cache), "--jobs", "2", "--wall-seconds", "5"]) == 0
+    args += ["--hidden", str(tmp_path / "hidden"), "--cache", str(cache)]
+    assert main([*args, "--jobs", "2", "--wall-seconds", "5"]) == 0
     assert _gradebook(out) == {"never_returns": ("no", "no"), "crashes_in_callback": ("yes", "no")}
     never = json.loads((out / "never_returns" / "results.json").read_text())
     outputs = {key(t["name"]): t for t in never["tests"]}
@@ -405,6 +408,9 @@ def test_hostile_submissions_each_get_a_verdict(
     for name in EVERYTHING - CHECKPOINT_1 | {"defaults", "overrides"}:
         assert "did not finish within 5 s of wall-clock time" in outputs[name]["output"], name
     crash = json.loads((out / "crashes_in_callback" / "results.json").read_text())
+    visibility = {t["name"].split(": ")[1]: t["visibility"] for t in crash["tests"]}
+    assert visibility[bag.stem] == "visible" and visibility["hidden_lab"] == "after_published"
+    assert crash["extra_data"]["bags"] == {bag.stem: "fail", "hidden_lab": "fail"}
     along_x = next(t for t in crash["tests"] if key(t["name"]) == "ray_along_x")
     assert along_x["output"].endswith(
         "SensorCallback raised on 1 scans: RuntimeError: the sensor callback broke"
