@@ -80,6 +80,9 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
         f"grader/{name}.py"
         for name in (
             "__init__",
+            "berkeley",
+            "berkeley_runs",
+            "berkeley_scenarios",
             "capture",
             "check",
             "kth",
