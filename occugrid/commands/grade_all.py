@@ -13,6 +13,7 @@ import json
 import sys
 import threading
 import traceback
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
@@ -92,44 +93,60 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
     for bag in bags:  # once, before the students share it
         references.capture(bag)
-    todo = {s: p for s, p in everyone.items() if not (args.out / s / "results.json").exists()}
+
+    def grade_student(submission: Path, out: Path, slot: int) -> str:
+        try:
+            grade = grade_kth(
+                submission,
+                bags,
+                references,
+                tolerance=args.tolerance,
+                hidden=hidden,
+                limits=limits,
+                slot=slot,
+            )
+        except OccugridError as exc:
+            write_json_atomically(_failed_results(str(exc)), out / "results.json")
+            return "F"
+        write_kth_report(grade, out / "report.html")
+        write_json_atomically(kth_results(grade), out / "results.json")
+        return grade.grade
+
+    return grade_class(everyone, args.out, args.jobs, grade_student, write_gradebook)
+
+
+def grade_class(
+    everyone: dict[str, Path],
+    out: Path,
+    jobs: int,
+    grade_student: Callable[[Path, Path, int], str],
+    write_book: Callable[[Path, dict[str, Path]], Path],
+) -> int:
+    """Grade every student without a results.json yet, `jobs` at a time, each worker with its
+    own sandbox slot; `grade_student(submission, student_out, slot)` writes the student's files
+    and returns a verdict for the progress bar. The gradebook is rewritten after every student."""
+    todo = {s: p for s, p in everyone.items() if not (out / s / "results.json").exists()}
     done_before = len(everyone) - len(todo)
     if done_before:
         print(
             f"{done_before} of {len(everyone)} students already graded; grading the other "
             f"{len(todo)}"
         )
-    slots = list(range(args.jobs))
+    slots = list(range(jobs))
     lock = threading.Lock()
 
     def grade_one(student: str, submission: Path) -> str:
         with lock:
             slot = slots.pop()
         try:
-            out = args.out / student
-            out.mkdir(parents=True, exist_ok=True)
-            try:
-                grade = grade_kth(
-                    submission,
-                    bags,
-                    references,
-                    tolerance=args.tolerance,
-                    hidden=hidden,
-                    limits=limits,
-                    slot=slot,
-                )
-            except OccugridError as exc:
-                write_json_atomically(_failed_results(str(exc)), out / "results.json")
-                return "F"
-            write_kth_report(grade, out / "report.html")
-            write_json_atomically(kth_results(grade), out / "results.json")
-            return grade.grade
+            (out / student).mkdir(parents=True, exist_ok=True)
+            return grade_student(submission, out / student, slot)
         finally:
             with lock:
                 slots.append(slot)
 
     failures = 0
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
         futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
         bar = tqdm(
             as_completed(futures),
@@ -141,17 +158,17 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
         for future in bar:
             student = futures[future]
             try:
-                grade = future.result()
+                verdict = future.result()
             except Exception:  # a grader bug must not stop the class: record it and go on
                 failures += 1
-                (args.out / student).mkdir(parents=True, exist_ok=True)
-                (args.out / student / "grader-error.txt").write_text(traceback.format_exc())
-                grade = "error"
-            bar.set_postfix_str(f"{student}: {grade}")
+                (out / student).mkdir(parents=True, exist_ok=True)
+                (out / student / "grader-error.txt").write_text(traceback.format_exc())
+                verdict = "error"
+            bar.set_postfix_str(f"{student}: {verdict}")
             with lock:
-                write_gradebook(args.out, everyone)
-    write_gradebook(args.out, everyone)
-    print(f"wrote {args.out / 'grades.csv'} ({len(everyone)} students)")
+                write_book(out, everyone)
+    write_book(out, everyone)
+    print(f"wrote {out / 'grades.csv'} ({len(everyone)} students)")
     if failures:
         print(f"{failures} students could not be graded: see DIR/<student>/grader-error.txt")
     return 0
@@ -211,72 +228,29 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
     inputs = BerkeleyInputs()
     # once, before the students share it
     references.runs(inputs.scenario_specs() + inputs.bag_specs(bags))
-    todo = {s: p for s, p in everyone.items() if not (args.out / s / "results.json").exists()}
-    done_before = len(everyone) - len(todo)
-    if done_before:
-        print(
-            f"{done_before} of {len(everyone)} students already graded; grading the other "
-            f"{len(todo)}"
-        )
-    slots = list(range(args.jobs))
-    lock = threading.Lock()
 
-    def grade_one(student: str, submission: Path) -> str:
-        with lock:
-            slot = slots.pop()
+    def grade_student(submission: Path, out: Path, slot: int) -> str:
         try:
-            out = args.out / student
-            out.mkdir(parents=True, exist_ok=True)
-            try:
-                grade = grade_berkeley(
-                    submission,
-                    bags,
-                    references,
-                    inputs,
-                    tolerance=tolerance,
-                    sign_tolerance=sign,
-                    hidden=hidden,
-                    limits=limits,
-                    slot=slot,
-                )
-            except OccugridError as exc:
-                results = _failed_berkeley_results(str(exc))
-                write_json_atomically(results, out / "results.json")
-                return "1: no, 2: no"
-            write_berkeley_report(grade, out / "report.html")
-            write_json_atomically(berkeley_results(grade), out / "results.json")
-            return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
-        finally:
-            with lock:
-                slots.append(slot)
+            grade = grade_berkeley(
+                submission,
+                bags,
+                references,
+                inputs,
+                tolerance=tolerance,
+                sign_tolerance=sign,
+                hidden=hidden,
+                limits=limits,
+                slot=slot,
+            )
+        except OccugridError as exc:
+            results = _failed_berkeley_results(str(exc))
+            write_json_atomically(results, out / "results.json")
+            return "1: no, 2: no"
+        write_berkeley_report(grade, out / "report.html")
+        write_json_atomically(berkeley_results(grade), out / "results.json")
+        return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
 
-    failures = 0
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
-        bar = tqdm(
-            as_completed(futures),
-            total=len(futures),
-            desc="grading",
-            unit="student",
-            disable=not sys.stderr.isatty(),
-        )
-        for future in bar:
-            student = futures[future]
-            try:
-                verdict = future.result()
-            except Exception:  # a grader bug must not stop the class: record it and go on
-                failures += 1
-                (args.out / student).mkdir(parents=True, exist_ok=True)
-                (args.out / student / "grader-error.txt").write_text(traceback.format_exc())
-                verdict = "error"
-            bar.set_postfix_str(f"{student}: {verdict}")
-            with lock:
-                write_berkeley_gradebook(args.out, everyone)
-    write_berkeley_gradebook(args.out, everyone)
-    print(f"wrote {args.out / 'grades.csv'} ({len(everyone)} students)")
-    if failures:
-        print(f"{failures} students could not be graded: see DIR/<student>/grader-error.txt")
-    return 0
+    return grade_class(everyone, args.out, args.jobs, grade_student, write_berkeley_gradebook)
 
 
 def _failed_berkeley_results(message: str) -> dict:
