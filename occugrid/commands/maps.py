@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -91,26 +92,37 @@ def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
 
 
 def kth_maps_command(args: argparse.Namespace) -> int:
-    bag_dir = args.bags or paths.bags_dir("kth")
-    reference = args.reference or paths.reference_solution("kth")
-    out = args.out or paths.correct_maps_dir("kth")
+    return _maps_command(args, "kth", make_kth_maps)
+
+
+def _maps_command(
+    args: argparse.Namespace, lab: str, make: Callable[[Path, Path, Path], list[Path]]
+) -> int:
+    """Write the correct maps of every bag, or (--check) make them afresh and compare: .npy files
+    value by value, images pixel by pixel; exit 1 when anything differs or is missing."""
+    bag_dir = args.bags or paths.bags_dir(lab)
+    reference = args.reference or paths.reference_solution(lab)
+    out = args.out or paths.correct_maps_dir(lab)
     bag_files = sorted(bag_dir.glob("*.bag"))
     if not bag_files:
         msg = f"{bag_dir}: no .bag files"
         raise OccugridError(msg)
     if not args.check:
         for bag in bag_files:
-            for path in make_kth_maps(bag, reference, out / bag.stem):
+            for path in make(bag, reference, out / bag.stem):
                 print(f"wrote {path}")
         return 0
     differing = 0
     with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
         for bag in bag_files:
-            for fresh in make_kth_maps(bag, reference, Path(tmp) / bag.stem):
+            for fresh in make(bag, reference, Path(tmp) / bag.stem):
                 committed = out / bag.stem / fresh.name
-                diff = _differing_pixels(fresh, committed)
+                if fresh.suffix == ".npy":
+                    diff, unit = _differing_values(fresh, committed), "values"
+                else:
+                    diff, unit = _differing_pixels(fresh, committed), "pixels"
                 differing += diff != 0
-                state = "missing" if diff < 0 else f"{diff} pixels differ" if diff else "same"
+                state = "missing" if diff < 0 else f"{diff} {unit} differ" if diff else "same"
                 print(f"{committed}: {state}")
     return 1 if differing else 0
 
@@ -146,33 +158,7 @@ def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
 
 
 def berkeley_maps_command(args: argparse.Namespace) -> int:
-    bag_dir = args.bags or paths.bags_dir("berkeley")
-    reference = args.reference or paths.reference_solution("berkeley")
-    out = args.out or paths.correct_maps_dir("berkeley")
-    bag_files = sorted(bag_dir.glob("*.bag"))
-    if not bag_files:
-        msg = f"{bag_dir}: no .bag files"
-        raise OccugridError(msg)
-    if not args.check:
-        for bag in bag_files:
-            for path in make_berkeley_maps(bag, reference, out / bag.stem):
-                print(f"wrote {path}")
-        return 0
-    differing = 0
-    with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
-        for bag in bag_files:
-            for fresh in make_berkeley_maps(bag, reference, Path(tmp) / bag.stem):
-                committed = out / bag.stem / fresh.name
-                if fresh.suffix == ".npy":
-                    diff = _differing_values(fresh, committed)
-                    unit = "values"
-                else:
-                    diff = _differing_pixels(fresh, committed)
-                    unit = "pixels"
-                differing += diff != 0
-                state = "missing" if diff < 0 else f"{diff} {unit} differ" if diff else "same"
-                print(f"{committed}: {state}")
-    return 1 if differing else 0
+    return _maps_command(args, "berkeley", make_berkeley_maps)
 
 
 def _differing_values(fresh: Path, committed: Path) -> int:
