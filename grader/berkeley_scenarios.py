@@ -24,7 +24,8 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from occugrid import bags
-from occugrid.msgs import LaserScan, TFMessage, Time, TransformStamped
+from occugrid.msgs import LaserScan, Time
+from occugrid.sim.messages import BURGER_STATIC, odom_tf, static_tf
 
 SEC = 1_000_000_000
 SCAN_PERIOD = SEC // 5
@@ -204,39 +205,6 @@ def _f32(value: float) -> float:
     return float(np.float32(value))
 
 
-def _transform(
-    stamp: int,
-    parent: str,
-    child: str,
-    *,
-    x: float = 0.0,
-    y: float = 0.0,
-    z: float = 0.0,
-    yaw: float = 0.0,
-) -> TransformStamped:
-    msg = TransformStamped()
-    msg.header.stamp = Time(0, stamp)
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    msg.transform.translation.x = x
-    msg.transform.translation.y = y
-    msg.transform.translation.z = z
-    msg.transform.rotation.z = math.sin(yaw / 2)
-    msg.transform.rotation.w = math.cos(yaw / 2)
-    return msg
-
-
-def _static(stamp: int) -> TFMessage:
-    """The TurtleBot3 Burger's fixed links, and a map frame on top of odom."""
-    return TFMessage(
-        [
-            _transform(stamp, "base_footprint", "base_link", z=0.010),
-            _transform(stamp, "base_link", "base_scan", x=-0.032, z=0.172),
-            _transform(stamp, "map", "odom"),
-        ]
-    )
-
-
 def _scan(stamp: int, seq: int, sweep: Sweep) -> LaserScan:
     msg = LaserScan()
     msg.header.seq = seq
@@ -257,14 +225,13 @@ def _still(
     pose: tuple[float, float, float], scans: Sequence[tuple[str, Sweep]]
 ) -> list[tuple[str, int, object]]:
     """/tf_static first, then per scan an odometry transform 10 ms before it."""
-    records: list[tuple[str, int, object]] = [("/tf_static", SEC, _static(SEC))]
+    static = static_tf(SEC, (*BURGER_STATIC, ("map", "odom", (0.0, 0.0, 0.0))))
+    records: list[tuple[str, int, object]] = [("/tf_static", SEC, static)]
     seqs: dict[str, int] = {}
     for k, (topic, sweep) in enumerate(scans):
         t = SEC + (k + 1) * SCAN_PERIOD
         before = t - SEC // 100
-        x, y, yaw = pose
-        odom = _transform(before, "odom", "base_footprint", x=x, y=y, yaw=yaw)
-        records.append(("/tf", before, TFMessage([odom])))
+        records.append(("/tf", before, odom_tf(0, before, pose)))
         seqs[topic] = seqs.get(topic, -1) + 1
         records.append((topic, t, _scan(t, seqs[topic], sweep)))
     return records
