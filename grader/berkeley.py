@@ -64,6 +64,7 @@ from grader.berkeley_scenarios import (
     Scenario,
 )
 from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
+from grader.runs import pick_submission_file
 from grader.sandbox import Limits
 from occugrid import capture as child
 from occugrid import paths
@@ -408,18 +409,10 @@ def find_berkeley_submission(path: Path) -> Path:
         for p in path.rglob(MODULE_FILE)
         if "__MACOSX" not in p.parts and not any(part.startswith(".") for part in p.parts[-4:])
     )
-    if len(found) == 1:
-        module = found[0]
+    module = pick_submission_file(path, MODULE_FILE, found)
+    if module in found:
         return module.parent.parent if module.parent.name == "src" else module.parent
-    if found:
-        listed = ", ".join(str(p.relative_to(path)) for p in found)
-        msg = f"{path}: several {MODULE_FILE} files ({listed}); keep one"
-        raise SubmissionError(msg)
-    scripts = sorted(path.rglob("*.py"))
-    if len(scripts) == 1:
-        return scripts[0]
-    msg = f"{path}: no {MODULE_FILE} in the submission"
-    raise SubmissionError(msg)
+    return module
 
 
 # -- checkpoint 1 -------------------------------------------------------------------------------

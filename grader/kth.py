@@ -20,7 +20,7 @@ import numpy as np
 import occugrid
 from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
-from grader.runs import run_kth_capture
+from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
@@ -109,17 +109,7 @@ def find_submission(path: Path) -> Path:
         msg = f"{path}: no such submission file or folder"
         raise SubmissionError(msg)
     candidates = sorted(p for p in path.rglob("mapping.py") if "__MACOSX" not in p.parts)
-    if len(candidates) == 1:
-        return candidates[0]
-    if candidates:
-        listed = ", ".join(str(p.relative_to(path)) for p in candidates)
-        msg = f"{path}: several mapping.py files ({listed}); keep one"
-        raise SubmissionError(msg)
-    scripts = sorted(path.rglob("*.py"))
-    if len(scripts) == 1:
-        return scripts[0]
-    msg = f"{path}: no mapping.py in the submission"
-    raise SubmissionError(msg)
+    return pick_submission_file(path, "mapping.py", candidates)
 
 
 class ReferenceRuns:

@@ -14,6 +14,7 @@ from pathlib import Path
 from grader.capture import CaptureError, KthCapture, load_kth_capture, read_error
 from grader.sandbox import Limits, SandboxResult, run_sandboxed
 from occugrid.capture import CAPTURE_FILE
+from occugrid.errors import SubmissionError
 
 SOLUTION_DIR = "/solution"
 BAG_DIR = "/bags"
@@ -107,3 +108,19 @@ def describe_failure(result: SandboxResult, out: Path) -> str:
             ":\n" + "\n".join(tail) if tail else ""
         )
     return ""
+
+
+def pick_submission_file(folder: Path, name: str, candidates: list[Path]) -> Path:
+    """The one `name` among `candidates` found in a submission folder, else the folder's only .py
+    file; a SubmissionError when there are several or none."""
+    if len(candidates) == 1:
+        return candidates[0]
+    if candidates:
+        listed = ", ".join(str(p.relative_to(folder)) for p in candidates)
+        msg = f"{folder}: several {name} files ({listed}); keep one"
+        raise SubmissionError(msg)
+    scripts = sorted(folder.rglob("*.py"))
+    if len(scripts) == 1:
+        return scripts[0]
+    msg = f"{folder}: no {name} in the submission"
+    raise SubmissionError(msg)

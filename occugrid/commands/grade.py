@@ -17,6 +17,20 @@ if TYPE_CHECKING:
 HIDDEN_ENV = "OCCUGRID_HIDDEN_BAGS"
 
 
+def add_run_arguments(parser: argparse.ArgumentParser, run: str) -> None:
+    """The reference cache and sandbox limits, which both labs' grading commands take."""
+    parser.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        help="folder to keep the reference's runs in between gradings (default: a temporary one)",
+    )
+    parser.add_argument(
+        "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
+    )
+    parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+
+
 def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
     """The options `grade kth` and `grade-all kth` share."""
     parser.add_argument(
@@ -43,18 +57,7 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
         default=0,
         help="differing pixels allowed per map (default 0, as the course graded)",
     )
-    parser.add_argument(
-        "--cache",
-        type=Path,
-        default=None,
-        help="folder to keep the reference's runs in between gradings (default: a temporary one)",
-    )
-    parser.add_argument(
-        "--wall-seconds", type=float, default=None, help="wall-clock limit of one run per bag"
-    )
-    parser.add_argument(
-        "--cpu-seconds", type=float, default=None, help="CPU limit of one run per bag"
-    )
+    add_run_arguments(parser, "one run per bag")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -198,18 +201,7 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="share of the updated voxels allowed to differ in sign (default 0.10)",
     )
-    parser.add_argument(
-        "--cache",
-        type=Path,
-        default=None,
-        help="folder to keep the reference's runs in between gradings (default: a temporary one)",
-    )
-    parser.add_argument(
-        "--wall-seconds", type=float, default=None, help="wall-clock limit of each checkpoint's run"
-    )
-    parser.add_argument(
-        "--cpu-seconds", type=float, default=None, help="CPU limit of each checkpoint's run"
-    )
+    add_run_arguments(parser, "each checkpoint's run")
 
 
 def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
