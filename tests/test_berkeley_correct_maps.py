@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from berkeley_bags import drive_records, write
 
+from grader.berkeley_scenarios import SCENARIOS
 from occugrid.assignments.berkeley import run_berkeley
 from occugrid.cli import main
 
@@ -16,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / "bags" / "berkeley"
 MAPS = ROOT / "correct_maps" / "berkeley"
 REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping"
+SCENARIO_NAMES = [s.name for s in SCENARIOS]
 shipped = pytest.mark.skipif(
     not (BAGS / "lab_room.bag").exists(), reason="the kit's Berkeley bags are not recorded yet"
 )
@@ -32,13 +34,17 @@ def test_maps_are_written_and_a_changed_value_is_found(tmp_path: Path, capsys) -
         "map.npy",
         "map.png",
     ]
+    assert sorted(p.name for p in (out / "scenarios").iterdir()) == [
+        f"{name}.npy" for name in sorted(SCENARIO_NAMES)
+    ]
     grid = np.load(out / "drive" / "map.npy", allow_pickle=False)
     assert grid.shape == (25, 25) and np.count_nonzero(grid) == 42
     capsys.readouterr()
     check = ["maps", "berkeley", "--bags", str(bags), "--out", str(out), "--check"]
     assert main(check) == 0
     assert capsys.readouterr().out.splitlines() == [
-        f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")
+        *(f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")),
+        *(f"{out / 'scenarios' / name}.npy: same" for name in SCENARIO_NAMES),
     ]
     grid[3, 4] = 1.0
     np.save(out / "drive" / "map.npy", grid, allow_pickle=False)
@@ -77,3 +83,13 @@ def test_the_maps_show_the_room_and_the_drift() -> None:
         assert not grid[:5].any() and not grid[:, :5].any()  # nothing beyond the room
     # the drift smears walls: the same drive gives another map
     assert np.count_nonzero(maps["lab_room"] != maps["lab_room_nodrift"]) > 10
+
+
+def test_scenario_map_of_one_ray_along_x_is_one_hit_after_ten_misses() -> None:
+    # The map `occugrid check berkeley` compares the first targeted scan with: the ray from the
+    # centre of voxel (20, 20) ends in voxel (30, 20); logit(0.7) = 0.8473, logit(0.3) = -0.8473.
+    grid = np.load(MAPS / "scenarios" / "ray_along_x.npy", allow_pickle=False)
+    assert grid.shape == (40, 40)
+    assert np.argwhere(grid != 0).tolist() == [[ii, 20] for ii in range(20, 31)]
+    assert grid[30, 20] == pytest.approx(np.log(0.7 / 0.3), abs=1e-12)
+    assert np.allclose(grid[20:30, 20], np.log(0.3 / 0.7), atol=1e-12)

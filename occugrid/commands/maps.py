@@ -7,6 +7,7 @@ into the reference.
 from __future__ import annotations
 
 import argparse
+import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -18,6 +19,7 @@ from occugrid.errors import OccugridError
 from occugrid.render import load_png, save_berkeley_map, save_kth_map
 
 KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
+SCENARIO_MAPS = "scenarios"  # the folder of the Berkeley grader's targeted scans' maps
 BERKELEY_RUNS = {
     # name -> launch overrides; every ray kept (the lab's default keeps a random tenth)
     "map": {"random_downsample": "1.0"},
@@ -57,7 +59,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "DIR/BAG/map.npy (float64 log-odds, the lab's 25 x 25 grid) with map.png, and "
             "fine_map.png (x_num:=200 y_num:=200, 0.1 m voxels). With --check, compare with "
             "the maps already in DIR instead (map.npy value by value, the pictures pixel by "
-            "pixel) and exit 1 when any differs."
+            "pixel) and exit 1 when any differs. Also writes DIR/scenarios/NAME.npy: the "
+            "reference's maps of the grader's targeted scans of checkpoint 2, which `occugrid "
+            "check berkeley` compares a student's with."
         ),
     )
     berkeley.add_argument(
@@ -95,11 +99,19 @@ def kth_maps_command(args: argparse.Namespace) -> int:
     return _maps_command(args, "kth", make_kth_maps)
 
 
+# makes the maps of one job (a bag, or the grader's scenarios) into a folder: (reference, out)
+Job = Callable[[Path, Path], list[Path]]
+
+
 def _maps_command(
-    args: argparse.Namespace, lab: str, make: Callable[[Path, Path, Path], list[Path]]
+    args: argparse.Namespace,
+    lab: str,
+    make: Callable[[Path, Path, Path], list[Path]],
+    extra: dict[str, Job] | None = None,
 ) -> int:
-    """Write the correct maps of every bag, or (--check) make them afresh and compare: .npy files
-    value by value, images pixel by pixel; exit 1 when anything differs or is missing."""
+    """Write the correct maps of every bag (and of the `extra` jobs, each into the folder of its
+    name), or (--check) make them afresh and compare: .npy files value by value, images pixel by
+    pixel; exit 1 when anything differs or is missing."""
     bag_dir = args.bags or paths.bags_dir(lab)
     reference = args.reference or paths.reference_solution(lab)
     out = args.out or paths.correct_maps_dir(lab)
@@ -107,16 +119,21 @@ def _maps_command(
     if not bag_files:
         msg = f"{bag_dir}: no .bag files"
         raise OccugridError(msg)
+    jobs: dict[str, Job] = {bag.stem: functools.partial(make, bag) for bag in bag_files}
+    for name in set(jobs) & set(extra or {}):
+        msg = f"{bag_dir / name}.bag: its maps would share the folder {name}/ with the kit's own"
+        raise OccugridError(msg)
+    jobs.update(extra or {})
     if not args.check:
-        for bag in bag_files:
-            for path in make(bag, reference, out / bag.stem):
+        for name, job in jobs.items():
+            for path in job(reference, out / name):
                 print(f"wrote {path}")
         return 0
     differing = 0
     with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
-        for bag in bag_files:
-            for fresh in make(bag, reference, Path(tmp) / bag.stem):
-                committed = out / bag.stem / fresh.name
+        for name, job in jobs.items():
+            for fresh in job(reference, Path(tmp) / name):
+                committed = out / name / fresh.name
                 if fresh.suffix == ".npy":
                     diff, unit = _differing_values(fresh, committed), "values"
                 else:
@@ -157,8 +174,31 @@ def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
     return written
 
 
+def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
+    """Write NAME.npy for each of the Berkeley grader's targeted scans (checkpoint 2): the
+    reference's map of the scan's bag, with the launch file and overrides the grader runs it
+    with. A student's self-check compares with these, having no reference to run."""
+    from grader.berkeley import BerkeleyInputs  # noqa: PLC0415
+    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415
+
+    written = []
+    with tempfile.TemporaryDirectory(prefix="occugrid-scenarios-") as tmp:
+        inputs = BerkeleyInputs(Path(tmp))
+        for spec in inputs.scenario_specs():
+            run = run_berkeley(
+                spec.bag, reference, launch=spec.launch, overrides=spec.overrides, seed=spec.seed
+            )
+            if run.grid is None:
+                msg = f"{reference}: the reference built no map of the scenario {spec.name}"
+                raise OccugridError(msg)
+            out.mkdir(parents=True, exist_ok=True)
+            np.save(out / f"{spec.name}.npy", run.grid, allow_pickle=False)
+            written.append(out / f"{spec.name}.npy")
+    return written
+
+
 def berkeley_maps_command(args: argparse.Namespace) -> int:
-    return _maps_command(args, "berkeley", make_berkeley_maps)
+    return _maps_command(args, "berkeley", make_berkeley_maps, {SCENARIO_MAPS: make_scenario_maps})
 
 
 def _differing_values(fresh: Path, committed: Path) -> int:
