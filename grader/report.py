@@ -268,13 +268,17 @@ def _bag_figures(result: BagResult) -> str:
         )
     )
     if result.mine.shape == result.right.shape:
-        scale = _cells(result.right.shape)
-        diff = _scaled(berkeley_diff_rgb(result.mine, result.right, _STEP), scale)
-        parts.append(_berkeley_img(diff, "difference", 300))
+        parts.append(_berkeley_img(berkeley_bag_diff(result.mine, result.right), "difference"))
     return "\n".join(parts)
 
 
 _STEP = abs(logit(0.7))
+
+
+def berkeley_bag_diff(mine: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """The difference image of a bag's map (the launch defaults' update step), about 300 pixels
+    wide: each voxel a square."""
+    return _scaled(berkeley_diff_rgb(mine, right, _STEP), _cells(right.shape))
 
 
 def berkeley_report_html(grade: BerkeleyGrade) -> str:

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import kth_limits
+from occugrid.commands.grade import berkeley_bag_files, kth_limits
 from occugrid.errors import OccugridError
 
 
@@ -74,6 +74,55 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     kth.add_argument("--cpu-seconds", type=float, default=None, help="CPU limit of one run per bag")
     kth.set_defaults(func=check_kth_command)
+    berkeley = labs.add_parser(
+        "berkeley",
+        help="Berkeley lab 6: both checkpoints on the grader's scans and the public bags",
+        description=(
+            "Check a Berkeley lab 6 mapping package (or its occupancy_grid_2d.py) with the "
+            "grader's own tests, each a run of your node with the lab's demo.launch in the "
+            "sandbox. Checkpoint 1: the attributes LoadParameters sets, with the launch "
+            "defaults and with every arg overridden, and Initialize() returning False when a "
+            "parameter is missing. Checkpoint 2: the grader's targeted scans voxel by voxel "
+            "against correct_maps/berkeley/scenarios, random_downsample, and each public bag's "
+            "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
+            "and DIR/<bag>/: map.png (yours) and map_diff.png (grey: within one update step of "
+            "the correct map; magenta: yours more occupied; blue: yours more free). Exit status "
+            "0 whatever the result."
+        ),
+    )
+    berkeley.add_argument(
+        "--solution",
+        type=Path,
+        default=None,
+        help="your mapping package folder or occupancy_grid_2d.py "
+        "(default: student_template/berkeley/mapping)",
+    )
+    berkeley.add_argument(
+        "--out",
+        type=Path,
+        default=Path("check"),
+        help="folder for the report and the images (default: ./check)",
+    )
+    berkeley.add_argument(
+        "--bags",
+        type=Path,
+        action="append",
+        default=None,
+        help="a bag or a folder of bags to check the map on (repeatable; default: the kit's "
+        "bags/berkeley/*.bag)",
+    )
+    berkeley.add_argument(
+        "--maps",
+        type=Path,
+        default=None,
+        help="folder with the correct maps: one subfolder per bag and scenarios/ "
+        "(default: correct_maps/berkeley)",
+    )
+    berkeley.add_argument(
+        "--wall-seconds", type=float, default=None, help="wall-clock limit of each run"
+    )
+    berkeley.add_argument("--cpu-seconds", type=float, default=None, help="CPU limit of each run")
+    berkeley.set_defaults(func=check_berkeley_command)
 
 
 def public_bags(given: list[Path]) -> list[Path]:
@@ -102,4 +151,26 @@ def check_kth_command(args: argparse.Namespace) -> int:
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")
+    return 0
+
+
+def check_berkeley_command(args: argparse.Namespace) -> int:
+    from grader.berkeley_check import (  # noqa: PLC0415
+        check_berkeley,
+        check_summary,
+        write_check_files,
+    )
+
+    solution = args.solution or paths.template_solution("berkeley")
+    given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
+    bags = [bag for path in given for bag in berkeley_bag_files(path)]
+    names = [b.stem if b.is_file() else b.name for b in bags]
+    if len(set(names)) != len(names):
+        msg = f"two bags share a name: {sorted(names)}; rename one"
+        raise OccugridError(msg)
+    maps = args.maps or paths.correct_maps_dir("berkeley")
+    grade = check_berkeley(solution, bags, maps, limits=kth_limits(args))
+    written = write_check_files(grade, args.out)
+    print(check_summary(grade))
+    print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")
     return 0

@@ -207,8 +207,8 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
 def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
     """The bags to grade the map on, and the names of the hidden ones."""
     given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
-    public = [bag for path in given for bag in _berkeley_bag_files(path)]
-    hidden = _berkeley_bag_files(args.hidden) if args.hidden else []
+    public = [bag for path in given for bag in berkeley_bag_files(path)]
+    hidden = berkeley_bag_files(args.hidden) if args.hidden else []
     names = [b.stem if b.is_file() else b.name for b in public + hidden]
     if len(set(names)) != len(names):
         msg = f"two bags share a name: {sorted(names)}; rename one"
@@ -216,7 +216,7 @@ def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]
     return public + hidden, frozenset(b.stem if b.is_file() else b.name for b in hidden)
 
 
-def _berkeley_bag_files(path: Path) -> list[Path]:
+def berkeley_bag_files(path: Path) -> list[Path]:
     """A .bag file, a ROS2 bag folder, or a folder of them."""
     if path.is_file() or (path / "metadata.yaml").is_file():
         return [path]

@@ -1,0 +1,159 @@
+"""The Berkeley lab's self-check: a student's package graded by the grader's own tests, in the
+grader's sandbox, with the shipped correct maps standing in for the reference's runs.
+
+It must never need the reference solution: a student's copy of the kit has none. Checkpoint 1
+needs none anyway (the expected values come from the launch file); checkpoint 2 compares the
+targeted scans with `correct_maps/berkeley/scenarios/NAME.npy` and the public bags with
+`correct_maps/berkeley/BAG/map.npy`, which `occugrid maps berkeley` made from the reference with
+the runs the grader makes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from grader.berkeley import (
+    BagResult,
+    BerkeleyGrade,
+    BerkeleyInputs,
+    RunSpec,
+    bag_name,
+    bag_run_name,
+    grade_berkeley,
+)
+from grader.berkeley_scenarios import SCENARIOS
+from grader.capture import BerkeleyRunCapture
+from grader.report import berkeley_bag_diff, write_berkeley_report
+from grader.sandbox import Limits
+from occugrid.errors import OccugridError
+from occugrid.render import save_berkeley_map, save_png
+
+SCENARIO_MAPS = "scenarios"
+MAP_FILE = "map.npy"
+CHECK_IMAGES = ("map.png", "map_diff.png")
+
+
+class CorrectMapsError(OccugridError):
+    """The shipped correct maps of a bag or a targeted scan are missing or not a map."""
+
+
+def _load_map(path: Path, what: str) -> np.ndarray:
+    if not path.is_file():
+        msg = (
+            f"{path}: missing; the correct map of {what} (instructors make the correct maps "
+            "with `occugrid maps berkeley`)"
+        )
+        raise CorrectMapsError(msg)
+    try:
+        grid = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        msg = f"{path}: not a map written by numpy.save ({exc})"
+        raise CorrectMapsError(msg) from exc
+    if grid.ndim != 2 or grid.dtype != np.float64 or not np.isfinite(grid).all():
+        msg = f"{path}: not a 2-D float64 log-odds map ({grid.dtype}, shape {grid.shape})"
+        raise CorrectMapsError(msg)
+    return grid
+
+
+def _as_run(grid: np.ndarray) -> BerkeleyRunCapture:
+    """The shipped map as a reference run: the grader's checkpoint 2 reads only its map."""
+    return BerkeleyRunCapture(
+        failure="",
+        message="",
+        exit_status=0,
+        initialize_called=True,
+        initialize_result=None,
+        initialize_raised=None,
+        attributes={},
+        grid=grid,
+        scans=0,
+        callback_errors=0,
+        first_callback_error="",
+        marker_topic=None,
+        notes=[],
+        callback_seconds=0.0,
+    )
+
+
+class ShippedMaps:
+    """Stands in for the grader's BerkeleyReference: the runs it would make, read from the
+    correct maps in `folder` (one subfolder per bag, and `scenarios/`)."""
+
+    def __init__(self, folder: Path, bags: list[Path]) -> None:
+        self.grids: dict[str, np.ndarray] = {}
+        for scenario in SCENARIOS:
+            path = folder / SCENARIO_MAPS / f"{scenario.name}.npy"
+            self.grids[scenario.name] = _load_map(path, f"the targeted scan {scenario.name}")
+        for bag in bags:
+            path = folder / bag_name(bag) / MAP_FILE
+            self.grids[bag_run_name(bag)] = _load_map(path, f"the bag {bag_name(bag)}")
+
+    def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
+        return {spec.name: _as_run(self.grids[spec.name]) for spec in specs}
+
+
+def check_berkeley(
+    solution: Path, bags: list[Path], maps_dir: Path, *, limits: Limits | None = None
+) -> BerkeleyGrade:
+    """Run the student's package (or occupancy_grid_2d.py) on the grader's own inputs and the
+    public `bags` in the sandbox, and grade it against the correct maps in `maps_dir`."""
+    shipped = ShippedMaps(maps_dir, bags)
+    return grade_berkeley(solution, bags, shipped, BerkeleyInputs(), limits=limits)  # type: ignore[arg-type]
+
+
+def check_summary(grade: BerkeleyGrade) -> str:
+    """What `occugrid check berkeley` prints: every test with its verdict, the details of those
+    that failed, the hints, and the checkpoints these inputs give."""
+    lines = [f"Berkeley lab 6 self-check of {grade.submission}"]
+    shown: set[str] = set()
+    for checkpoint in ("1", "2"):
+        verdict = "passed" if grade.checkpoints[checkpoint] else "not passed"
+        lines.append(f"Checkpoint {checkpoint}: {verdict}")
+        for result in grade.results:
+            if result.checkpoint != checkpoint:
+                continue
+            name = result.name.removeprefix(f"Checkpoint {checkpoint}: ")
+            lines.append(f"  {'passed' if result.passed else 'FAILED'}  {name}")
+            # a bag's counts tell how close a passing map is; a crash repeats on every run
+            if result.passed and not isinstance(result, BagResult):
+                continue
+            if result.detail in shown:
+                lines.append("      (the same as above)")
+                continue
+            lines.extend(f"      {line}" for line in result.detail.splitlines())
+            shown.add(result.detail)
+    lines.extend(f"hint: {hint}" for hint in grade.hints)
+    lines.append(
+        "On these bags: "
+        + ", ".join(
+            f"checkpoint {k} {'passed' if ok else 'not passed'}"
+            for k, ok in grade.checkpoints.items()
+        )
+        + " (the course's grade also counts its hidden bags)"
+    )
+    if grade.isolation_note:
+        lines.append(f"Sandbox: {grade.isolation_note}")
+    return "\n".join(lines)
+
+
+def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
+    """report.html and, per bag with a map, the solution's map and the diff image:
+    `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: grey within one update
+    step of the correct map, magenta where yours is more occupied, blue where more free)."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_berkeley_report(grade, out / "report.html")]
+    for result in grade.of(BagResult):
+        folder = out / result.bag
+        for stale in CHECK_IMAGES:
+            (folder / stale).unlink(missing_ok=True)
+        if result.mine is None or result.right is None:
+            continue
+        mine = np.nan_to_num(result.mine, nan=0.0)
+        title = f"{result.bag}: your map, P(occupied)"
+        written.append(save_berkeley_map(mine, folder / "map.png", result.bounds, title))
+        if result.mine.shape == result.right.shape:
+            diff = berkeley_bag_diff(result.mine, result.right)
+            written.append(save_png(diff, folder / "map_diff.png"))
+    return written
