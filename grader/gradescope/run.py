@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import time
 import traceback
 from pathlib import Path
@@ -19,6 +20,13 @@ from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 
 CONFIG = "autograder.json"
+# where the zip keeps its copy of the kit (with the Berkeley lab's package, which grading runs)
+KIT = "kit"
+# extra_data's verdict when there is no grade
+FAILED_VERDICTS: dict[str, dict[str, Any]] = {
+    "kth": {"grade": "F"},
+    "berkeley": {"checkpoints": {"1": False, "2": False}},
+}
 
 
 def read_config(source: Path) -> dict[str, Any]:
@@ -26,14 +34,26 @@ def read_config(source: Path) -> dict[str, Any]:
     return json.loads((source / CONFIG).read_text(encoding="utf-8"))
 
 
+def _limits(config: dict[str, Any]) -> Limits:
+    return dataclasses.replace(Limits(), **config["limits"])
+
+
+def _bags(config: dict[str, Any], source: Path) -> tuple[list[Path], frozenset[str]]:
+    """The bags to grade on and the names of the hidden ones (a file's stem, a folder's name)."""
+    from grader.berkeley import bag_name  # noqa: PLC0415  # after the config loads
+
+    bags = [source / bag["path"] for bag in config["bags"]]
+    hidden = frozenset(bag_name(source / b["path"]) for b in config["bags"] if b["hidden"])
+    return bags, hidden
+
+
 def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path) -> dict[str, Any]:
     """Gradescope's results of a DD2410 submission graded as `config` says."""
     from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
     from grader.results import kth_results  # noqa: PLC0415
 
-    limits = dataclasses.replace(Limits(), **config["limits"])
-    bags = [source / bag["path"] for bag in config["bags"]]
-    hidden = frozenset(Path(b["path"]).stem for b in config["bags"] if b["hidden"])
+    limits = _limits(config)
+    bags, hidden = _bags(config, source)
     references = ReferenceRuns(source / config["reference"], source / config["cache"], limits)
     grade = grade_kth(
         submission, bags, references, tolerance=config["tolerance"], hidden=hidden, limits=limits
@@ -41,8 +61,32 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
     return kth_results(grade)
 
 
+def grade_berkeley_submission(
+    config: dict[str, Any], source: Path, submission: Path
+) -> dict[str, Any]:
+    """Gradescope's results of a Berkeley lab 6 submission graded as `config` says: those of
+    `occugrid grade berkeley`, against the reference's runs the zip's cache holds."""
+    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.results import berkeley_results  # noqa: PLC0415
+
+    limits = _limits(config)
+    bags, hidden = _bags(config, source)
+    references = BerkeleyReference(source / config["reference"], source / config["cache"], limits)
+    grade = grade_berkeley(
+        submission,
+        bags,
+        references,
+        BerkeleyInputs(),
+        tolerance=config["tolerance"],
+        sign_tolerance=config["sign_tolerance"],
+        hidden=hidden,
+        limits=limits,
+    )
+    return berkeley_results(grade)
+
+
 # lab -> how its submissions are graded from the zip's config
-GRADERS = {"kth": grade_kth_submission}
+GRADERS = {"kth": grade_kth_submission, "berkeley": grade_berkeley_submission}
 
 
 def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
@@ -54,15 +98,24 @@ def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
     return GRADERS[config["lab"]](config, source, submission)
 
 
-def failed_results(message: str, lab: str = "kth") -> dict[str, Any]:
+def failed_results(message: str, lab: str | None = "kth") -> dict[str, Any]:
     """Results with score 0 that say why there is no grade."""
+    verdict = FAILED_VERDICTS.get(lab or "", FAILED_VERDICTS["kth"])
     return {
         "score": 0.0,
         "output": message,
         "stdout_visibility": "hidden",
         "tests": [],
-        "extra_data": {"lab": lab, "grade": "F", "bags": {}, "error": message[:2000]},
+        "extra_data": {"lab": lab, **verdict, "bags": {}, "error": message[:2000]},
     }
+
+
+def _configured_lab(source: Path) -> str | None:
+    """The lab the config names (None when it cannot be read)."""
+    try:
+        return read_config(source).get("lab")
+    except (OSError, ValueError):
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,16 +126,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--submission", type=Path, required=True, help="/autograder/submission")
     parser.add_argument("--results", type=Path, required=True, help="/autograder/results")
     args = parser.parse_args(argv)
+    # the kit's shipped files are the zip's copy: the installed kit has only its packages
+    os.environ["OCCUGRID_ROOT"] = str(args.source / KIT)
     start = time.monotonic()
     status = 0
     try:
         results = grade_submission(args.source, args.submission)
     except OccugridError as exc:  # the submission's own problem: it is told what to do
-        results = failed_results(f"Could not grade this submission: {exc}")
+        results = failed_results(
+            f"Could not grade this submission: {exc}", _configured_lab(args.source)
+        )
     except Exception:  # the autograder's: the course staff need the traceback
         results = failed_results(
             "The autograder failed on this submission; tell your instructor.\n"
-            + traceback.format_exc()[-4000:]
+            + traceback.format_exc()[-4000:],
+            _configured_lab(args.source),
         )
         status = 1
     results["execution_time"] = round(time.monotonic() - start)
