@@ -2,7 +2,8 @@
 install, the reference solution, the public and hidden bags, the reference's runs on them (made
 here, so that no container has to make them again) and the settings (`autograder.json`).
 
-Only instructors make it and upload it: it holds the reference, so it is never a student's.
+One builder serves both labs; a `LabSpec` says what differs. Only instructors make the zip and
+upload it: it holds the reference, so it is never a student's.
 """
 
 from __future__ import annotations
@@ -13,11 +14,19 @@ import shutil
 import stat
 import tempfile
 import zipfile
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import occugrid
-from grader.gradescope.run import CONFIG
+from grader.berkeley import (
+    BAG_TOLERANCE,
+    SIGN_TOLERANCE,
+    BerkeleyInputs,
+    BerkeleyReference,
+    bag_name,
+)
+from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
 from grader.kth import ReferenceRuns
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
@@ -28,8 +37,72 @@ KIT_FILES = ("pyproject.toml", "README.md")
 KIT_PACKAGES = ("occugrid", "grader")
 SKIPPED = {"__pycache__", ".pytest_cache", ".ipynb_checkpoints"}
 EXECUTABLE = 0o755
+CACHE = "reference-cache"
 # what grading a submission takes besides its runs: start-up, loading the reference's runs
 OVERHEAD_SECONDS = 120
+
+
+def _cache_kth_reference(reference: Path, cache: Path, bags: list[Path], limits: Limits) -> None:
+    """The reference's run on every bag. The known-mistake variants run in the container only
+    when a submission fails (for the hints): cached, they would make the unpacked autograder
+    some 20 times larger."""
+    runs = ReferenceRuns(reference, cache, limits)
+    for bag in bags:
+        runs.capture(bag)  # a failing reference is an error: nothing could be graded
+
+
+def _cache_berkeley_reference(
+    reference: Path, cache: Path, bags: list[Path], limits: Limits
+) -> None:
+    """Every run of the reference a grading compares with: the targeted scans and the bags.
+    The grader's own inputs are written afresh in the container, byte for byte the same, so
+    the runs' keys find these."""
+    with tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-") as tmp:
+        inputs = BerkeleyInputs(Path(tmp))
+        BerkeleyReference(reference, cache, limits).runs(
+            inputs.scenario_specs() + inputs.bag_specs(bags)
+        )
+
+
+@dataclass(frozen=True)
+class LabSpec:
+    """What one lab's autograder holds and how long its grading may take."""
+
+    lab: str
+    # where the reference goes in the zip: a one-file reference, a package folder (None: the
+    # lab's reference is one file)
+    reference_file: str
+    reference_package: str | None
+    # folders of the kit's checkout its grader reads besides the packages, under kit/
+    kit_folders: tuple[str, ...]
+    # the grading settings and their defaults, written to the config
+    settings: Mapping[str, float]
+    # sandboxed runs of the submission per grading, from the number of bags
+    runs: Callable[[int], int]
+    cache_reference: Callable[[Path, Path, list[Path], Limits], None]
+
+
+LABS = {
+    "kth": LabSpec(
+        lab="kth",
+        reference_file="reference_solution/kth/mapping.py",
+        reference_package=None,
+        kit_folders=(),
+        settings={"tolerance": 0},
+        runs=lambda bags: bags,  # one per bag
+        cache_reference=_cache_kth_reference,
+    ),
+    "berkeley": LabSpec(
+        lab="berkeley",
+        reference_file="reference_solution/berkeley/occupancy_grid_2d.py",
+        reference_package="reference_solution/berkeley/mapping",
+        # the lab's package: its node script and demo.launch run every submission
+        kit_folders=("student_template/berkeley/mapping",),
+        settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
+        runs=lambda bags: 2,  # one per checkpoint, whatever the number of bags
+        cache_reference=_cache_berkeley_reference,
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -37,47 +110,73 @@ class Autograder:
     """What `build_autograder` wrote."""
 
     path: Path
+    lab: str
     bags: list[str]
     hidden: list[str]
     time_budget_seconds: int
     files: int
 
 
-def _kit_files(kit: Path) -> list[tuple[Path, str]]:
-    found = [(kit / name, f"kit/{name}") for name in KIT_FILES]
-    for package in KIT_PACKAGES:
-        for path in sorted((kit / package).rglob("*")):
-            if path.is_file() and not SKIPPED & set(path.parts) and path.suffix != ".pyc":
-                found.append((path, f"kit/{path.relative_to(kit).as_posix()}"))
+def _tree_files(source: Path, name: str) -> list[tuple[Path, str]]:
+    """A file as `name`, or every file under a folder under `name/`, caches left out."""
+    if source.is_file():
+        return [(source, name)]
+    return [
+        (path, f"{name}/{path.relative_to(source).as_posix()}")
+        for path in sorted(source.rglob("*"))
+        if path.is_file()
+        and not SKIPPED & set(path.relative_to(source).parts)
+        and path.suffix != ".pyc"
+    ]
+
+
+def _kit_files(kit: Path, folders: tuple[str, ...]) -> list[tuple[Path, str]]:
+    found = [(kit / name, f"{KIT}/{name}") for name in KIT_FILES]
+    for folder in (*KIT_PACKAGES, *folders):
+        found += _tree_files(kit / folder, f"{KIT}/{folder}")
     return found
 
 
-def time_budget(bags: int, limits: Limits) -> int:
-    """Seconds `run_autograder` lets one grading take: every bag's run at its wall-clock limit."""
-    return int(bags * limits.wall_seconds + OVERHEAD_SECONDS)
+def _reference_name(spec: LabSpec, reference: Path) -> str:
+    if reference.is_file():
+        return spec.reference_file
+    if reference.is_dir() and spec.reference_package is not None:
+        return spec.reference_package
+    msg = f"{reference}: no such reference (the {spec.lab} reference is " + (
+        "one file)" if spec.reference_package is None else "a package folder or one file)"
+    )
+    raise OccugridError(msg)
 
 
-def _reference_runs(stage: Path, bags: list[Path], reference: Path, limits: Limits) -> None:
-    """The reference's runs, cached in the zip: every grading needs them. The known-mistake
-    variants run in the container only when a submission fails (for the hints): cached, they
-    would make the unpacked autograder some 20 times larger."""
-    runs = ReferenceRuns(reference, stage / "reference-cache", limits)
-    for bag in bags:
-        runs.capture(bag)  # a failing reference is an error: nothing could be graded
+def time_budget(runs: int, limits: Limits) -> int:
+    """Seconds `run_autograder` lets one grading take: every sandboxed run at its wall-clock
+    limit."""
+    return int(runs * limits.wall_seconds + OVERHEAD_SECONDS)
+
+
+def _settings(spec: LabSpec, given: Mapping[str, float] | None) -> dict[str, float]:
+    unknown = sorted(set(given or {}) - set(spec.settings))
+    if unknown:
+        msg = f"{spec.lab} grading has no setting {', '.join(unknown)}"
+        raise OccugridError(msg)
+    return {**spec.settings, **(given or {})}
 
 
 def build_autograder(
     out: Path,
+    lab: str,
     *,
     kit: Path,
     bags: list[Path],
     hidden: frozenset[str],
     reference: Path,
-    tolerance: int = 0,
+    settings: Mapping[str, float] | None = None,
     limits: Limits | None = None,
 ) -> Autograder:
-    """Write the autograder zip `out` for grading on `bags` (those named in `hidden` are hidden
-    bags: their tests show once grades are published)."""
+    """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
+    those whose names are in `hidden` are hidden bags: their tests show once grades are
+    published) with `settings` (kth: tolerance; berkeley: tolerance, sign_tolerance)."""
+    spec = LABS[lab]
     limits = limits or Limits()
     if not bags:
         msg = "no bags to grade on"
@@ -85,28 +184,29 @@ def build_autograder(
     if out.suffix != ".zip":
         msg = f"{out}: Gradescope takes the autograder as a .zip file"
         raise OccugridError(msg)
-    budget = time_budget(len(bags), limits)
+    config_settings = _settings(spec, settings)
+    reference_name = _reference_name(spec, reference)
+    budget = time_budget(spec.runs(len(bags)), limits)
     with tempfile.TemporaryDirectory(prefix="occugrid-autograder-") as tmp:
         stage = Path(tmp)
-        files = _kit_files(kit)
-        files.append((reference, "reference_solution/kth/mapping.py"))
+        files = _kit_files(kit, spec.kit_folders) + _tree_files(reference, reference_name)
         placed = []
         for bag in bags:
-            folder = "hidden" if bag.stem in hidden else "bags"
-            placed.append({"path": f"{folder}/{bag.name}", "hidden": bag.stem in hidden})
-            files.append((bag, f"{folder}/{bag.name}"))
+            folder = "hidden" if bag_name(bag) in hidden else "bags"
+            placed.append({"path": f"{folder}/{bag.name}", "hidden": bag_name(bag) in hidden})
+            files += _tree_files(bag, f"{folder}/{bag.name}")
         for source, name in files:
             (stage / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source, stage / name)
         staged_bags = [stage / b["path"] for b in placed]
-        _reference_runs(stage, staged_bags, stage / "reference_solution/kth/mapping.py", limits)
+        spec.cache_reference(stage / reference_name, stage / CACHE, staged_bags, limits)
         config = {
-            "lab": "kth",
+            "lab": lab,
             "kit_version": occugrid.__version__,
-            "reference": "reference_solution/kth/mapping.py",
-            "cache": "reference-cache",
+            "reference": reference_name,
+            "cache": CACHE,
             "bags": placed,
-            "tolerance": tolerance,
+            **config_settings,
             "limits": {
                 k: v
                 for k, v in dataclasses.asdict(limits).items()
@@ -116,7 +216,9 @@ def build_autograder(
         }
         (stage / CONFIG).write_text(json.dumps(config, indent=2) + "\n")
         for script in SCRIPTS:
-            text = (TEMPLATES / script).read_text().replace("@TIME_BUDGET@", str(budget))
+            text = (TEMPLATES / script).read_text()
+            text = text.replace("@TIME_BUDGET@", str(budget))
+            text = text.replace("@FAILED_VERDICT@", json.dumps(FAILED_VERDICTS[lab])[1:-1])
             (stage / script).write_text(text)
         out.parent.mkdir(parents=True, exist_ok=True)
         partial = out.with_name(f".{out.name}.partial")
@@ -124,6 +226,7 @@ def build_autograder(
         partial.replace(out)
     return Autograder(
         out,
+        lab,
         [b["path"] for b in placed if not b["hidden"]],
         [b["path"] for b in placed if b["hidden"]],
         budget,

@@ -7,11 +7,101 @@ students.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import HIDDEN_ENV, kth_bags, kth_limits
+from occugrid.commands.grade import (
+    HIDDEN_ENV,
+    berkeley_bags,
+    berkeley_tolerances,
+    kth_bags,
+    kth_limits,
+)
 from occugrid.errors import OccugridError
+
+
+@dataclass(frozen=True)
+class LabCommand:
+    """What differs between the labs' subcommands."""
+
+    help: str
+    grades: str  # how the lab grades, for the description
+    bags_help: str
+    hidden_help: str
+    reference_help: str
+    runs: str  # what one wall-clock limit bounds
+    make_hidden: str  # how to make hidden bags
+    add_settings: Callable[[argparse.ArgumentParser], None]
+    bags: Callable[[argparse.Namespace], tuple[list[Path], frozenset[str]]]
+    settings: Callable[[argparse.Namespace], dict[str, float]]
+
+
+def _add_kth_settings(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--tolerance",
+        type=int,
+        default=0,
+        help="differing pixels allowed per map (default 0, as the course graded)",
+    )
+
+
+def _add_berkeley_settings(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        help="share of the updated voxels of a bag's map allowed to differ from the reference's "
+        "by more than one update step (default 0.12)",
+    )
+    parser.add_argument(
+        "--sign-tolerance",
+        type=float,
+        default=None,
+        help="share of the updated voxels allowed to differ in sign (default 0.10)",
+    )
+
+
+def _berkeley_settings(args: argparse.Namespace) -> dict[str, float]:
+    tolerance, sign = berkeley_tolerances(args)
+    return {"tolerance": tolerance, "sign_tolerance": sign}
+
+
+LABS = {
+    "kth": LabCommand(
+        help="DD2410 Mapping: grades E, C or F",
+        grades="the DD2410 autograder: graded on the public bags (or --bags) and the hidden "
+        "bags of --hidden, as `occugrid grade kth` grades",
+        bags_help="a bag or a folder of *.bag to grade on (repeatable; default: the kit's public "
+        "bags/kth)",
+        hidden_help=f"a folder of hidden bags to grade on as well; their tests show once grades "
+        f"are published (default: ${HIDDEN_ENV} if set)",
+        reference_help="reference mapping.py (default: the kit's)",
+        runs="one run per bag",
+        make_hidden="occugrid sim kth --hidden N --out DIR",
+        add_settings=_add_kth_settings,
+        bags=kth_bags,
+        settings=lambda args: {"tolerance": args.tolerance},
+    ),
+    "berkeley": LabCommand(
+        help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map)",
+        grades="the Berkeley lab 6 autograder: checkpoint 1 (the parameters) and checkpoint 2 "
+        "(targeted scans, random_downsample, the map on the public bags, or --bags, and the "
+        "hidden bags of --hidden), as `occugrid grade berkeley` grades",
+        bags_help="a bag (.bag file or ROS2 bag folder) or a folder of them to grade the map on "
+        "(repeatable; default: the kit's public bags/berkeley/*.bag, not the ROS2 copy of "
+        "lab_room.bag)",
+        hidden_help="a folder of hidden bags (made by `occugrid sim berkeley --seed S`) to grade "
+        "on as well; their tests show once grades are published",
+        reference_help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
+        runs="each checkpoint's run",
+        make_hidden="occugrid sim berkeley --seed S --out DIR/hidden_1.bag",
+        add_settings=_add_berkeley_settings,
+        bags=berkeley_bags,
+        settings=_berkeley_settings,
+    ),
+}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,75 +120,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
-    kth = labs.add_parser(
-        "kth",
-        help="DD2410 Mapping: grades E, C or F",
-        description=(
-            "Build the DD2410 autograder: graded on the public bags (or --bags) and the hidden "
-            "bags of --hidden, as `occugrid grade kth` grades; the reference's runs are made "
-            "now and shipped in the zip. Prints the timeout to set on Gradescope."
-        ),
-    )
-    kth.add_argument("--out", type=Path, required=True, help="the zip to write (autograder.zip)")
-    kth.add_argument(
-        "--bags",
-        type=Path,
-        action="append",
-        default=None,
-        help="a bag or a folder of *.bag to grade on (repeatable; default: the kit's public "
-        "bags/kth)",
-    )
-    kth.add_argument(
-        "--hidden",
-        type=Path,
-        default=None,
-        help=f"a folder of hidden bags to grade on as well; their tests show once grades are "
-        f"published (default: ${HIDDEN_ENV} if set)",
-    )
-    kth.add_argument(
+    for lab, command in LABS.items():
+        sub = labs.add_parser(
+            lab,
+            help=command.help,
+            description=(
+                f"Build {command.grades}; the reference's runs are made now and shipped in the "
+                "zip. Prints the timeout to set on Gradescope."
+            ),
+        )
+        _add_arguments(sub, command)
+        sub.set_defaults(func=gradescope_command)
+
+
+def _add_arguments(parser: argparse.ArgumentParser, command: LabCommand) -> None:
+    """The options of both labs' subcommands, with each lab's help and settings."""
+    parser.add_argument("--out", type=Path, required=True, help="the zip to write (autograder.zip)")
+    parser.add_argument("--bags", type=Path, action="append", default=None, help=command.bags_help)
+    parser.add_argument("--hidden", type=Path, default=None, help=command.hidden_help)
+    parser.add_argument(
         "--only-hidden",
         action="store_true",
         help="grade on the hidden bags alone, not on the public ones",
     )
-    kth.add_argument(
-        "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
+    parser.add_argument("--reference", type=Path, default=None, help=command.reference_help)
+    command.add_settings(parser)
+    parser.add_argument(
+        "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {command.runs}"
     )
-    kth.add_argument(
-        "--tolerance",
-        type=int,
-        default=0,
-        help="differing pixels allowed per map (default 0, as the course graded)",
+    parser.add_argument(
+        "--cpu-seconds", type=float, default=None, help=f"CPU limit of {command.runs}"
     )
-    kth.add_argument(
-        "--wall-seconds", type=float, default=None, help="wall-clock limit of one run per bag"
-    )
-    kth.add_argument("--cpu-seconds", type=float, default=None, help="CPU limit of one run per bag")
-    kth.set_defaults(func=gradescope_kth_command)
 
 
-def gradescope_kth_command(args: argparse.Namespace) -> int:
-    reference = args.reference or paths.reference_solution("kth")
-    from grader.gradescope.build import build_autograder  # noqa: PLC0415  # keeps --help fast
+def gradescope_command(args: argparse.Namespace) -> int:
+    from grader.berkeley import bag_name  # noqa: PLC0415  # keeps --help fast
+    from grader.gradescope.build import build_autograder  # noqa: PLC0415
 
-    bags, hidden = kth_bags(args)
+    command = LABS[args.lab]
+    reference = args.reference or paths.reference_solution(args.lab)
+    bags, hidden = command.bags(args)
     if args.only_hidden:
         if not hidden:
             msg = "--only-hidden needs hidden bags: give --hidden DIR"
             raise OccugridError(msg)
-        bags = [bag for bag in bags if bag.stem in hidden]
+        bags = [bag for bag in bags if bag_name(bag) in hidden]
     if not hidden:
         print(
             "note: no hidden bags (--hidden DIR): a submission made to fit the public bags "
-            "would pass; make some with `occugrid sim kth --hidden N --out DIR`"
+            f"would pass; make some with `{command.make_hidden}`"
         )
     print(f"running the reference on {len(bags)} bag(s) for the zip's cache ...")
     built = build_autograder(
         args.out,
+        args.lab,
         kit=paths.kit_root(),
         bags=bags,
         hidden=hidden,
         reference=reference,
-        tolerance=args.tolerance,
+        settings=command.settings(args),
         limits=kth_limits(args),
     )
     size = built.path.stat().st_size
@@ -108,6 +188,6 @@ def gradescope_kth_command(args: argparse.Namespace) -> int:
     minutes = -(-built.time_budget_seconds // 60)
     print(
         f"Upload it as the assignment's autograder; set its timeout to at least {minutes} "
-        "minutes (every bag's run at its wall-clock limit)."
+        f"minutes (every sandboxed run at its wall-clock limit: {command.runs})."
     )
     return 0
