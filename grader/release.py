@@ -1,7 +1,8 @@
 """The student bundle of a lab, and the proof that nothing of the reference solution is in it.
 
 A bundle holds the template, the public bags and their correct maps, the notebooks that run
-without the reference, the students' guide as README.md (docs/students.md for kth) and the part
+without the reference, the students' guide as README.md (docs/students.md for kth,
+docs/students_berkeley.md for berkeley) and the part
 of the kit a student uses (`occugrid` and the grader modules `occugrid check` imports),
 installable with pip from the bundle alone. It must never hold the reference solution, hidden
 bags or maps, tests, or a grader file only the grading side uses (grader/kth_mistakes.py imports
@@ -43,7 +44,8 @@ class Lab:
     reference: str
     # qualified names of the reference's functions the template hands out as they are
     given: frozenset[str]
-    readme: str = "docs/students.md"  # becomes the bundle's README.md
+    readme: str  # becomes the bundle's README.md
+    notebooks: tuple[str, ...]  # globs, under notebooks/, of the lab's notebooks
 
 
 LABS = {
@@ -56,6 +58,27 @@ LABS = {
             f"Mapping.{name}"
             for name in ("__init__", "get_yaw", "raytrace", "add_to_map", "is_in_bounds")
         ),
+        readme="docs/students.md",
+        notebooks=("02_*.ipynb", "03_*.ipynb", "kth_*.ipynb"),
+    ),
+    "berkeley": Lab(
+        template="student_template/berkeley",
+        bags="bags/berkeley",
+        correct_maps="correct_maps/berkeley",
+        reference="reference_solution/berkeley",
+        given=frozenset(
+            f"OccupancyGrid2d.{name}"
+            for name in (
+                "RegisterCallbacks",
+                "PointToVoxel",
+                "VoxelCenter",
+                "ProbabilityToLogOdds",
+                "LogOddsToProbability",
+                "Colormap",
+            )
+        ),
+        readme="docs/students_berkeley.md",
+        notebooks=("01_*.ipynb", "berkeley_*.ipynb"),
     ),
 }
 
@@ -150,7 +173,8 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     for path in _files(kit / "grader"):
         if path not in needed:
             bundle.left_out[path.relative_to(kit).as_posix()] = "the grading side only"
-    for notebook in sorted((kit / "notebooks").glob("*.ipynb")):
+    notebooks = {p for pattern in spec.notebooks for p in (kit / "notebooks").glob(pattern)}
+    for notebook in sorted(notebooks):
         name = notebook.relative_to(kit).as_posix()
         if notebook_needs_reference(notebook):
             bundle.left_out[name] = "it runs the reference solution"

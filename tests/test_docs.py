@@ -24,7 +24,12 @@ from occugrid.cli import COMMANDS, build_parser, main
 from occugrid.render import load_png
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = {"README.md": "checkout", "docs/instructors.md": "checkout", "docs/students.md": "bundle"}
+DOCS = {
+    "README.md": "checkout",
+    "docs/instructors.md": "checkout",
+    "docs/students.md": "bundle",
+    "docs/students_berkeley.md": "bundle",
+}
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.MULTILINE | re.DOTALL)
 CHECKOUT_DIRS = ("bags", "correct_maps", "reference_solution", "student_template", "tests")
 
@@ -104,6 +109,39 @@ def test_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
         "stage_3",
         "stage_4",
     ]
+
+
+def test_berkeley_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
+    bundle = tmp_path / "bundle"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["release", "berkeley", "--out", str(bundle)]) == 0
+    _run_blocks("docs/students_berkeley.md", bundle, _shim(tmp_path, bundle))
+    # the template stops at its LoadParameters TODOs, as the guide says: a log, no map
+    log = (bundle / "out" / "lab_room_nodrift" / "node.log").read_text()
+    assert "TODO not filled in yet: LoadParameters: topics" in log
+    assert not (bundle / "out" / "lab_room_nodrift" / "map.npy").exists()
+    assert sorted(p.name for p in (bundle / "check").iterdir()) == ["report.html"]
+
+
+def test_berkeley_students_pictures_are_what_the_check_draws(tmp_path: Path) -> None:
+    # the guide's pictures: the committed correct map, and `occugrid check berkeley` of the
+    # node that ignores the pose (tests/submissions/berkeley/bug_pose_ignored.py)
+    images = ROOT / "docs" / "images"
+    nodrift = ROOT / "correct_maps" / "berkeley" / "lab_room_nodrift"
+    assert np.array_equal(
+        load_png(images / "berkeley_lab_room_nodrift_map.png"), load_png(nodrift / "map.png")
+    )
+    solution = ROOT / "tests" / "submissions" / "berkeley" / "bug_pose_ignored.py"
+    args = ["check", "berkeley", "--solution", str(solution), "--out", str(tmp_path)]
+    args += ["--bags", str(ROOT / "bags" / "berkeley" / "lab_room_nodrift.bag")]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(args) == 0
+    for made, committed in (
+        ("map.png", "berkeley_pose_ignored_map.png"),
+        ("map_diff.png", "berkeley_pose_ignored_map_diff.png"),
+    ):
+        made_rgb = load_png(tmp_path / "lab_room_nodrift" / made)
+        assert np.array_equal(made_rgb, load_png(images / committed)), committed
 
 
 def test_pictures_the_docs_show_exist() -> None:

@@ -18,6 +18,7 @@ from grader.release import LABS, reference_leaks
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
 REFERENCE = ROOT / "reference_solution" / "kth" / "mapping.py"
 # the helpers the course's mapping.py hands out (facts/kth-dd2410.md); students write the rest
 GIVEN = {"__init__", "get_yaw", "raytrace", "add_to_map", "is_in_bounds"}
@@ -81,6 +82,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
         for name in (
             "__init__",
             "berkeley",
+            "berkeley_check",
             "berkeley_runs",
             "berkeley_scenarios",
             "capture",
@@ -95,9 +97,10 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
         )
     ]
     # a notebook that runs the reference solution cannot run in a student's kit
+    kth_notebooks = {nb for pattern in LABS["kth"].notebooks for nb in NOTEBOOKS.glob(pattern)}
     runnable = [
         f"notebooks/{nb.name}"
-        for nb in sorted((ROOT / "notebooks").glob("*.ipynb"))
+        for nb in sorted(kth_notebooks)
         if not any(
             "reference_solution" in "".join(cell["source"])
             for cell in json.loads(nb.read_text())["cells"]

@@ -27,19 +27,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
-    kth = labs.add_parser(
-        "kth",
-        help="DD2410 Mapping: mapping.py, bags/kth, correct_maps/kth",
-        description=(
+    described = {
+        "kth": (
+            "DD2410 Mapping: mapping.py, bags/kth, correct_maps/kth",
             "Write the DD2410 bundle: student_template/kth, bags/kth, correct_maps/kth, the "
-            "runnable notebooks, docs/students.md as README.md with its pictures, pyproject.toml, "
-            "occugrid/ and the grader modules `occugrid check` imports. Lists what it left out."
+            "runnable notebooks, docs/students.md as README.md with its pictures, "
+            "pyproject.toml, occugrid/ and the grader modules `occugrid check` imports. Lists "
+            "what it left out.",
         ),
-    )
-    kth.add_argument(
-        "--out", type=Path, required=True, help="the bundle folder to write; must not exist"
-    )
-    kth.set_defaults(func=release_command)
+        "berkeley": (
+            "Berkeley lab 6: the mapping package, bags/berkeley, correct_maps/berkeley",
+            "Write the Berkeley lab 6 bundle: student_template/berkeley (the mapping package), "
+            "bags/berkeley (ROS1 and mcap), correct_maps/berkeley (the bags' maps and the "
+            "targeted scans' maps `occugrid check berkeley` compares with), the runnable "
+            "notebooks, docs/students_berkeley.md as README.md, pyproject.toml, occugrid/ and "
+            "the grader modules `occugrid check` imports. Lists what it left out.",
+        ),
+    }
+    for lab, (summary, description) in described.items():
+        sub = labs.add_parser(lab, help=summary, description=description)
+        sub.add_argument(
+            "--out", type=Path, required=True, help="the bundle folder to write; must not exist"
+        )
+        sub.set_defaults(func=release_command)
 
 
 def release_command(args: argparse.Namespace) -> int:
