@@ -110,8 +110,11 @@ def berkeley_summary(grade: BerkeleyGrade) -> str:
     ]
     for checkpoint in ("1", "2"):
         failed = [r for r in grade.results if r.checkpoint == checkpoint and not r.passed]
-        for result in failed:
-            lines.append(f"  failed: {result.name}" + (" (hidden bag)" if result.hidden else ""))
+        # a hidden bag's verdict waits for the grades to be published, as its test does
+        lines.extend(f"  failed: {r.name}" for r in failed if not r.hidden)
+    hidden = sum(r.hidden for r in grade.results)
+    if hidden:
+        lines.append(f"  {hidden} test(s) on hidden bags: shown when grades are published")
     lines.extend(f"  hint: {hint}" for hint in grade.hints)
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")

@@ -171,7 +171,8 @@ def test_handouts_walk_passes_both_checkpoints_with_the_reference_runs_from_the_
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
     assert results["extra_data"]["bags"] == {"lab_room": "pass", HIDDEN: "pass"}
     assert results["output"].startswith(
-        "Berkeley lab 6 (occupancy grid): checkpoint 1 passed, checkpoint 2 passed\nSandbox: "
+        "Berkeley lab 6 (occupancy grid): checkpoint 1 passed, checkpoint 2 passed\n"
+        "  1 test(s) on hidden bags: shown when grades are published\nSandbox: "
     )
     # the container never ran the reference: every run it compared with came from the zip
     assert _cache(root) == cache_before
@@ -188,6 +189,10 @@ def test_broken_submission_fails_every_test_as_occugrid_grade_berkeley_fails_it(
     assert [t["status"] for t in results["tests"]] == ["failed"] * 18
     assert results["extra_data"]["checkpoints"] == {"1": False, "2": False}
     assert results["extra_data"]["bags"] == {"lab_room": "fail", HIDDEN: "fail"}
+    # the page's output names the public bag's failure, not the hidden one's
+    assert "  failed: Checkpoint 2: lab_room: map within tolerance" in results["output"]
+    assert HIDDEN not in results["output"]
+    assert "  1 test(s) on hidden bags: shown when grades are published" in results["output"]
     assert all(
         "/solution/mapping/occupancy_grid_2d.py:2: syntax error: expected ':'" in t["output"]
         for t in results["tests"]
