@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import re
 import shlex
@@ -94,6 +95,18 @@ def test_instructors_quick_tour_runs(checkout_view) -> None:
     assert rows == [["student", "grade"], ["alice", "F"], ["bob", "E"]]
     assert (work / "tour" / "dd2410-mapping" / "student_template" / "kth" / "mapping.py").is_file()
     assert (work / "tour" / "autograder.zip").is_file()
+    carol = json.loads((work / "tour" / "berkeley_carol" / "results.json").read_text())
+    assert carol["extra_data"]["checkpoints"] == {"1": True, "2": False}
+    assert carol["extra_data"]["bags"] == {"drive_8812": "fail"}
+    failed = [t["name"] for t in carol["tests"] if t["status"] == "failed"]
+    assert failed == [
+        "Checkpoint 2: one ray at 45 degrees",
+        "Checkpoint 2: a rotated robot away from the origin",
+        "Checkpoint 2: drive_8812: map within tolerance",
+    ]
+    package = work / "tour" / "c106a-lab6" / "student_template" / "berkeley" / "mapping"
+    assert (package / "src" / "occupancy_grid_2d.py").is_file()
+    assert (work / "tour" / "autograder_berkeley.zip").is_file()
 
 
 def test_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
