@@ -7,6 +7,9 @@ frames' lowest common ancestor, interpolating each dynamic link at `t` (linear t
 rotation); `t = 0` means the latest time every dynamic link on the path has data for. Failures raise
 tf2's exceptions with tf2's messages. Times are integer nanoseconds; quaternions are [x, y, z, w].
 
+The path between two frames is worked out once and remembered until the tree changes (a new
+child frame, a frame given another parent, `clear`); a lookup then only composes its links.
+
 It never imports rospy or message classes: `tf2_ros` wraps it for student code.
 """
 
@@ -15,12 +18,19 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 
 DEFAULT_CACHE_TIME_NS = 10_000_000_000
 _MAX_GRAPH_DEPTH = 1000
 _QUATERNION_TOLERANCE = 10e-3
+
+# A transform as plain floats (tx, ty, tz, qx, qy, qz, qw). A lookup composes several transforms
+# and runs once per scan: float arithmetic on tuples costs a fraction of building small arrays.
+_Parts = tuple[float, float, float, float, float, float, float]
+_IDENTITY: _Parts = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
 class TransformException(Exception):  # noqa: N818  # tf2's names
@@ -59,14 +69,21 @@ class Transform:
     def identity(stamp: int = 0) -> Transform:
         return Transform(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), stamp)
 
+    @staticmethod
+    def from_parts(parts: _Parts, stamp: int = 0) -> Transform:
+        return Transform(np.array(parts[:3]), np.array(parts[3:]), stamp)
+
+    @cached_property
+    def parts(self) -> _Parts:
+        """The transform as seven floats: translation, then rotation."""
+        return (*self.translation.tolist(), *self.rotation.tolist())  # type: ignore[return-value]
+
     def __mul__(self, other: Transform) -> Transform:
         """`self * other` applies `other` first: (a_T_b * b_T_c) = a_T_c."""
-        translation = self.translation + rotate(self.rotation, other.translation)
-        return Transform(translation, quaternion_product(self.rotation, other.rotation), self.stamp)
+        return Transform.from_parts(_compose(self.parts, other.parts), self.stamp)
 
     def inverse(self) -> Transform:
-        conj = quaternion_conjugate(self.rotation)
-        return Transform(-rotate(conj, self.translation), conj, self.stamp)
+        return Transform.from_parts(_invert(self.parts), self.stamp)
 
     def apply(self, point: np.ndarray) -> np.ndarray:
         return self.translation + rotate(self.rotation, np.asarray(point, dtype=np.float64))
@@ -74,16 +91,7 @@ class Transform:
 
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a*b of [x, y, z, w] quaternions (rotate by b, then by a)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
+    return np.array(_product(_floats(a), _floats(b)))
 
 
 def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
@@ -92,18 +100,46 @@ def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The vector v rotated by the unit quaternion q."""
-    ux, uy, uz, w = (float(c) for c in q)
-    vx, vy, vz = (float(c) for c in v)
-    # v + 2w (u x v) + u x (2 u x v), written out: np.cross costs ~15 us a call on 3-vectors,
-    # and every lookup of every scan rotates several times
-    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
-    return np.array(
-        [
-            vx + w * tx + (uy * tz - uz * ty),
-            vy + w * ty + (uz * tx - ux * tz),
-            vz + w * tz + (ux * ty - uy * tx),
-        ]
+    return np.array(_rotate(_floats(q), _floats(v)))
+
+
+def _floats(values: Any) -> tuple[float, ...]:
+    return tuple(float(c) for c in values)
+
+
+def _product(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
+
+
+def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, float]:
+    ux, uy, uz, w = q
+    vx, vy, vz = v
+    # v + 2w (u x v) + u x (2 u x v), written out (np.cross costs ~15 us a call on 3-vectors)
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    return (
+        vx + w * tx + (uy * tz - uz * ty),
+        vy + w * ty + (uz * tx - ux * tz),
+        vz + w * tz + (ux * ty - uy * tx),
+    )
+
+
+def _compose(a: _Parts, b: _Parts) -> _Parts:
+    """a * b: b's translation rotated by a and moved by a's, rotations multiplied."""
+    x, y, z = _rotate(a[3:], b[:3])
+    return (a[0] + x, a[1] + y, a[2] + z, *_product(a[3:], b[3:]))
+
+
+def _invert(a: _Parts) -> _Parts:
+    conjugate = (-a[3], -a[4], -a[5], a[6])
+    x, y, z = _rotate(conjugate, a[:3])
+    return (-x, -y, -z, *conjugate)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, ratio: float) -> np.ndarray:
@@ -133,6 +169,7 @@ class _Cache:
     stamps: list[int] = field(default_factory=list)
     parents: list[str] = field(default_factory=list)
     values: list[Transform] = field(default_factory=list)
+    one_parent: bool = True  # every entry has the same parent: the frame's place in the tree
 
     def latest(self) -> int:
         return 0 if self.static or not self.stamps else self.stamps[-1]
@@ -189,9 +226,13 @@ class TransformBuffer:
         self.cache_time_ns = int(cache_time_ns)
         self._caches: dict[str, _Cache] = {}
         self._known: set[str] = set()
+        # (target, source) -> _path's answer, for paths whose frames each have one parent (the
+        # same path at every time); emptied whenever the tree changes
+        self._paths: dict[tuple[str, str], tuple[list[str], list[str]]] = {}
 
     def clear(self) -> None:
         """Forget every dynamic transform (static ones stay, as in tf2)."""
+        self._paths.clear()
         self._caches = {k: c for k, c in self._caches.items() if c.static}
         self._known = set(self._caches)
         for cache in self._caches.values():
@@ -248,8 +289,11 @@ class TransformBuffer:
         cache = self._caches.get(child)
         if cache is None or cache.static != static:
             cache = self._caches[child] = _Cache(static=static)
+            self._paths.clear()
         self._known.update((parent, child))
         if static:
+            if cache.parents and cache.parents[-1] != parent:
+                self._paths.clear()
             cache.stamps, cache.parents, cache.values = [int(stamp)], [parent], [value]
             return None
         return self._insert(cache, parent, child, value)
@@ -264,6 +308,9 @@ class TransformBuffer:
                 f"TF_REPEATED_DATA ignoring data with redundant timestamp for frame {child} "
                 f"at time {format_time(value.stamp)}"
             )
+        if cache.one_parent and cache.parents and cache.parents[0] != parent:
+            cache.one_parent = False  # the frame moves in the tree: its paths depend on the time
+            self._paths.clear()
         stamps.insert(i, value.stamp)
         cache.parents.insert(i, parent)
         cache.values.insert(i, value)
@@ -271,6 +318,8 @@ class TransformBuffer:
         drop = bisect.bisect_left(stamps, oldest)
         if drop:
             del stamps[:drop], cache.parents[:drop], cache.values[:drop]
+            if not cache.one_parent:
+                cache.one_parent = len(set(cache.parents)) == 1
         return None
 
     def _validate(self, frame: str, argument: str) -> None:
@@ -300,12 +349,18 @@ class TransformBuffer:
 
     def _path(self, target: str, source: str, stamp: int) -> tuple[list[str], list[str]]:
         """The frames from source up to (not including) the common ancestor, and from target."""
+        known = self._paths.get((target, source))
+        if known is not None:
+            return known
         up = self._chain(source, stamp)
         down = self._chain(target, stamp)
         in_up = {f: i for i, f in enumerate(up)}
         for j, frame in enumerate(down):
             if frame in in_up:
-                return up[: in_up[frame]], down[:j]
+                path = up[: in_up[frame]], down[:j]
+                if all(self._caches[f].one_parent for f in (*path[0], *path[1])):
+                    self._paths[target, source] = path
+                return path
         msg = (
             f"Could not find a connection between '{target}' and '{source}' because they are "
             "not part of the same tree.Tf has two or more unconnected trees."
@@ -336,18 +391,18 @@ class TransformBuffer:
         if target == source:
             return Transform.identity(stamp)
         up, down = self._path(target, source, stamp)
-        ancestor_T_source = Transform.identity(stamp)
+        link = self._link
+        ancestor_T_source = _IDENTITY
         for frame in reversed(up):
-            ancestor_T_source = ancestor_T_source * self._link(frame, stamp, source, target)
-        ancestor_T_target = Transform.identity(stamp)
+            ancestor_T_source = _compose(ancestor_T_source, link(frame, stamp, source, target))
+        ancestor_T_target = _IDENTITY
         for frame in reversed(down):
-            ancestor_T_target = ancestor_T_target * self._link(frame, stamp, source, target)
-        result = ancestor_T_target.inverse() * ancestor_T_source
-        return Transform(result.translation, result.rotation, stamp)
+            ancestor_T_target = _compose(ancestor_T_target, link(frame, stamp, source, target))
+        return Transform.from_parts(_compose(_invert(ancestor_T_target), ancestor_T_source), stamp)
 
-    def _link(self, frame: str, stamp: int, source: str, target: str) -> Transform:
+    def _link(self, frame: str, stamp: int, source: str, target: str) -> _Parts:
         try:
-            return self._caches[frame].at(stamp)[1]
+            return self._caches[frame].at(stamp)[1].parts
         except ExtrapolationException as exc:
             msg = f"{exc}, when looking up transform from frame [{source}] to frame [{target}]"
             raise ExtrapolationException(msg) from None
