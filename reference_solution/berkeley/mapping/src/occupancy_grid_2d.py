@@ -233,40 +233,51 @@ class OccupancyGrid2d:
         integer: the voxel just past that crossing, both coordinates taken just past it (so a
         ray through a voxel corner goes on diagonally, not through the voxels beside the corner).
         """
-        # rows: u, v; columns: rays
+        n = ranges.size
+        # rows: u, v; columns: rays. a0 is the sensor, a1 the scan points.
         origin = np.array([[self._x_min], [self._y_min]])
         res = np.array([[self._x_res], [self._y_res]])
         sensor = np.array([[sensor_x], [sensor_y]])
         a0 = (sensor - origin) / res
         a1 = (sensor + ranges * np.stack([np.cos(angles), np.sin(angles)]) - origin) / res
         d = a1 - a0
-        n = ranges.size
+        first, last = np.floor(a0), np.floor(a1)  # the sensor's cell, the scan points' cells
 
-        # The start of each ray and each crossing, taken exactly on the integer it crosses.
-        axis, ray_c, line, t = _crossings(a0[:, 0], a1)
-        ray = np.concatenate([np.arange(n), ray_c])
+        # The integers a ray crosses on an axis are low + 1, ..., low + count: list them all,
+        # the crossings of each (axis, ray) one after the other, and where on the ray they lie.
+        count = np.abs(last - first).astype(np.int64).ravel()
+        index = np.repeat(np.arange(2 * n), count)  # axis * n + ray
+        axis, ray = np.divmod(index, max(n, 1))
+        before = np.cumsum(count) - count  # crossings listed before those of each (axis, ray)
+        low = np.minimum(first, last).ravel()
+        line = np.repeat(low + 1.0 - before, count) + np.arange(index.size)
+        t = (line - a0[axis, 0]) / d.ravel()[index]
+
+        # Each crossing's point, taken exactly on the integer it crosses, and the voxel past it.
         step = d[:, ray]
-        point = a0 + np.concatenate([np.zeros(n), t]) * step
-        point[axis, n + np.arange(t.size)] = line
-        ii, jj = _voxel_past(point, step)
+        point = a0 + t * step
+        point[axis, np.arange(t.size)] = line
 
-        # The scan point's voxel, as PointToVoxel gives it; the ray passes the others.
-        end_ii, end_jj = np.floor(a1)
-        passed = (ii != end_ii[ray]) | (jj != end_jj[ray])
-        ray = np.concatenate([ray[passed], np.arange(n)])
-        ii = np.concatenate([ii[passed], end_ii])
-        jj = np.concatenate([jj[passed], end_jj])
-        hit = np.arange(ray.size) >= ray.size - n
-        inside = (ii >= 0) & (ii < self._x_num) & (jj >= 0) & (jj < self._y_num)
+        # Every voxel a ray passes (the one it starts in, then one past each crossing), then
+        # the one it ends in: the scan point's voxel, as PointToVoxel gives it. A tag per
+        # voxel: ray << 1 | hit.
+        voxels = np.concatenate([_voxel_past(a0, d), _voxel_past(point, step), last], axis=1)
+        twice = np.arange(0, 2 * n, 2)
+        tags = np.concatenate([twice, ray << 1, twice + 1])
+        ok = (voxels >= 0) & (voxels < np.array([[self._x_num], [self._y_num]]))
+        inside = ok[0] & ok[1]
 
-        # Once per ray: a ray is straight and enters a voxel once, but at a corner both of its
-        # crossings give the voxel past it. The key (cell, ray, hit) sorts by cell, then ray.
+        # Sorted by (cell, ray, hit), the entries of one ray in one voxel are next to each
+        # other: keep only the last. That is the hit where the ray ends in the voxel (so it is
+        # not also passed there), and one of the two entries where the ray passes a corner
+        # (both of its crossings there give the voxel past it).
         bits = max(n, 1).bit_length()
-        cell = (ii * self._y_num + jj)[inside].astype(np.int64)
-        key = np.sort((cell << (bits + 1)) | (ray[inside] << 1) | hit[inside])
-        fresh = np.ones(key.size, bool)
-        fresh[1:] = key[1:] != key[:-1]
-        key = key[fresh]
+        cells = (voxels[0] * self._y_num + voxels[1])[inside].astype(np.int64)
+        key = np.sort((cells << (bits + 1)) | tags[inside])
+        voxel_ray = key >> 1
+        last_of_ray = np.ones(key.size, bool)
+        last_of_ray[:-1] = voxel_ray[1:] != voxel_ray[:-1]
+        key = key[last_of_ray]
         return (key >> 1) & ((1 << bits) - 1), key >> (bits + 1), (key & 1).astype(bool)
 
     def ApplyUpdates(self, rays, cells, hits):
@@ -281,31 +292,37 @@ class OccupancyGrid2d:
         """
         if cells.size == 0:
             return
-        order = np.argsort(cells * (int(rays.max()) + 1) + rays, kind="stable")
-        cells, hits = cells[order], hits[order]
+        order = cells * (int(rays.max()) + 1) + rays
+        if not (order[1:] > order[:-1]).all():  # TraceRays gives them in this order already
+            order = np.argsort(order, kind="stable")
+            cells, hits = cells[order], hits[order]
 
         # A run starts at each new voxel and wherever the kind of update changes.
-        starts = np.ones(cells.size, bool)
-        starts[1:] = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
-        starts = np.flatnonzero(starts)
-        lengths = np.diff(starts, append=cells.size)
+        change = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
+        edges = np.flatnonzero(np.concatenate(([True], change, [True])))
+        starts = edges[:-1]
+        run_cells = cells[starts]
+        new_voxel = np.ones(starts.size, bool)
+        new_voxel[1:] = run_cells[1:] != run_cells[:-1]
+        voxels = run_cells[new_voxel]
 
-        flat = self._map.reshape(-1)
+        # Each voxel's value, taken from the map once and put back once.
+        values = self._map.reshape(-1)[voxels].tolist()
         ends = self._run_ends
         if len(ends) > 65536:  # only with parameters that make the map take many values
             ends.clear()
-        voxel, value = -1, 0.0
-        runs = zip(cells[starts].tolist(), hits[starts].tolist(), lengths.tolist(), strict=True)
-        for c, h, m in runs:
-            if c != voxel:
-                if voxel >= 0:
-                    flat[voxel] = value
-                voxel, value = c, float(flat[c])
-            end = ends.get((value, h, m))
+        runs = zip(
+            (np.cumsum(new_voxel) - 1).tolist(),
+            hits[starts].tolist(),
+            (edges[1:] - starts).tolist(),
+            strict=True,
+        )
+        for k, h, m in runs:
+            end = ends.get((values[k], h, m))
             if end is None:
-                end = ends[value, h, m] = self._RunEnd(value, h, m)
-            value = end
-        flat[voxel] = value
+                end = ends[values[k], h, m] = self._RunEnd(values[k], h, m)
+            values[k] = end
+        self._map.reshape(-1)[voxels] = values
 
     def _RunEnd(self, value, hit, count):
         """The value after `count` occupied (`hit`) or free updates from `value`, each clamped:
@@ -400,22 +417,6 @@ class OccupancyGrid2d:
         m.points = self._cube_points
         m.colors = list(self._cube_colors)
         self._vis_pub.publish(m)
-
-
-def _crossings(a0, a1):
-    """Where rays from `a0[axis]` to `a1[axis, k]` cross an integer, for every integer in
-    (min, max] on each axis: the axis, the ray index k, the integer, the fraction t of the way."""
-    start = a0[:, None]
-    low = np.floor(np.minimum(start, a1))
-    count = (np.floor(np.maximum(start, a1)) - low).astype(np.int64).ravel()
-    index = np.repeat(np.arange(count.size), count)
-    line = (
-        low.ravel()[index]
-        + 1.0
-        + (np.arange(index.size) - np.repeat(np.cumsum(count) - count, count))
-    )
-    axis, ray = np.divmod(index, max(a1.shape[1], 1))
-    return axis, ray, line, (line - a0[axis]) / (a1.ravel()[index] - a0[axis])
 
 
 def _voxel_past(a, d):
