@@ -40,7 +40,9 @@ KTH_NOTEBOOK = NOTEBOOKS / "kth_student.ipynb"
 BERKELEY_NOTEBOOK = NOTEBOOKS / "berkeley_student.ipynb"
 STUDENT_NOTEBOOKS = [KTH_NOTEBOOK, BERKELEY_NOTEBOOK]
 SUBMISSIONS = ROOT / "tests" / "submissions"
-KTH_CORRECT = SUBMISSIONS / "kth" / "percell_c.py"
+# a correct mapping.py: the reference runs in 0.2 s where percell_c.py takes 21 s (the notebook
+# itself never names the reference; a student runs their own file)
+KTH_CORRECT = ROOT / "reference_solution" / "kth" / "mapping.py"
 BERKELEY_CORRECT = SUBMISSIONS / "berkeley" / "perray_walk.py"
 # Started in this order, two at a time: the slow one first.
 RUNS = {
