@@ -21,8 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Run a solution on the kit's public bags, in the same sandbox the grader uses, and "
             "compare what it makes with the shipped correct maps by the grader's criteria. "
-            "Prints a verdict per bag, the hints the grader would give, and the grade these "
-            "bags would give; writes diff images and report.html. Needs no reference solution."
+            "Prints the verdicts (kth: E, C or F per bag; berkeley: every test of both "
+            "checkpoints), the hints the grader would give, and the grade these bags would "
+            "give; writes diff images and report.html. Needs no reference solution."
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)

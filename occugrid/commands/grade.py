@@ -67,8 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Grade one submission: replay every bag through it and through the reference, each "
             "in its own sandboxed process, compare pixel by pixel, and write DIR/results.json "
-            "(Gradescope's schema; the grade in extra_data.grade) and DIR/report.html (diff "
-            "images and hints). Exit status 0 whatever the grade."
+            "(Gradescope's schema; kth: the grade in extra_data.grade, berkeley: "
+            "extra_data.checkpoints) and DIR/report.html (diff images and hints). Exit status 0 "
+            "whatever the grade."
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)

@@ -18,7 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="build the student bundle of a lab (instructors)",
         description=(
             "Write the folder to hand to students: the template, the public bags, their correct "
-            "maps, the notebooks that run without the reference, a README (docs/students.md) "
+            "maps, the notebooks that run without the reference, a README (docs/students.md, "
+            "docs/students_berkeley.md) "
             "and the kit itself, installable with `pip install -e .` from the folder alone, "
             "with `occugrid check`. Nothing of the reference solution, no hidden bags, no "
             "tests: the bundle is searched for every reference function students must write "
