@@ -9,53 +9,17 @@ from pathlib import Path
 import numpy as np
 
 from occugrid import bags
-from occugrid.msgs import LaserScan, TFMessage, Time, TransformStamped
+from occugrid.msgs import LaserScan, Time
+from occugrid.sim.messages import BURGER_STATIC, odom_tf, static_tf
 
 SEC = 1_000_000_000
 LDS_BEAMS = 360
-SCAN_Z = 0.172  # base_scan above base_link on the Burger
-SCAN_X = -0.032
+SCAN_X = BURGER_STATIC[1][2][0]  # base_scan behind base_link on the Burger
 
 
 def f32(value: float) -> float:
     """A value as a float32 field of a real bag carries it."""
     return float(np.float32(value))
-
-
-def transform(
-    stamp_ns: int,
-    parent: str,
-    child: str,
-    *,
-    x: float = 0.0,
-    y: float = 0.0,
-    z: float = 0.0,
-    yaw: float = 0.0,
-) -> TransformStamped:
-    msg = TransformStamped()
-    msg.header.stamp = Time(0, stamp_ns)
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    msg.transform.translation.x = x
-    msg.transform.translation.y = y
-    msg.transform.translation.z = z
-    msg.transform.rotation.z = math.sin(yaw / 2)
-    msg.transform.rotation.w = math.cos(yaw / 2)
-    return msg
-
-
-def static_tf(stamp_ns: int) -> TFMessage:
-    """The Burger's fixed links: base_footprint -> base_link -> base_scan."""
-    return TFMessage(
-        [
-            transform(stamp_ns, "base_footprint", "base_link", z=0.010),
-            transform(stamp_ns, "base_link", "base_scan", x=SCAN_X, z=SCAN_Z),
-        ]
-    )
-
-
-def odom_tf(stamp_ns: int, x: float, y: float, yaw: float) -> TFMessage:
-    return TFMessage([transform(stamp_ns, "odom", "base_footprint", x=x, y=y, yaw=yaw)])
 
 
 def scan(
@@ -89,7 +53,7 @@ def still_records(
     t = start_ns
     for k, msg in enumerate(scans):
         t += SEC // 5
-        records.append(("/tf", t - 10_000_000, odom_tf(t - 10_000_000, *pose)))
+        records.append(("/tf", t - 10_000_000, odom_tf(0, t - 10_000_000, pose)))
         msg.header.stamp = Time(0, t)
         msg.header.seq = k
         records.append(("/scan", t, msg))
@@ -126,7 +90,7 @@ def drive_records(steps: int = 25, start_ns: int = SEC) -> list[tuple[str, int, 
         t = start_ns + (i + 1) * period
         s = i / (steps * 6)
         pose = (-1.0 + 1.6 * s, -0.5 + 1.2 * s * s, 0.3 + 2.5 * s)
-        records.append(("/tf", t, odom_tf(t, *pose)))
+        records.append(("/tf", t, odom_tf(0, t, pose)))
         if i % 6 == 5:
             bx = pose[0] + SCAN_X * math.cos(pose[2])
             by = pose[1] + SCAN_X * math.sin(pose[2])
