@@ -196,19 +196,18 @@ class OccupancyGrid2d:
             rospy.logwarn("%s: Turtlebot roll/pitch is too large.", self._name)
 
         # The lab's loop draws one random number per ray, in order, before anything else.
+        # A NaN range fails every comparison, so the rays below are never NaN.
         ranges = np.asarray(msg.ranges, dtype=np.float64)
         kept = np.random.rand(ranges.size) <= self._random_downsample
-        kept &= ~np.isnan(ranges)
-        too_far = kept & (ranges > msg.range_max)
-        too_near = kept & (ranges < msg.range_min)
-        if too_far.any() or too_near.any():
+        too_far = np.count_nonzero(kept & (ranges > msg.range_max))
+        too_near = np.count_nonzero(kept & (ranges < msg.range_min))
+        if too_far or too_near:
             rospy.logwarn_throttle(
                 5.0,
                 "%s: skipped %d ranges > %f and %d ranges < %f (no return) in a scan.",
-                self._name, int(too_far.sum()), msg.range_max, int(too_near.sum()),
-                msg.range_min,
+                self._name, too_far, msg.range_max, too_near, msg.range_min,
             )  # fmt: skip
-        used = np.flatnonzero(kept & ~too_far & ~too_near)
+        used = (kept & (ranges >= msg.range_min) & (ranges <= msg.range_max)).nonzero()[0]
 
         # Get angle of each ray in fixed frame, in the lab's order of operations.
         angles = yaw + msg.angle_min + used * msg.angle_increment
@@ -239,24 +238,27 @@ class OccupancyGrid2d:
         res = np.array([[self._x_res], [self._y_res]])
         sensor = np.array([[sensor_x], [sensor_y]])
         a0 = (sensor - origin) / res
-        a1 = (sensor + ranges * np.stack([np.cos(angles), np.sin(angles)]) - origin) / res
+        a1 = (sensor + ranges * np.array([np.cos(angles), np.sin(angles)]) - origin) / res
         d = a1 - a0
         first, last = np.floor(a0), np.floor(a1)  # the sensor's cell, the scan points' cells
 
-        # The integers a ray crosses on an axis are low + 1, ..., low + count: list them all,
-        # the crossings of each (axis, ray) one after the other, and where on the ray they lie.
+        # The integers a ray crosses on an axis are low + 1, ..., low + count. List them all:
+        # the u crossings ray by ray, then the v crossings, and where on the ray they lie.
         count = np.abs(last - first).astype(np.int64).ravel()
-        index = np.repeat(np.arange(2 * n), count)  # axis * n + ray
-        axis, ray = np.divmod(index, max(n, 1))
-        before = np.cumsum(count) - count  # crossings listed before those of each (axis, ray)
-        low = np.minimum(first, last).ravel()
-        line = np.repeat(low + 1.0 - before, count) + np.arange(index.size)
-        t = (line - a0[axis, 0]) / d.ravel()[index]
+        total = count.cumsum()
+        index = np.arange(2 * n).repeat(count)  # axis * n + ray
+        u_count = int(total[n - 1]) if n else 0
+        line = (np.minimum(first, last).ravel() + 1.0 - (total - count))[index]
+        line += np.arange(index.size)
+        t = (line - a0.ravel().repeat((u_count, index.size - u_count))) / d.ravel()[index]
+        ray = index
+        ray[u_count:] -= n
 
         # Each crossing's point, taken exactly on the integer it crosses, and the voxel past it.
-        step = d[:, ray]
+        step = d.take(ray, axis=1)
         point = a0 + t * step
-        point[axis, np.arange(t.size)] = line
+        point[0, :u_count] = line[:u_count]
+        point[1, u_count:] = line[u_count:]
 
         # Every voxel a ray passes (the one it starts in, then one past each crossing), then
         # the one it ends in: the scan point's voxel, as PointToVoxel gives it. A tag per
@@ -273,7 +275,8 @@ class OccupancyGrid2d:
         # (both of its crossings there give the voxel past it).
         bits = max(n, 1).bit_length()
         cells = (voxels[0] * self._y_num + voxels[1])[inside].astype(np.int64)
-        key = np.sort((cells << (bits + 1)) | tags[inside])
+        key = (cells << (bits + 1)) | tags[inside]
+        key.sort()
         voxel_ray = key >> 1
         last_of_ray = np.ones(key.size, bool)
         last_of_ray[:-1] = voxel_ray[1:] != voxel_ray[:-1]
@@ -292,14 +295,12 @@ class OccupancyGrid2d:
         """
         if cells.size == 0:
             return
-        order = cells * (int(rays.max()) + 1) + rays
-        if not (order[1:] > order[:-1]).all():  # TraceRays gives them in this order already
-            order = np.argsort(order, kind="stable")
-            cells, hits = cells[order], hits[order]
+        order = (cells * (int(rays.max()) + 1) + rays).argsort(kind="stable")
+        cells, hits = cells[order], hits[order]
 
         # A run starts at each new voxel and wherever the kind of update changes.
         change = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
-        edges = np.flatnonzero(np.concatenate(([True], change, [True])))
+        edges = np.concatenate(([True], change, [True])).nonzero()[0]
         starts = edges[:-1]
         run_cells = cells[starts]
         new_voxel = np.ones(starts.size, bool)
@@ -312,7 +313,7 @@ class OccupancyGrid2d:
         if len(ends) > 65536:  # only with parameters that make the map take many values
             ends.clear()
         runs = zip(
-            (np.cumsum(new_voxel) - 1).tolist(),
+            (new_voxel.cumsum() - 1).tolist(),
             hits[starts].tolist(),
             (edges[1:] - starts).tolist(),
             strict=True,
@@ -401,16 +402,17 @@ class OccupancyGrid2d:
             self._cube_colors = [None] * values.size
             self._shown = np.full(values.size, np.nan)
             self._colour_of = {}
-        changed = np.flatnonzero(values != self._shown)
-        probabilities = self.LogOddsToProbability(values[changed]).tolist()
+        changed = (values != self._shown).nonzero()[0]
+        new = values[changed]
+        self._shown[changed] = new
         if len(self._colour_of) > 4096:
             self._colour_of.clear()
-        for k, p in zip(changed.tolist(), probabilities, strict=True):
-            colour = self._colour_of.get(p)
+        for k, value in zip(changed.tolist(), new.tolist(), strict=True):
+            colour = self._colour_of.get(value)
             if colour is None:
-                colour = self._colour_of[p] = ColorRGBA(p, 0.1, 1.0 - p, 0.75)
+                p = float(self.LogOddsToProbability(value))
+                colour = self._colour_of[value] = ColorRGBA(p, 0.1, 1.0 - p, 0.75)
             self._cube_colors[k] = colour
-        self._shown[changed] = values[changed]
 
         # The points are never changed, so every marker can share them; the colours are
         # copied, since the next scan replaces some.
