@@ -11,6 +11,7 @@ hand), and converts to and from rosbags objects only at the bag boundary.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import total_ordering
 from types import SimpleNamespace
 from typing import Any, ClassVar
@@ -185,8 +186,18 @@ class Message:
     _full_text: ClassVar[str] = ""
     _slot_types: ClassVar[list[str]] = []
     _fields: ClassVar[list[tuple[str, tuple[int, Any]]]] = []
+    # Each field's default, worked out once per class: values that can be shared (numbers,
+    # strings, bytes), and makers of those that cannot (nested messages, lists).
+    _shared_defaults: ClassVar[tuple[tuple[str, Any], ...]] = ()
+    _made_defaults: ClassVar[tuple[tuple[str, Callable[[], Any]], ...]] = ()
 
     def __init__(self, *args: Any, **kwds: Any) -> None:
+        if not (args or kwds):
+            for name, value in self._shared_defaults:
+                setattr(self, name, value)
+            for name, make in self._made_defaults:
+                setattr(self, name, make())
+            return
         if args and kwds:
             msg = f"{self._type}: give fields either all by position or all by name"
             raise TypeError(msg)
@@ -222,25 +233,35 @@ def _equal(a: Any, b: Any) -> bool:
 
 
 def _default(node: tuple[int, Any]) -> Any:
+    shared, make = _default_of(node)
+    return shared if make is None else make()
+
+
+def _default_of(node: tuple[int, Any]) -> tuple[Any, Callable[[], Any] | None]:
+    """A field's ROS default: `(value, None)` when one value can serve every message,
+    `(None, make)` when each message needs its own."""
     kind, rest = node
     if kind == _BASE:
         typ = rest[0]
         if typ == "string":
-            return ""
+            return "", None
         if typ == "bool":
-            return False
-        return 0.0 if typ in _FLOATS else 0
+            return False, None
+        return (0.0 if typ in _FLOATS else 0), None
     if kind == _NAME:
-        return msg_class(rest)()
+        return None, msg_class(rest)
     if kind == _ARRAY:
         sub, count = rest
         if sub[0] == _BASE and sub[1][0] in _BYTES:
-            return bytes(count)
-        return [_default(sub) for _ in range(count)]
+            return bytes(count), None
+        element, make = _default_of(sub)
+        if make is None:
+            return None, lambda: [element] * count
+        return None, lambda: [make() for _ in range(count)]
     sub = rest[0]
     if sub[0] == _BASE and sub[1][0] in _BYTES:
-        return b""
-    return []
+        return b"", None
+    return None, list
 
 
 _CLASSES: dict[str, type] = {_TIME: Time, _DURATION: Duration}
@@ -270,6 +291,9 @@ def msg_class(msgtype: str) -> type:
     }
     for cname, _ctype, cvalue in consts:
         namespace[cname] = cvalue
+    defaults = [(f[0], *_default_of(f[1])) for f in fields]
+    namespace["_shared_defaults"] = tuple((n, v) for n, v, make in defaults if make is None)
+    namespace["_made_defaults"] = tuple((n, make) for n, _, make in defaults if make is not None)
     cls = type(name, (Message,), namespace)
     _CLASSES[msgtype] = cls
     return cls
