@@ -5,16 +5,14 @@ happens. Grades on one 3-second hidden bag, so the per-cell Python solution take
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import stat
-import subprocess
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
 import pytest
+from autograder_root import run_autograder, unpack
 
 from occugrid.cli import main
 
@@ -36,33 +34,8 @@ def autograder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _unpack(autograder: Path, root: Path, submission: Path | None) -> Path:
     """A stand-in for /autograder: the zip in source/, the submission in submission/."""
-    with zipfile.ZipFile(autograder) as archive:
-        archive.extractall(root / "source")
-    (root / "submission").mkdir()
-    if submission is not None:
-        shutil.copy(submission, root / "submission" / "mapping.py")
-    return root
-
-
-def _run_autograder(root: Path, python: str = sys.executable, sandbox: str = "auto") -> dict:
-    env = {
-        **os.environ,
-        "OCCUGRID_SANDBOX": sandbox,
-        "AUTOGRADER_ROOT": str(root),
-        "OCCUGRID_PYTHON": python,
-        # the zip's own copy of the kit, as setup.sh would install it
-        "PYTHONPATH": str(root / "source" / "kit"),
-    }
-    done = subprocess.run(
-        ["bash", str(root / "source" / "run_autograder")],
-        env=env,
-        cwd=root,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr
-    return json.loads((root / "results" / "results.json").read_text())
+    files = {"mapping.py": submission.read_text()} if submission is not None else {}
+    return unpack(autograder, root, files)
 
 
 def test_zip_has_the_scripts_at_its_root_and_the_graders_files(autograder: Path) -> None:
@@ -100,7 +73,7 @@ def test_correct_submission_gets_c_with_the_reference_runs_from_the_zip(
 ) -> None:
     root = _unpack(autograder, tmp_path, KNOWN / "percell_c.py")
     cache_before = sorted(p.name for p in (root / "source" / "reference-cache").iterdir())
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 4.0
     assert results["extra_data"]["grade"] == "C"
     assert results["extra_data"]["bags"] == {BAG: "C"}
@@ -118,7 +91,7 @@ def test_e_submission_gets_e_and_hints_from_variants_run_in_the_container(
     autograder: Path, tmp_path: Path
 ) -> None:
     root = _unpack(autograder, tmp_path, KNOWN / "e_only.py")
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["extra_data"]["grade"] == "E"
     assert results["score"] == 1.0
     assert "Your map has no free space." in results["tests"][1]["output"]
@@ -131,7 +104,7 @@ def test_broken_submission_gets_zero_and_its_error(autograder: Path, tmp_path: P
     broken = tmp_path / "broken.py"
     broken.write_text("class Mapping:\n    def update_map(self, grid_map, pose, scan)\n")
     root = _unpack(autograder, tmp_path / "root", broken)
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 0.0
     assert results["extra_data"]["grade"] == "F"
     assert [t["status"] for t in results["tests"]] == ["failed"] * 4
@@ -160,7 +133,7 @@ def test_without_bubblewrap_the_reference_is_out_of_the_submissions_reach(
     try:
         _unpack(autograder, root, snooper)
         assert reference.stat().st_mode & 0o004  # readable by anyone until run_autograder runs
-        results = _run_autograder(root, sandbox="limits")
+        results = run_autograder(root, sandbox="limits")
     finally:
         shutil.rmtree(shared)
     assert results["extra_data"]["isolation"] == "limits-uid"
@@ -172,7 +145,7 @@ def test_submission_without_mapping_py_gets_zero_and_the_reason(
 ) -> None:
     root = _unpack(autograder, tmp_path, None)
     (root / "submission" / "notes.txt").write_text("forgot the code")
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 0.0
     assert results["tests"] == []
     assert results["output"].startswith("Could not grade this submission: ")
@@ -181,7 +154,7 @@ def test_submission_without_mapping_py_gets_zero_and_the_reason(
 
 def test_missing_kit_still_leaves_a_valid_results_json(autograder: Path, tmp_path: Path) -> None:
     root = _unpack(autograder, tmp_path, KNOWN / "percell_c.py")
-    results = _run_autograder(root, python=str(tmp_path / "no-such-python"))
+    results = run_autograder(root, python=str(tmp_path / "no-such-python"))
     assert results["score"] == 0.0
     assert results["tests"] == []
     assert results["extra_data"] == {"grade": "F", "autograder_error": True}
@@ -196,7 +169,7 @@ def test_grader_that_dies_still_leaves_a_valid_results_json(
     fake = tmp_path / "dying-python"
     fake.write_text("#!/bin/sh\necho 'grader: out of memory, \"killed\"' >&2\nkill -9 $$\n")
     fake.chmod(0o755)
-    results = _run_autograder(root, python=str(fake))
+    results = run_autograder(root, python=str(fake))
     assert results["score"] == 0.0
     assert results["output"].startswith(
         "The autograder could not grade this submission (the grader stopped with exit status 137)"

@@ -6,16 +6,14 @@ berkeley` does, without running the reference. Grades on lab_room.bag and a 5-se
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import stat
-import subprocess
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
 import pytest
+from autograder_root import run_autograder, unpack
 
 import occugrid
 from occugrid.cli import main
@@ -75,33 +73,7 @@ def autograder(tmp_path_factory: pytest.TempPathFactory, hidden: Path) -> Path:
 def _unpack(autograder: Path, root: Path, module: str | None) -> Path:
     """A stand-in for /autograder: the zip in source/, the student's occupancy_grid_2d.py (as
     Gradescope puts an uploaded file) in submission/."""
-    with zipfile.ZipFile(autograder) as archive:
-        archive.extractall(root / "source")
-    (root / "submission").mkdir()
-    if module is not None:
-        (root / "submission" / MODULE).write_text(module)
-    return root
-
-
-def _run_autograder(root: Path, python: str = sys.executable, sandbox: str = "auto") -> dict:
-    env = {
-        **os.environ,
-        "OCCUGRID_SANDBOX": sandbox,
-        "AUTOGRADER_ROOT": str(root),
-        "OCCUGRID_PYTHON": python,
-        # the zip's own copy of the kit, as setup.sh would install it
-        "PYTHONPATH": str(root / "source" / "kit"),
-    }
-    done = subprocess.run(
-        ["bash", str(root / "source" / "run_autograder")],
-        env=env,
-        cwd=root,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr
-    return json.loads((root / "results" / "results.json").read_text())
+    return unpack(autograder, root, {MODULE: module} if module is not None else {})
 
 
 def _cache(root: Path) -> list[str]:
@@ -162,7 +134,7 @@ def test_handouts_walk_passes_both_checkpoints_with_the_reference_runs_from_the_
 ) -> None:
     root = _unpack(autograder, tmp_path, (KNOWN / "perray_walk.py").read_text())
     cache_before = _cache(root)
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 18.0
     assert [(t["name"], t["visibility"]) for t in results["tests"]] == TESTS
     assert [t["status"] for t in results["tests"]] == ["passed"] * 18
@@ -183,7 +155,7 @@ def test_broken_submission_fails_every_test_as_occugrid_grade_berkeley_fails_it(
     autograder: Path, hidden: Path, tmp_path: Path
 ) -> None:
     root = _unpack(autograder, tmp_path / "root", BROKEN)
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 0.0
     assert [(t["name"], t["visibility"]) for t in results["tests"]] == TESTS
     assert [t["status"] for t in results["tests"]] == ["failed"] * 18
@@ -224,7 +196,7 @@ def test_without_bubblewrap_the_berkeley_reference_is_out_of_the_submissions_rea
     try:
         _unpack(autograder, root, snooper)
         assert reference.stat().st_mode & 0o004  # readable by anyone until run_autograder runs
-        results = _run_autograder(root, sandbox="limits")
+        results = run_autograder(root, sandbox="limits")
     finally:
         shutil.rmtree(shared)
     assert results["extra_data"]["isolation"] == "limits-uid"
@@ -237,7 +209,7 @@ def test_submission_without_python_gets_zero_and_no_checkpoint(
 ) -> None:
     root = _unpack(autograder, tmp_path, None)
     (root / "submission" / "notes.txt").write_text("forgot the code")
-    results = _run_autograder(root)
+    results = run_autograder(root)
     assert results["score"] == 0.0
     assert results["tests"] == []
     assert results["output"].startswith("Could not grade this submission: ")
@@ -250,7 +222,7 @@ def test_missing_kit_leaves_results_without_either_checkpoint(
     autograder: Path, tmp_path: Path
 ) -> None:
     root = _unpack(autograder, tmp_path, BROKEN)
-    results = _run_autograder(root, python=str(tmp_path / "no-such-python"))
+    results = run_autograder(root, python=str(tmp_path / "no-such-python"))
     assert results["score"] == 0.0
     assert results["tests"] == []
     assert results["extra_data"] == {

@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import ast
 import json
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from bundles import body_dump, bundle_files, code_of, function_bodies, install
 
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
@@ -40,12 +39,8 @@ def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def _files(folder: Path) -> list[str]:
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
-
-
 def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> None:
-    files = _files(bundle)
+    files = bundle_files(bundle)
     assert {f.split("/")[0] for f in files} - {"notebooks"} == {
         "README.md",
         "pyproject.toml",
@@ -74,7 +69,7 @@ def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> Non
 
 
 def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: Path) -> None:
-    files = _files(bundle)
+    files = bundle_files(bundle)
     assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
     assert "berkeley" not in {part for f in files for part in f.split("/")[:2]}
     assert [f for f in files if f.startswith("grader/")] == [
@@ -111,44 +106,22 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
     assert "notebooks/02_raytracing_updates_cspace.ipynb" not in files
 
 
-def _body_dump(node: ast.FunctionDef | ast.AsyncFunctionDef) -> str:
-    body = node.body
-    if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
-        body = body[1:]
-    return ast.dump(ast.Module(body=body, type_ignores=[]))
-
-
-def _function_bodies(code: str) -> list[str]:
-    try:
-        tree = ast.parse(code)
-    except SyntaxError:
-        return []
-    return [
-        _body_dump(node)
-        for node in ast.walk(tree)
-        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.body
-    ]
-
-
 def test_no_reference_function_body_is_in_the_bundle(bundle: Path) -> None:
     tree = ast.parse(REFERENCE.read_text())
     secret = {}
     for node in ast.walk(tree):
         if isinstance(node, ast.FunctionDef) and node.name not in GIVEN:
-            dump = _body_dump(node)
+            dump = body_dump(node)
             if dump.count("(") > 4:  # `return grid_map` (MappingE.inflate_map) is anyone's
                 secret[dump] = node.name
     assert sorted(set(secret.values())) == ["_in_bounds", "inflate_map", "scan_cells", "update_map"]
-    found = []
-    for path in bundle.rglob("*"):
-        if path.suffix == ".py":
-            codes = [path.read_text()]
-        elif path.suffix == ".ipynb":
-            cells = json.loads(path.read_text())["cells"]
-            codes = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
-        else:
-            continue
-        found += [(path.name, secret[b]) for c in codes for b in _function_bodies(c) if b in secret]
+    found = [
+        (path.name, secret[b])
+        for path in bundle.rglob("*")
+        for code in code_of(path)
+        for b in function_bodies(code)
+        if b in secret
+    ]
     assert found == []
 
 
@@ -193,17 +166,9 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
 ) -> None:
     """The one slow test: pip install -e from the bundle alone (~15 s), then the self-check of
     the untouched template on the four public bags."""
-    venv = tmp_path / "venv"
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "OCCUGRID_ROOT")}
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
-    subprocess.run(
-        [venv / "bin" / "pip", "install", "--quiet", "-e", str(bundle)],
-        check=True,
-        capture_output=True,
-        env=env,
-    )
+    bin_dir, env = install(bundle, tmp_path)
     done = subprocess.run(
-        [venv / "bin" / "occugrid", "check", "kth", "--out", str(tmp_path / "check")],
+        [bin_dir / "occugrid", "check", "kth", "--out", str(tmp_path / "check")],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -225,7 +190,7 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
         "stage_4",
     ]
     where = subprocess.run(
-        [venv / "bin" / "python", "-c", "import occugrid, grader; print(grader.__file__)"],
+        [bin_dir / "python", "-c", "import occugrid, grader; print(grader.__file__)"],
         capture_output=True,
         text=True,
         check=True,

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import ast
 import json
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from bundles import bundle_files, code_of, function_bodies, install
 
 from grader.berkeley_scenarios import SCENARIOS
 from grader.release import LABS, reference_leaks
@@ -33,12 +32,8 @@ def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def _files(folder: Path) -> list[str]:
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
-
-
 def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> None:
-    files = _files(bundle)
+    files = bundle_files(bundle)
     assert {f.split("/")[0] for f in files} - {"notebooks"} == {
         "README.md",
         "pyproject.toml",
@@ -84,7 +79,7 @@ def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> 
 
 
 def test_bundle_leaves_out_the_reference_tests_and_the_other_lab(bundle: Path) -> None:
-    files = _files(bundle)
+    files = bundle_files(bundle)
     assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
     assert "kth" not in {part for f in files for part in f.split("/")[:2]}
     assert "grader/berkeley_check.py" in files
@@ -99,40 +94,22 @@ def test_bundle_leaves_out_the_reference_tests_and_the_other_lab(bundle: Path) -
         assert Path(notebook).name.startswith("berkeley_"), notebook
 
 
-def _body_dump(node: ast.FunctionDef) -> str:
-    body = node.body
-    if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
-        body = body[1:]
-    return ast.dump(ast.Module(body=body, type_ignores=[]))
-
-
-def _bodies(code: str) -> dict[str, str]:
-    try:
-        tree = ast.parse(code)
-    except SyntaxError:
-        return {}
-    return {
-        _body_dump(n): n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.body
-    }
-
-
 def test_no_reference_function_students_write_is_in_the_bundle(bundle: Path) -> None:
     # the functions the lab hands out are in the template as they are in the reference; every
     # other function of the reference is what students write (or the reference's own way of it)
-    given = _bodies(TEMPLATE.read_text())
-    secret = {b: name for b, name in _bodies(REFERENCE.read_text()).items() if b not in given}
+    given = function_bodies(TEMPLATE.read_text())
+    secret = {
+        b: name for b, name in function_bodies(REFERENCE.read_text()).items() if b not in given
+    }
     assert {"LoadParameters", "SensorCallback", "Visualize"} <= set(secret.values())
     assert not {"PointToVoxel", "ProbabilityToLogOdds", "Colormap"} & set(secret.values())
-    found = []
-    for path in bundle.rglob("*"):
-        if path.suffix == ".py":
-            codes = [path.read_text()]
-        elif path.suffix == ".ipynb":
-            cells = json.loads(path.read_text())["cells"]
-            codes = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
-        else:
-            continue
-        found += [(path.name, secret[b]) for c in codes for b in _bodies(c) if b in secret]
+    found = [
+        (path.name, secret[b])
+        for path in bundle.rglob("*")
+        for code in code_of(path)
+        for b in function_bodies(code)
+        if b in secret
+    ]
     assert found == []
     reference_files = {p.read_bytes() for p in REFERENCE.parent.glob("*.py")}
     assert not reference_files & {p.read_bytes() for p in bundle.rglob("*.py")}
@@ -164,17 +141,9 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
     bundle: Path, tmp_path: Path
 ) -> None:
     """pip install -e from the bundle alone, then the self-check of the untouched template."""
-    venv = tmp_path / "venv"
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "OCCUGRID_ROOT")}
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
-    subprocess.run(
-        [venv / "bin" / "pip", "install", "--quiet", "-e", str(bundle)],
-        check=True,
-        capture_output=True,
-        env=env,
-    )
+    bin_dir, env = install(bundle, tmp_path)
     done = subprocess.run(
-        [venv / "bin" / "occugrid", "check", "berkeley", "--out", str(tmp_path / "check")],
+        [bin_dir / "occugrid", "check", "berkeley", "--out", str(tmp_path / "check")],
         cwd=tmp_path,
         capture_output=True,
         text=True,
