@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import berkeley_bag_files, kth_limits
+from occugrid.commands.grade import berkeley_bags, kth_limits
 from occugrid.errors import OccugridError
 
 
@@ -39,30 +39,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "any other difference). Exit status 0 whatever the grade."
         ),
     )
-    kth.add_argument(
-        "--solution",
-        type=Path,
-        default=None,
-        help="your mapping.py or its folder (default: student_template/kth/mapping.py)",
-    )
-    kth.add_argument(
-        "--out",
-        type=Path,
-        default=Path("check"),
-        help="folder for the report and the images (default: ./check)",
-    )
-    kth.add_argument(
-        "--bags",
-        type=Path,
-        action="append",
-        default=None,
-        help="a bag or a folder of *.bag to check on (repeatable; default: the kit's bags/kth)",
-    )
-    kth.add_argument(
-        "--maps",
-        type=Path,
-        default=None,
-        help="folder with the correct maps, one subfolder per bag (default: correct_maps/kth)",
+    _add_check_arguments(
+        kth,
+        solution="your mapping.py or its folder (default: student_template/kth/mapping.py)",
+        bags="a bag or a folder of *.bag to check on (repeatable; default: the kit's bags/kth)",
+        maps="folder with the correct maps, one subfolder per bag (default: correct_maps/kth)",
+        run="one run per bag",
     )
     kth.add_argument(
         "--tolerance",
@@ -70,10 +52,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=0,
         help="differing pixels allowed per map (default 0, as the course grades)",
     )
-    kth.add_argument(
-        "--wall-seconds", type=float, default=None, help="wall-clock limit of one run per bag"
-    )
-    kth.add_argument("--cpu-seconds", type=float, default=None, help="CPU limit of one run per bag")
     kth.set_defaults(func=check_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -86,44 +64,42 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "parameter is missing. Checkpoint 2: the grader's targeted scans voxel by voxel "
             "against correct_maps/berkeley/scenarios, random_downsample, and each public bag's "
             "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
-            "and DIR/<bag>/: map.png (yours) and map_diff.png (grey: within one update step of "
-            "the correct map; magenta: yours more occupied; blue: yours more free). Exit status "
-            "0 whatever the result."
+            "and DIR/<bag>/: map.png (yours) and map_diff.png (the correct map; light orange: "
+            "yours within one update step of it, magenta: more occupied by more, blue: more "
+            "free by more). Exit status 0 whatever the result."
         ),
     )
-    berkeley.add_argument(
-        "--solution",
-        type=Path,
-        default=None,
-        help="your mapping package folder or occupancy_grid_2d.py "
+    _add_check_arguments(
+        berkeley,
+        solution="your mapping package folder or occupancy_grid_2d.py "
         "(default: student_template/berkeley/mapping)",
+        bags="a bag or a folder of bags to check the map on (repeatable; default: the kit's "
+        "bags/berkeley/*.bag)",
+        maps="folder with the correct maps: one subfolder per bag and scenarios/ "
+        "(default: correct_maps/berkeley)",
+        run="each checkpoint's run",
     )
-    berkeley.add_argument(
+    # a self-check runs on public bags only: the grading commands' --hidden is never set
+    berkeley.set_defaults(func=check_berkeley_command, hidden=None)
+
+
+def _add_check_arguments(
+    parser: argparse.ArgumentParser, *, solution: str, bags: str, maps: str, run: str
+) -> None:
+    """The options both labs' checks take, in each lab's words."""
+    parser.add_argument("--solution", type=Path, default=None, help=solution)
+    parser.add_argument(
         "--out",
         type=Path,
         default=Path("check"),
         help="folder for the report and the images (default: ./check)",
     )
-    berkeley.add_argument(
-        "--bags",
-        type=Path,
-        action="append",
-        default=None,
-        help="a bag or a folder of bags to check the map on (repeatable; default: the kit's "
-        "bags/berkeley/*.bag)",
+    parser.add_argument("--bags", type=Path, action="append", default=None, help=bags)
+    parser.add_argument("--maps", type=Path, default=None, help=maps)
+    parser.add_argument(
+        "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
-    berkeley.add_argument(
-        "--maps",
-        type=Path,
-        default=None,
-        help="folder with the correct maps: one subfolder per bag and scenarios/ "
-        "(default: correct_maps/berkeley)",
-    )
-    berkeley.add_argument(
-        "--wall-seconds", type=float, default=None, help="wall-clock limit of each run"
-    )
-    berkeley.add_argument("--cpu-seconds", type=float, default=None, help="CPU limit of each run")
-    berkeley.set_defaults(func=check_berkeley_command)
+    parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
 
 
 def public_bags(given: list[Path]) -> list[Path]:
@@ -163,12 +139,7 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
     )
 
     solution = args.solution or paths.template_solution("berkeley")
-    given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
-    bags = [bag for path in given for bag in berkeley_bag_files(path)]
-    names = [b.stem if b.is_file() else b.name for b in bags]
-    if len(set(names)) != len(names):
-        msg = f"two bags share a name: {sorted(names)}; rename one"
-        raise OccugridError(msg)
+    bags, _ = berkeley_bags(args)
     maps = args.maps or paths.correct_maps_dir("berkeley")
     grade = check_berkeley(solution, bags, maps, limits=kth_limits(args))
     written = write_check_files(grade, args.out)

@@ -51,13 +51,18 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
     )
+    add_kth_tolerance_argument(parser)
+    add_run_arguments(parser, "one run per bag")
+
+
+def add_kth_tolerance_argument(parser: argparse.ArgumentParser) -> None:
+    """--tolerance of the DD2410 grading commands (grade, grade-all, gradescope)."""
     parser.add_argument(
         "--tolerance",
         type=int,
         default=0,
         help="differing pixels allowed per map (default 0, as the course graded)",
     )
-    add_run_arguments(parser, "one run per bag")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -189,6 +194,12 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
     )
+    add_berkeley_tolerance_arguments(parser)
+    add_run_arguments(parser, "each checkpoint's run")
+
+
+def add_berkeley_tolerance_arguments(parser: argparse.ArgumentParser) -> None:
+    """--tolerance and --sign-tolerance of the Berkeley grading commands."""
     parser.add_argument(
         "--tolerance",
         type=float,
@@ -202,7 +213,6 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="share of the updated voxels allowed to differ in sign (default 0.10)",
     )
-    add_run_arguments(parser, "each checkpoint's run")
 
 
 def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:

@@ -14,6 +14,8 @@ from pathlib import Path
 from occugrid import paths
 from occugrid.commands.grade import (
     HIDDEN_ENV,
+    add_berkeley_tolerance_arguments,
+    add_kth_tolerance_argument,
     berkeley_bags,
     berkeley_tolerances,
     kth_bags,
@@ -38,31 +40,6 @@ class LabCommand:
     settings: Callable[[argparse.Namespace], dict[str, float]]
 
 
-def _add_kth_settings(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--tolerance",
-        type=int,
-        default=0,
-        help="differing pixels allowed per map (default 0, as the course graded)",
-    )
-
-
-def _add_berkeley_settings(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--tolerance",
-        type=float,
-        default=None,
-        help="share of the updated voxels of a bag's map allowed to differ from the reference's "
-        "by more than one update step (default 0.12)",
-    )
-    parser.add_argument(
-        "--sign-tolerance",
-        type=float,
-        default=None,
-        help="share of the updated voxels allowed to differ in sign (default 0.10)",
-    )
-
-
 def _berkeley_settings(args: argparse.Namespace) -> dict[str, float]:
     tolerance, sign = berkeley_tolerances(args)
     return {"tolerance": tolerance, "sign_tolerance": sign}
@@ -80,7 +57,7 @@ LABS = {
         reference_help="reference mapping.py (default: the kit's)",
         runs="one run per bag",
         make_hidden="occugrid sim kth --hidden N --out DIR",
-        add_settings=_add_kth_settings,
+        add_settings=add_kth_tolerance_argument,
         bags=kth_bags,
         settings=lambda args: {"tolerance": args.tolerance},
     ),
@@ -97,7 +74,7 @@ LABS = {
         reference_help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
         runs="each checkpoint's run",
         make_hidden="occugrid sim berkeley --seed S --out DIR/hidden_1.bag",
-        add_settings=_add_berkeley_settings,
+        add_settings=add_berkeley_tolerance_arguments,
         bags=berkeley_bags,
         settings=_berkeley_settings,
     ),
