@@ -151,7 +151,7 @@ def main() -> None:
         ours = visualize_seconds(size, ref.grid, 50, lab=False)
         lab = visualize_seconds(size, ref.grid, 50 if size == 25 else 3, lab=True)
         print(
-            f"Visualize {size} x {size} (CPU): reference {ours * 1e3:.2f} ms/scan, "
+            f"Visualize {size} x {size} (CPU): reference {ours * 1e3:.3f} ms/scan, "
             f"the lab's {lab * 1e3:.1f} ms/scan ({lab / ours:.0f}x)"
         )
 

@@ -207,7 +207,7 @@ class OccupancyGrid2d:
                 "%s: skipped %d ranges > %f and %d ranges < %f (no return) in a scan.",
                 self._name, too_far, msg.range_max, too_near, msg.range_min,
             )  # fmt: skip
-        used = (kept & (ranges >= msg.range_min) & (ranges <= msg.range_max)).nonzero()[0]
+        used = np.flatnonzero(kept & (ranges >= msg.range_min) & (ranges <= msg.range_max))
 
         # Get angle of each ray in fixed frame, in the lab's order of operations.
         angles = yaw + msg.angle_min + used * msg.angle_increment
