@@ -46,6 +46,18 @@ def code_of(path: Path) -> list[str]:
     return []
 
 
+def bodies_found(bundle: Path, secret: dict[str, str]) -> list[tuple[str, str]]:
+    """(file name, function) of every function in the bundle's code whose body is in `secret`
+    (body dump -> the reference function's name)."""
+    return [
+        (path.name, secret[body])
+        for path in bundle.rglob("*")
+        for code in code_of(path)
+        for body in function_bodies(code)
+        if body in secret
+    ]
+
+
 def install(bundle: Path, folder: Path) -> tuple[Path, dict[str, str]]:
     """A fresh virtualenv in `folder` with `pip install -e bundle` (~15 s): its bin/ and an
     environment that sees nothing of the checkout."""

@@ -11,7 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from bundles import body_dump, bundle_files, code_of, function_bodies, install
+from bundles import bodies_found, body_dump, bundle_files, install
 
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
@@ -115,14 +115,7 @@ def test_no_reference_function_body_is_in_the_bundle(bundle: Path) -> None:
             if dump.count("(") > 4:  # `return grid_map` (MappingE.inflate_map) is anyone's
                 secret[dump] = node.name
     assert sorted(set(secret.values())) == ["_in_bounds", "inflate_map", "scan_cells", "update_map"]
-    found = [
-        (path.name, secret[b])
-        for path in bundle.rglob("*")
-        for code in code_of(path)
-        for b in function_bodies(code)
-        if b in secret
-    ]
-    assert found == []
+    assert bodies_found(bundle, secret) == []
 
 
 def test_no_distinctive_reference_line_is_in_the_bundle(bundle: Path) -> None:

@@ -12,7 +12,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from bundles import bundle_files, code_of, function_bodies, install
+from bundles import bodies_found, bundle_files, function_bodies, install
 
 from grader.berkeley_scenarios import SCENARIOS
 from grader.release import LABS, reference_leaks
@@ -103,14 +103,7 @@ def test_no_reference_function_students_write_is_in_the_bundle(bundle: Path) -> 
     }
     assert {"LoadParameters", "SensorCallback", "Visualize"} <= set(secret.values())
     assert not {"PointToVoxel", "ProbabilityToLogOdds", "Colormap"} & set(secret.values())
-    found = [
-        (path.name, secret[b])
-        for path in bundle.rglob("*")
-        for code in code_of(path)
-        for b in function_bodies(code)
-        if b in secret
-    ]
-    assert found == []
+    assert bodies_found(bundle, secret) == []
     reference_files = {p.read_bytes() for p in REFERENCE.parent.glob("*.py")}
     assert not reference_files & {p.read_bytes() for p in bundle.rglob("*.py")}
 
