@@ -220,7 +220,7 @@ def _unused_site_dirs() -> list[str]:
     return sorted(
         path
         for path in site.getsitepackages(list(bases))
-        if os.path.isdir(path) and path not in sys.path and not _under(path, SYSTEM_DIRS)
+        if os.path.isdir(path) and path not in sys.path
     )
 
 
