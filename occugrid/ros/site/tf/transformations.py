@@ -97,28 +97,33 @@ def euler_matrix(ai: float, aj: float, ak: float, axes: Any = "sxyz") -> np.ndar
 
 def euler_from_matrix(matrix: Any, axes: Any = "sxyz") -> tuple[float, float, float]:
     """The Euler angles (ai, aj, ak) about `axes` of a rotation matrix (3x3 or 4x4)."""
+    return _euler_from_rows(np.asarray(matrix, dtype=np.float64)[:3, :3].tolist(), axes)
+
+
+def _euler_from_rows(M: list[list[float]], axes: Any) -> tuple[float, float, float]:
+    """euler_from_matrix of the rotation's rows as Python floats: the same float operations,
+    without a numpy scalar per entry (the labs call it once per scan)."""
     firstaxis, parity, repetition, frame = _axes(axes)
     i, j, k = _ijk(firstaxis, parity)
-    M = np.asarray(matrix, dtype=np.float64)[:3, :3]
     if repetition:
-        sy = math.sqrt(M[i, j] * M[i, j] + M[i, k] * M[i, k])
+        sy = math.sqrt(M[i][j] * M[i][j] + M[i][k] * M[i][k])
         if sy > _EPS:
-            ax = math.atan2(M[i, j], M[i, k])
-            ay = math.atan2(sy, M[i, i])
-            az = math.atan2(M[j, i], -M[k, i])
+            ax = math.atan2(M[i][j], M[i][k])
+            ay = math.atan2(sy, M[i][i])
+            az = math.atan2(M[j][i], -M[k][i])
         else:
-            ax = math.atan2(-M[j, k], M[j, j])
-            ay = math.atan2(sy, M[i, i])
+            ax = math.atan2(-M[j][k], M[j][j])
+            ay = math.atan2(sy, M[i][i])
             az = 0.0
     else:
-        cy = math.sqrt(M[i, i] * M[i, i] + M[j, i] * M[j, i])
+        cy = math.sqrt(M[i][i] * M[i][i] + M[j][i] * M[j][i])
         if cy > _EPS:
-            ax = math.atan2(M[k, j], M[k, k])
-            ay = math.atan2(-M[k, i], cy)
-            az = math.atan2(M[j, i], M[i, i])
+            ax = math.atan2(M[k][j], M[k][k])
+            ay = math.atan2(-M[k][i], cy)
+            az = math.atan2(M[j][i], M[i][i])
         else:
-            ax = math.atan2(-M[j, k], M[j, j])
-            ay = math.atan2(-M[k, i], cy)
+            ax = math.atan2(-M[j][k], M[j][j])
+            ay = math.atan2(-M[k][i], cy)
             az = 0.0
     if parity:
         ax, ay, az = -ax, -ay, -az
@@ -129,7 +134,7 @@ def euler_from_matrix(matrix: Any, axes: Any = "sxyz") -> tuple[float, float, fl
 
 def euler_from_quaternion(quaternion: Sequence[float], axes: Any = "sxyz") -> tuple[float, ...]:
     """(roll, pitch, yaw) for 'sxyz' of a quaternion [x, y, z, w]."""
-    return euler_from_matrix(quaternion_matrix(quaternion), axes)
+    return _euler_from_rows(_rotation_rows(quaternion), axes)
 
 
 def quaternion_from_euler(ai: float, aj: float, ak: float, axes: Any = "sxyz") -> np.ndarray:
@@ -164,20 +169,27 @@ def quaternion_from_euler(ai: float, aj: float, ak: float, axes: Any = "sxyz") -
 
 def quaternion_matrix(quaternion: Sequence[float]) -> np.ndarray:
     """The homogeneous rotation matrix of a quaternion [x, y, z, w] (normalised first)."""
+    rows = [[*row, 0.0] for row in _rotation_rows(quaternion)]
+    return np.array([*rows, [0.0, 0.0, 0.0, 1.0]])
+
+
+def _rotation_rows(quaternion: Sequence[float]) -> list[list[float]]:
+    """The 3x3 rotation of a quaternion [x, y, z, w] (normalised first), as rows of Python
+    floats: transformations.py's float operations (the squared norm by np.dot, which is not
+    a plain sum of four products), each product of two components computed once."""
     q = np.array(quaternion[:4], dtype=np.float64)
     nq = float(np.dot(q, q))
     if nq < _EPS:
-        return np.identity(4)
-    q *= math.sqrt(2.0 / nq)
-    q = np.outer(q, q)
-    return np.array(
-        [
-            [1.0 - q[1, 1] - q[2, 2], q[0, 1] - q[2, 3], q[0, 2] + q[1, 3], 0.0],
-            [q[0, 1] + q[2, 3], 1.0 - q[0, 0] - q[2, 2], q[1, 2] - q[0, 3], 0.0],
-            [q[0, 2] - q[1, 3], q[1, 2] + q[0, 3], 1.0 - q[0, 0] - q[1, 1], 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    scale = math.sqrt(2.0 / nq)
+    x, y, z, w = (c * scale for c in q.tolist())
+    xx, xy, xz, xw = x * x, x * y, x * z, x * w
+    yy, yz, yw, zz, zw = y * y, y * z, y * w, z * z, z * w
+    return [
+        [1.0 - yy - zz, xy - zw, xz + yw],
+        [xy + zw, 1.0 - xx - zz, yz - xw],
+        [xz - yw, yz + xw, 1.0 - xx - yy],
+    ]
 
 
 def quaternion_from_matrix(matrix: Any) -> np.ndarray:

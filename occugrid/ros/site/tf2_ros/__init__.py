@@ -55,14 +55,22 @@ def _stamp_ns(time: Any) -> int:
     return int(time.to_nsec())
 
 
+def _filled(cls: type, *values: Any) -> Any:
+    """`cls(*values)` with a value for every field, in field order, built without the
+    constructor's argument checks: they cost more than the lookup itself (one per scan)."""
+    message = object.__new__(cls)
+    for name, value in zip(cls.__slots__, values, strict=True):
+        setattr(message, name, value)
+    return message
+
+
 def _to_msg(target: str, source: str, value: _Transform) -> Any:
-    # Every field given: a message's defaults cost more than the lookup (one lookup per scan).
-    x, y, z = (float(v) for v in value.translation)
-    qx, qy, qz, qw = (float(v) for v in value.rotation)
-    return TransformStamped(
-        _Header(0, rospy.Time(0, value.stamp), target),
+    x, y, z, qx, qy, qz, qw = value.parts
+    return _filled(
+        TransformStamped,
+        _filled(_Header, 0, rospy.Time(0, value.stamp), target),
         source,
-        _TransformMsg(_Vector3(x, y, z), _Quaternion(qx, qy, qz, qw)),
+        _filled(_TransformMsg, _filled(_Vector3, x, y, z), _filled(_Quaternion, qx, qy, qz, qw)),
     )
 
 
