@@ -89,6 +89,10 @@ class OccupancyGrid2d:
 
         # Set up the map: log-odds 0 everywhere, i.e. every voxel unknown.
         self._map = np.zeros((self._x_num, self._y_num))
+        # The grid as columns (rows u = x, v = y) for TraceRays, which works on both at once.
+        self._origin = np.array([[self._x_min], [self._y_min]])
+        self._res = np.array([[self._x_res], [self._y_res]])
+        self._shape = np.array([[self._x_num], [self._y_num]], dtype=np.uint64)
         # (value, hit, count) -> value after `count` such updates, filled by ApplyUpdates.
         self._run_ends = {}
 
@@ -214,8 +218,10 @@ class OccupancyGrid2d:
 
         # Walk along each ray from the scan point to the sensor; update every voxel it passes
         # once: the scan point's voxel as occupied, the others as free.
-        rays, cells, hits = self.TraceRays(sensor_x, sensor_y, angles, ranges[used])
-        self.ApplyUpdates(rays, cells, hits)
+        # TraceRays' updates come by voxel, then ray: the order ApplyUpdates sorts them into,
+        # so they go to its second half directly, still packed as TraceRays sorted them.
+        key, bits = self._TraceKeys(sensor_x, sensor_y, angles, ranges[used])
+        self._ApplyRuns(key >> (bits + 1), key & 1)
 
         # Visualize.
         self.Visualize()
@@ -232,13 +238,25 @@ class OccupancyGrid2d:
         integer: the voxel just past that crossing, both coordinates taken just past it (so a
         ray through a voxel corner goes on diagonally, not through the voxels beside the corner).
         """
+        key, bits = self._TraceKeys(sensor_x, sensor_y, angles, ranges)
+        return (key >> 1) & ((1 << bits) - 1), key >> (bits + 1), (key & 1).astype(bool)
+
+    def _TraceKeys(self, sensor_x, sensor_y, angles, ranges):
+        """TraceRays' updates packed as sorted keys `cell << (bits + 1) | ray << 1 | hit`, and
+        `bits`."""
         n = ranges.size
         # rows: u, v; columns: rays. a0 is the sensor, a1 the scan points.
-        origin = np.array([[self._x_min], [self._y_min]])
-        res = np.array([[self._x_res], [self._y_res]])
+        origin, res = self._origin, self._res
         sensor = np.array([[sensor_x], [sensor_y]])
         a0 = (sensor - origin) / res
-        a1 = (sensor + ranges * np.array([np.cos(angles), np.sin(angles)]) - origin) / res
+        # a1 = (sensor + ranges * (cos, sin) - origin) / res, the same operations in place.
+        a1 = np.empty((2, n))
+        np.cos(angles, out=a1[0])
+        np.sin(angles, out=a1[1])
+        a1 *= ranges
+        a1 += sensor
+        a1 -= origin
+        a1 /= res
         d = a1 - a0
         first, last = np.floor(a0), np.floor(a1)  # the sensor's cell, the scan points' cells
 
@@ -263,10 +281,14 @@ class OccupancyGrid2d:
         # Every voxel a ray passes (the one it starts in, then one past each crossing), then
         # the one it ends in: the scan point's voxel, as PointToVoxel gives it. A tag per
         # voxel: ray << 1 | hit.
-        voxels = np.concatenate([_voxel_past(a0, d), _voxel_past(point, step), last], axis=1)
+        start = np.where(d < 0, np.ceil(a0) - 1.0, first)  # _voxel_past(a0, d)
+        voxels = np.concatenate([start, _voxel_past(point, step), last], axis=1)
+        voxels = voxels.astype(np.int64)
         twice = np.arange(0, 2 * n, 2)
         tags = np.concatenate([twice, ray << 1, twice + 1])
-        ok = (voxels >= 0) & (voxels < np.array([[self._x_num], [self._y_num]]))
+        # Inside the grid: 0 <= voxel < shape on both axes. Read as unsigned, a negative voxel
+        # is huge, so one comparison does both bounds.
+        ok = voxels.view(np.uint64) < self._shape
         inside = ok[0] & ok[1]
 
         # Sorted by (cell, ray, hit), the entries of one ray in one voxel are next to each
@@ -274,14 +296,11 @@ class OccupancyGrid2d:
         # not also passed there), and one of the two entries where the ray passes a corner
         # (both of its crossings there give the voxel past it).
         bits = max(n, 1).bit_length()
-        cells = (voxels[0] * self._y_num + voxels[1])[inside].astype(np.int64)
+        cells = (voxels[0] * self._y_num + voxels[1])[inside]
         key = (cells << (bits + 1)) | tags[inside]
         key.sort()
         voxel_ray = key >> 1
-        last_of_ray = np.ones(key.size, bool)
-        last_of_ray[:-1] = voxel_ray[1:] != voxel_ray[:-1]
-        key = key[last_of_ray]
-        return (key >> 1) & ((1 << bits) - 1), key >> (bits + 1), (key & 1).astype(bool)
+        return np.concatenate((key[:-1][voxel_ray[1:] != voxel_ray[:-1]], key[-1:])), bits
 
     def ApplyUpdates(self, rays, cells, hits):
         """Apply the updates as the lab's loop does: ray after ray, each clamped at once.
@@ -296,8 +315,12 @@ class OccupancyGrid2d:
         if cells.size == 0:
             return
         order = (cells * (int(rays.max()) + 1) + rays).argsort(kind="stable")
-        cells, hits = cells[order], hits[order]
+        self._ApplyRuns(cells[order], hits[order])
 
+    def _ApplyRuns(self, cells, hits):
+        """ApplyUpdates of updates sorted by voxel, and by ray within a voxel."""
+        if cells.size == 0:
+            return
         # A run starts at each new voxel and wherever the kind of update changes.
         change = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
         edges = np.concatenate(([True], change, [True])).nonzero()[0]
@@ -329,11 +352,13 @@ class OccupancyGrid2d:
         """The value after `count` occupied (`hit`) or free updates from `value`, each clamped:
         min(occupied_threshold, l + occupied_update) or max(free_threshold, l + free_update), as
         the lab writes them. Once an update leaves the value as it is, so do all the others."""
+        if hit:
+            clamp, bound, update = min, self._occupied_threshold, self._occupied_update
+        else:
+            clamp, bound, update = max, self._free_threshold, self._free_update
+        bound, update = float(bound), float(update)
         for _ in range(count):
-            if hit:
-                new = min(float(self._occupied_threshold), value + float(self._occupied_update))
-            else:
-                new = max(float(self._free_threshold), value + float(self._free_update))
+            new = clamp(bound, value + update)
             if new == value:
                 break
             value = new
