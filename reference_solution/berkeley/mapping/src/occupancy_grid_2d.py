@@ -296,8 +296,9 @@ class OccupancyGrid2d:
         # not also passed there), and one of the two entries where the ray passes a corner
         # (both of its crossings there give the voxel past it).
         bits = max(n, 1).bit_length()
-        cells = (voxels[0] * self._y_num + voxels[1])[inside]
-        key = (cells << (bits + 1)) | tags[inside]
+        key = ((voxels[0] * self._y_num + voxels[1]) << (bits + 1) | tags)[inside]
+        if (self._x_num * self._y_num) << (bits + 1) <= 1 << 31:
+            key = key.astype(np.int32)  # every key fits, and 32-bit keys sort twice as fast
         key.sort()
         voxel_ray = key >> 1
         return np.concatenate((key[:-1][voxel_ray[1:] != voxel_ray[:-1]], key[-1:])), bits
