@@ -100,7 +100,11 @@ def check_berkeley(
     """Run the student's package (or occupancy_grid_2d.py) on the grader's own inputs and the
     public `bags` in the sandbox, and grade it against the correct maps in `maps_dir`."""
     shipped = ShippedMaps(maps_dir, bags)
-    return grade_berkeley(solution, bags, shipped, BerkeleyInputs(), limits=limits)  # type: ignore[arg-type]
+    grade = grade_berkeley(solution, bags, shipped, BerkeleyInputs(), limits=limits)  # type: ignore[arg-type]
+    for result in grade.of(BagResult):
+        # the grader's words; here the shipped correct map stands for the reference's run
+        result.detail = result.detail.replace("the reference's", "the correct map's")
+    return grade
 
 
 def check_summary(grade: BerkeleyGrade) -> str:
@@ -143,7 +147,11 @@ def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
     `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: grey within one update
     step of the correct map, magenta where yours is more occupied, blue where more free)."""
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_berkeley_report(grade, out / "report.html")]
+    written = [
+        write_berkeley_report(
+            grade, out / "report.html", right_name="correct map", heading="self-check"
+        )
+    ]
     for result in grade.of(BagResult):
         folder = out / result.bag
         for stale in CHECK_IMAGES:

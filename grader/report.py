@@ -251,7 +251,7 @@ def _scaled(rgb: np.ndarray, scale: int) -> np.ndarray:
     return np.repeat(np.repeat(rgb, scale, axis=0), scale, axis=1)
 
 
-def _bag_figures(result: BagResult) -> str:
+def _bag_figures(result: BagResult, right_name: str = "reference") -> str:
     title = html.escape(result.bag) + (" (hidden bag)" if result.hidden else "")
     parts = [f"<h3>{title}: {_verdict(result.passed)}</h3>"]
     parts.append(f"<p>{html.escape(result.detail).replace(chr(10), '<br>')}</p>")
@@ -263,9 +263,7 @@ def _bag_figures(result: BagResult) -> str:
         )
     )
     parts.append(
-        _berkeley_img(
-            berkeley_map_figure(result.right, result.bounds, "reference"), "reference", 360
-        )
+        _berkeley_img(berkeley_map_figure(result.right, result.bounds, right_name), right_name, 360)
     )
     if result.mine.shape == result.right.shape:
         parts.append(_berkeley_img(berkeley_bag_diff(result.mine, result.right), "difference"))
@@ -281,7 +279,11 @@ def berkeley_bag_diff(mine: np.ndarray, right: np.ndarray) -> np.ndarray:
     return _scaled(berkeley_diff_rgb(mine, right, _STEP), _cells(right.shape))
 
 
-def berkeley_report_html(grade: BerkeleyGrade) -> str:
+def berkeley_report_html(
+    grade: BerkeleyGrade, right_name: str = "reference", heading: str = "occupancy grid"
+) -> str:
+    """The report of a grading; `right_name` names what the maps are compared with (the
+    self-check compares with the shipped correct maps)."""
     checkpoints = grade.checkpoints
     total = sum(r.passed for r in grade.results)
     badges = " ".join(
@@ -300,7 +302,7 @@ def berkeley_report_html(grade: BerkeleyGrade) -> str:
         "<!doctype html><html><head><meta charset='utf-8'>",
         f"<title>Berkeley lab 6: {html.escape(grade.submission.name)}</title>",
         f"<style>{_STYLE}</style></head><body>",
-        "<h1>Berkeley lab 6: occupancy grid</h1>",
+        f"<h1>Berkeley lab 6: {html.escape(heading)}</h1>",
         f"<p>{html.escape(str(grade.submission))}</p>",
         f"<p>{badges}</p>",
         f"<p>{total} of {len(grade.results)} tests passed. The node runs with the lab's own "
@@ -308,7 +310,7 @@ def berkeley_report_html(grade: BerkeleyGrade) -> str:
         "Initialize() False when one is missing). Checkpoint 2: targeted scans exactly, "
         "random_downsample statistically, and the bags within tolerance (at most "
         f"{grade.tolerance:.0%} of the updated voxels more than one update step off the "
-        f"reference's, at most {grade.sign_tolerance:.0%} of another sign, none beyond the "
+        f"{right_name}'s, at most {grade.sign_tolerance:.0%} of another sign, none beyond the "
         "thresholds).</p>",
     ]
     body.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in grade.hints)
@@ -326,12 +328,12 @@ def berkeley_report_html(grade: BerkeleyGrade) -> str:
     body.extend(_scenario_section(r) for r in grade.of(ScenarioResult))
     body.append("<h3>The bags (launch defaults, random_downsample 1.0)</h3>")
     body.append(f"<p>Difference images: {legend}. Images have +y up.</p>")
-    body.extend(_bag_figures(r) for r in grade.of(BagResult))
+    body.extend(_bag_figures(r, right_name) for r in grade.of(BagResult))
     body.append(f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>")
     body.append("</body></html>")
     return "\n".join(body)
 
 
-def write_berkeley_report(grade: BerkeleyGrade, path: Path) -> Path:
-    path.write_text(berkeley_report_html(grade), encoding="utf-8")
+def write_berkeley_report(grade: BerkeleyGrade, path: Path, **wording: str) -> Path:
+    path.write_text(berkeley_report_html(grade, **wording), encoding="utf-8")
     return path

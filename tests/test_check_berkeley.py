@@ -139,3 +139,12 @@ def test_missing_scenario_maps_is_a_one_line_error(kit: Path, tmp_path: Path, ca
     assert err.startswith("occugrid: error: ")
     assert "saturation.npy: missing; the correct map of the targeted scan saturation" in err
     assert err.count("\n") == 1
+
+
+def test_check_speaks_of_the_correct_maps_not_of_a_reference(checked) -> None:
+    out, printed = checked["perray_walk"]
+    assert "differ from the correct map's by more than one update step" in printed
+    assert "reference" not in printed.replace("reference_solution", "")
+    report = (out / "report.html").read_text()
+    assert "<h1>Berkeley lab 6: self-check</h1>" in report
+    assert 'alt="correct map"' in report and 'alt="reference"' not in report
