@@ -219,9 +219,10 @@ class OccupancyGrid2d:
         # Walk along each ray from the scan point to the sensor; update every voxel it passes
         # once: the scan point's voxel as occupied, the others as free.
         # TraceRays' updates come by voxel, then ray: the order ApplyUpdates sorts them into,
-        # so they go to its second half directly, still packed as TraceRays sorted them.
+        # so they go to its second half directly, as TraceRays' keys with the ray bits cleared.
         key, bits = self._TraceKeys(sensor_x, sensor_y, angles, ranges[used])
-        self._ApplyRuns(key >> (bits + 1), key & 1)
+        ray_bits = ((1 << bits) - 1) << 1
+        self._ApplyRuns(key & ~ray_bits, bits + 1)
 
         # Visualize.
         self.Visualize()
@@ -316,17 +317,19 @@ class OccupancyGrid2d:
         if cells.size == 0:
             return
         order = (cells * (int(rays.max()) + 1) + rays).argsort(kind="stable")
-        self._ApplyRuns(cells[order], hits[order])
+        self._ApplyRuns(cells[order].astype(np.int64) << 1 | hits[order], 1)
 
-    def _ApplyRuns(self, cells, hits):
-        """ApplyUpdates of updates sorted by voxel, and by ray within a voxel."""
-        if cells.size == 0:
+    def _ApplyRuns(self, codes, shift):
+        """ApplyUpdates of the updates `cell << shift | hit`, sorted by voxel and by ray within
+        a voxel."""
+        if codes.size == 0:
             return
-        # A run starts at each new voxel and wherever the kind of update changes.
-        change = (cells[1:] != cells[:-1]) | (hits[1:] != hits[:-1])
-        edges = np.concatenate(([True], change, [True])).nonzero()[0]
+        # A run starts at each new voxel and wherever the kind of update changes: wherever the
+        # code changes.
+        edges = np.concatenate(([True], codes[1:] != codes[:-1], [True])).nonzero()[0]
         starts = edges[:-1]
-        run_cells = cells[starts]
+        run_codes = codes[starts]
+        run_cells = run_codes >> shift
         new_voxel = np.ones(starts.size, bool)
         new_voxel[1:] = run_cells[1:] != run_cells[:-1]
         voxels = run_cells[new_voxel]
@@ -338,7 +341,7 @@ class OccupancyGrid2d:
             ends.clear()
         runs = zip(
             (new_voxel.cumsum() - 1).tolist(),
-            hits[starts].tolist(),
+            (run_codes & 1).tolist(),
             (edges[1:] - starts).tolist(),
             strict=True,
         )
