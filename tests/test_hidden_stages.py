@@ -47,3 +47,29 @@ def test_hidden_needs_an_empty_folder(tmp_path: Path, capsys) -> None:
     (tmp_path / "old.bag").write_text("x")
     assert main(["sim", "kth", "--hidden", "1", "--out", str(tmp_path)]) == 2
     assert "exists and is not empty" in capsys.readouterr().err
+
+
+def test_hidden_berkeley_drives_are_the_single_recordings_of_their_seeds(
+    tmp_path: Path, capsys
+) -> None:
+    hidden = tmp_path / "hidden"
+    args = ["sim", "berkeley", "--hidden", "2", "--seed", "41", "--duration", "2"]
+    assert main([*args, "--out", str(hidden)]) == 0
+    printed = capsys.readouterr().out
+    assert "hidden drives from seed 41 (keep it to remake them)" in printed
+    assert "hidden_1.bag (lab_room, seed 42, 2.0 s, drift 1" in printed
+    assert "hidden_2.bag (lab_room, seed 43, 2.0 s, drift 1" in printed
+    assert sorted(p.name for p in hidden.iterdir()) == ["hidden_1.bag", "hidden_2.bag"]
+    single = tmp_path / "seed_43.bag"
+    assert main(["sim", "berkeley", "--seed", "43", "--duration", "2", "--out", str(single)]) == 0
+    assert (hidden / "hidden_2.bag").read_bytes() == single.read_bytes()
+    assert (hidden / "hidden_1.bag").read_bytes() != single.read_bytes()
+
+
+def test_hidden_berkeley_drives_need_an_empty_folder_and_no_all(tmp_path: Path, capsys) -> None:
+    (tmp_path / "old.bag").write_text("x")
+    assert main(["sim", "berkeley", "--hidden", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "exists and is not empty; choose a new folder for hidden drives" in err
+    assert main(["sim", "berkeley", "--hidden", "1", "--all", "--out", str(tmp_path / "n")]) == 2
+    assert "--hidden fresh ones: give one of them" in capsys.readouterr().err

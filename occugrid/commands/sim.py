@@ -119,6 +119,7 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
             "examples:\n"
             "  occugrid sim berkeley --all --out bags/berkeley --preview   the kit's bags\n"
             "  occugrid sim berkeley --seed 7 --out hidden.bag\n"
+            "  occugrid sim berkeley --hidden 3 --out hidden_berkeley   fresh hidden drives\n"
             "  occugrid sim berkeley --drift 0 --duration 20 --format mcap --out short\n"
         ),
     )
@@ -135,6 +136,16 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         type=int,
         metavar="S",
         help="seed of the drive, noise and timing (default: the committed seed)",
+    )
+    berkeley.add_argument(
+        "--hidden",
+        type=int,
+        metavar="N",
+        help=(
+            "N fresh drives round the room as OUT/hidden_1.bag .. hidden_N.bag (seeds S+1 .. "
+            "S+N of --seed, or of a random S it prints): give the folder to `occugrid grade "
+            "berkeley --hidden`; the grader runs the reference on them, so no maps are made"
+        ),
     )
     berkeley.add_argument(
         "--duration",
@@ -278,6 +289,9 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         msg = f"--duration must be positive, got {args.duration:g}"
         raise SimError(msg)
+    if args.all and args.hidden is not None:
+        msg = "--all records the kit's committed bags; --hidden fresh ones: give one of them"
+        raise SimError(msg)
     if args.all:
         given = [
             flag
@@ -294,21 +308,26 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
             raise SimError(msg)
         seed = record_berkeley.BERKELEY_SEED
         jobs = [
-            (args.out / "lab_room.bag", "ros1", 1.0, True),
-            (args.out / "lab_room_mcap", "mcap", 1.0, False),
-            (args.out / "lab_room_nodrift.bag", "ros1", 0.0, True),
+            (args.out / "lab_room.bag", seed, "ros1", 1.0, True),
+            (args.out / "lab_room_mcap", seed, "mcap", 1.0, False),
+            (args.out / "lab_room_nodrift.bag", seed, "ros1", 0.0, True),
         ]
         existing = [str(path) for path, *_ in jobs if path.exists()]
         if existing:
             msg = f"{', '.join(existing)}: exist already; remove them or choose another --out"
             raise SimError(msg)
         args.out.mkdir(parents=True, exist_ok=True)
+    elif args.hidden is not None:
+        jobs = _hidden_drives(args)
     else:
         seed = record_berkeley.BERKELEY_SEED if args.seed is None else args.seed
         drift = 1.0 if args.drift is None else args.drift
-        jobs = [(args.out, args.format or "ros1", drift, True)]
-    scenario = record_berkeley.berkeley_scenario(seed)
-    for path, fmt, drift, preview in jobs:
+        jobs = [(args.out, seed, args.format or "ros1", drift, True)]
+    scenarios: dict[int, record_berkeley.Scenario] = {}
+    for path, seed, fmt, drift, preview in jobs:
+        if seed not in scenarios:
+            scenarios[seed] = record_berkeley.berkeley_scenario(seed)
+        scenario = scenarios[seed]
         summary = record_berkeley.record_berkeley_bag(
             seed,
             path,
@@ -328,6 +347,27 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
             record_berkeley.save_preview(png, scenario, args.duration, drift)
             print(f"wrote {png}")
     return 0
+
+
+def _hidden_drives(args: argparse.Namespace) -> list[tuple[Path, int, str, float, bool]]:
+    """The jobs of --hidden N: fresh seeds, ROS1 bags in an empty folder."""
+    if args.hidden < 1:
+        msg = f"--hidden needs at least one drive, got {args.hidden}"
+        raise SimError(msg)
+    if args.format not in (None, "ros1"):
+        msg = "--hidden writes ROS1 bags (the grader's format for hidden bags)"
+        raise SimError(msg)
+    if args.out.exists() and any(args.out.iterdir()):
+        msg = f"{args.out}: exists and is not empty; choose a new folder for hidden drives"
+        raise SimError(msg)
+    base = args.seed if args.seed is not None else secrets.randbelow(2**31)
+    print(f"hidden drives from seed {base} (keep it to remake them)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    drift = 1.0 if args.drift is None else args.drift
+    return [
+        (args.out / f"hidden_{k}.bag", base + k, "ros1", drift, True)
+        for k in range(1, args.hidden + 1)
+    ]
 
 
 def _report_berkeley(summary: record_berkeley.RecordSummary) -> None:
