@@ -10,8 +10,7 @@ import argparse
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import berkeley_bags, kth_limits
-from occugrid.errors import OccugridError
+from occugrid.commands.grade import berkeley_bags, kth_bag_files, kth_limits, unique_names
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -102,27 +101,12 @@ def _add_check_arguments(
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
 
 
-def public_bags(given: list[Path]) -> list[Path]:
-    """The bags named: files as they are, folders as their *.bag files (never hidden ones)."""
-    bags: list[Path] = []
-    for path in given:
-        found = sorted(path.glob("*.bag")) if path.is_dir() else [path] if path.exists() else []
-        if not found:
-            msg = f"{path}: no such bag, or a folder without .bag files"
-            raise OccugridError(msg)
-        bags += found
-    names = [b.stem for b in bags]
-    if len(set(names)) != len(names):
-        msg = f"two bags share a name: {sorted(names)}; rename one"
-        raise OccugridError(msg)
-    return bags
-
-
 def check_kth_command(args: argparse.Namespace) -> int:
     from grader.check import check_kth, check_summary, write_check_files  # noqa: PLC0415
 
     solution = args.solution or paths.template_solution("kth")
-    bags = public_bags(args.bags or [paths.bags_dir("kth")])
+    # public bags only: never the grading commands' $OCCUGRID_HIDDEN_BAGS
+    bags = unique_names(kth_bag_files(args.bags or [paths.bags_dir("kth")]))
     maps = args.maps or paths.correct_maps_dir("kth")
     grade = check_kth(solution, bags, maps, tolerance=args.tolerance, limits=kth_limits(args))
     written = write_check_files(grade, args.out)

@@ -110,16 +110,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def kth_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
     """The bags to grade on, and the names of the hidden ones."""
-    bags: list[Path] = []
-    for given in args.bags or [paths.bags_dir("kth")]:
-        bags.extend(_bag_files(given))
+    bags = kth_bag_files(args.bags or [paths.bags_dir("kth")])
     hidden_dir = args.hidden or (Path(os.environ[HIDDEN_ENV]) if HIDDEN_ENV in os.environ else None)
     hidden: list[Path] = _bag_files(hidden_dir) if hidden_dir else []
-    names = [b.stem for b in bags + hidden]
+    return unique_names(bags + hidden), frozenset(b.stem for b in hidden)
+
+
+def kth_bag_files(given: list[Path]) -> list[Path]:
+    """The bags named: files as they are, folders as their *.bag files."""
+    return [bag for path in given for bag in _bag_files(path)]
+
+
+def unique_names(bags: list[Path]) -> list[Path]:
+    """`bags`, when no two share a name (a bag's results are filed under its name)."""
+    names = [b.stem if b.is_file() else b.name for b in bags]
     if len(set(names)) != len(names):
         msg = f"two bags share a name: {sorted(names)}; rename one"
         raise OccugridError(msg)
-    return bags + hidden, frozenset(b.stem for b in hidden)
+    return bags
 
 
 def _bag_files(path: Path) -> list[Path]:
@@ -220,11 +228,8 @@ def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]
     given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
     public = [bag for path in given for bag in berkeley_bag_files(path)]
     hidden = berkeley_bag_files(args.hidden) if args.hidden else []
-    names = [b.stem if b.is_file() else b.name for b in public + hidden]
-    if len(set(names)) != len(names):
-        msg = f"two bags share a name: {sorted(names)}; rename one"
-        raise OccugridError(msg)
-    return public + hidden, frozenset(b.stem if b.is_file() else b.name for b in hidden)
+    bags = unique_names(public + hidden)
+    return bags, frozenset(b.stem if b.is_file() else b.name for b in hidden)
 
 
 def berkeley_bag_files(path: Path) -> list[Path]:
