@@ -547,15 +547,11 @@ def check_scenario(
     name = f"Checkpoint 2: {scenario.title}"
     result = ScenarioResult(checkpoint="2", name=name, passed=False, detail="", scenario=scenario)
     result.right = right.grid
-    if run is None:
-        result.detail = f"The run gave nothing to check: {problem}"
+    missing = _no_map(run, problem, "The run gave nothing to check")
+    if missing or run is None:
+        result.detail = missing
         return result
-    if run.grid is None:
-        result.detail = (
-            f"The node built no map: {_first_line(run.message) or _initialize_story(run)}"
-        )
-        return result
-    assert right.grid is not None
+    assert right.grid is not None and run.grid is not None
     result.mine = run.grid
     if run.grid.shape != right.grid.shape:
         result.detail = (
@@ -596,6 +592,16 @@ def check_scenario(
         )
     result.detail = "\n".join(lines)
     return result
+
+
+def _no_map(run: BerkeleyRunCapture | None, problem: str, nothing: str) -> str:
+    """Why a run has no map to compare ("" when it has one): no run at all, or a node that built
+    none."""
+    if run is None:
+        return f"{nothing}: {problem}"
+    if run.grid is None:
+        return f"The node built no map: {_first_line(run.message) or _initialize_story(run)}"
+    return ""
 
 
 def _last_line(text: str) -> str:
@@ -672,15 +678,11 @@ def check_bag(
     result.right = right.grid
     defaults = {e.attribute: e.value for e in expected_parameters(BAG_OVERRIDES)}
     result.bounds = (defaults["_x_min"], defaults["_x_max"], defaults["_y_min"], defaults["_y_max"])
-    if run is None:
-        result.detail = f"The run gave nothing to compare: {problem}"
+    missing = _no_map(run, problem, "The run gave nothing to compare")
+    if missing or run is None:
+        result.detail = missing
         return result
-    if run.grid is None:
-        result.detail = (
-            f"The node built no map: {_first_line(run.message) or _initialize_story(run)}"
-        )
-        return result
-    assert right.grid is not None
+    assert right.grid is not None and run.grid is not None
     result.mine = run.grid
     if run.grid.shape != right.grid.shape:
         result.detail = f"The map has shape {run.grid.shape}, expected {right.grid.shape}."
