@@ -47,7 +47,7 @@ import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -258,6 +258,7 @@ class BerkeleyGrade:
     isolation: str
     isolation_note: str
     callback_seconds: float = 0.0
+    compared_with: str = "reference"  # whose maps the bags' maps were compared with
 
     @property
     def checkpoints(self) -> dict[str, bool]:
@@ -334,9 +335,20 @@ def bag_run_name(bag: Path) -> str:
     return f"bag_{safe}"
 
 
+class RunSource(Protocol):
+    """Where checkpoint 2's expected maps come from: the reference's runs, or (the students'
+    self-check) the shipped correct maps."""
+
+    compared_with: str  # how the results name them: "reference", "correct map"
+
+    def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]: ...
+
+
 class BerkeleyReference:
     """The reference's runs, each done once and cached on disk under a key of the reference, the
     kit's runner and the run (bag, launch file, overrides, seed)."""
+
+    compared_with = "reference"
 
     def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
         self.reference = reference
@@ -669,8 +681,10 @@ def check_bag(
     tolerance: float,
     sign_tolerance: float,
     hidden: bool,
+    compared_with: str = "reference",
 ) -> BagResult:
-    """The map on a bag agrees with the reference's within the tolerance."""
+    """The map on a bag agrees with the reference's (`compared_with`'s) within the
+    tolerance."""
     name = f"Checkpoint 2: {bag_name(bag)}: map within tolerance"
     result = BagResult(
         checkpoint="2", name=name, passed=False, detail="", hidden=hidden, bag=bag_name(bag)
@@ -703,7 +717,7 @@ def check_bag(
     result.passed = far <= tolerance and signs <= sign_tolerance and not result.outside_thresholds
     result.detail = (
         f"Of the {result.touched} voxels either map updated, {result.beyond_step} ({far:.1%}) "
-        f"differ from the reference's by more than one update step (allowed {tolerance:.0%}) "
+        f"differ from the {compared_with}'s by more than one update step (allowed {tolerance:.0%}) "
         f"and {result.other_sign} ({signs:.1%}) in sign (allowed {sign_tolerance:.0%}); "
         f"{result.outside_thresholds} lie beyond the thresholds (allowed 0)."
     )
@@ -856,7 +870,7 @@ def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
 def grade_berkeley(
     submission: Path,
     bags: list[Path],
-    reference: BerkeleyReference,
+    reference: RunSource,
     inputs: BerkeleyInputs,
     *,
     tolerance: float = BAG_TOLERANCE,
@@ -927,6 +941,7 @@ def grade_berkeley(
             tolerance=tolerance,
             sign_tolerance=sign_tolerance,
             hidden=bag_name(bag) in hidden,
+            compared_with=reference.compared_with,
         )
         results.append(compared)
     hints = find_hints(results)
@@ -943,4 +958,5 @@ def grade_berkeley(
         isolation=second.sandbox.isolation,
         isolation_note=second.sandbox.isolation_note,
         callback_seconds=callback,
+        compared_with=reference.compared_with,
     )

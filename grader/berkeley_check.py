@@ -81,6 +81,8 @@ class ShippedMaps:
     """Stands in for the grader's BerkeleyReference: the runs it would make, read from the
     correct maps in `folder` (one subfolder per bag, and `scenarios/`)."""
 
+    compared_with = "correct map"
+
     def __init__(self, folder: Path, bags: list[Path]) -> None:
         self.grids: dict[str, np.ndarray] = {}
         for scenario in SCENARIOS:
@@ -99,12 +101,9 @@ def check_berkeley(
 ) -> BerkeleyGrade:
     """Run the student's package (or occupancy_grid_2d.py) on the grader's own inputs and the
     public `bags` in the sandbox, and grade it against the correct maps in `maps_dir`."""
-    shipped = ShippedMaps(maps_dir, bags)
-    grade = grade_berkeley(solution, bags, shipped, BerkeleyInputs(), limits=limits)  # type: ignore[arg-type]
-    for result in grade.of(BagResult):
-        # the grader's words; here the shipped correct map stands for the reference's run
-        result.detail = result.detail.replace("the reference's", "the correct map's")
-    return grade
+    return grade_berkeley(
+        solution, bags, ShippedMaps(maps_dir, bags), BerkeleyInputs(), limits=limits
+    )
 
 
 def check_summary(grade: BerkeleyGrade) -> str:
@@ -144,14 +143,11 @@ def check_summary(grade: BerkeleyGrade) -> str:
 
 def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
     """report.html and, per bag with a map, the solution's map and the diff image:
-    `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: grey within one update
-    step of the correct map, magenta where yours is more occupied, blue where more free)."""
+    `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: the correct map, light
+    orange where yours is within one update step of it, magenta where more occupied by more,
+    blue where more free by more)."""
     out.mkdir(parents=True, exist_ok=True)
-    written = [
-        write_berkeley_report(
-            grade, out / "report.html", right_name="correct map", heading="self-check"
-        )
-    ]
+    written = [write_berkeley_report(grade, out / "report.html", heading="self-check")]
     for result in grade.of(BagResult):
         folder = out / result.bag
         for stale in CHECK_IMAGES:

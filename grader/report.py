@@ -251,7 +251,7 @@ def _scaled(rgb: np.ndarray, scale: int) -> np.ndarray:
     return np.repeat(np.repeat(rgb, scale, axis=0), scale, axis=1)
 
 
-def _bag_figures(result: BagResult, right_name: str = "reference") -> str:
+def _bag_figures(result: BagResult, right_name: str) -> str:
     title = html.escape(result.bag) + (" (hidden bag)" if result.hidden else "")
     parts = [f"<h3>{title}: {_verdict(result.passed)}</h3>"]
     parts.append(f"<p>{html.escape(result.detail).replace(chr(10), '<br>')}</p>")
@@ -279,11 +279,10 @@ def berkeley_bag_diff(mine: np.ndarray, right: np.ndarray) -> np.ndarray:
     return _scaled(berkeley_diff_rgb(mine, right, _STEP), _cells(right.shape))
 
 
-def berkeley_report_html(
-    grade: BerkeleyGrade, right_name: str = "reference", heading: str = "occupancy grid"
-) -> str:
-    """The report of a grading; `right_name` names what the maps are compared with (the
-    self-check compares with the shipped correct maps)."""
+def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") -> str:
+    """The report of a grading, naming what the maps were compared with as the grade does (the
+    reference, or in the self-check the shipped correct maps)."""
+    right_name = grade.compared_with
     checkpoints = grade.checkpoints
     total = sum(r.passed for r in grade.results)
     badges = " ".join(
@@ -334,6 +333,8 @@ def berkeley_report_html(
     return "\n".join(body)
 
 
-def write_berkeley_report(grade: BerkeleyGrade, path: Path, **wording: str) -> Path:
-    path.write_text(berkeley_report_html(grade, **wording), encoding="utf-8")
+def write_berkeley_report(
+    grade: BerkeleyGrade, path: Path, heading: str = "occupancy grid"
+) -> Path:
+    path.write_text(berkeley_report_html(grade, heading), encoding="utf-8")
     return path

@@ -19,7 +19,6 @@ from occugrid.errors import OccugridError
 from occugrid.render import load_png, save_berkeley_map, save_kth_map
 
 KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
-SCENARIO_MAPS = "scenarios"  # the folder of the Berkeley grader's targeted scans' maps
 BERKELEY_RUNS = {
     # name -> launch overrides; every ray kept (the lab's default keeps a random tenth)
     "map": {"random_downsample": "1.0"},
@@ -156,6 +155,7 @@ def _differing_pixels(fresh: Path, committed: Path) -> int:
 
 def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
     """Write map.npy, map.png and fine_map.png of one bag into `out`."""
+    from grader.berkeley_check import MAP_FILE  # noqa: PLC0415  # where check reads it
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
 
     written = []
@@ -166,8 +166,8 @@ def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
             raise OccugridError(msg)
         if name == "map":
             out.mkdir(parents=True, exist_ok=True)
-            np.save(out / "map.npy", run.grid, allow_pickle=False)
-            written.append(out / "map.npy")
+            np.save(out / MAP_FILE, run.grid, allow_pickle=False)
+            written.append(out / MAP_FILE)
         x_num, y_num = run.grid.shape
         title = f"{bag.name}: P(occupied), {x_num} x {y_num} voxels, every ray"
         written.append(save_berkeley_map(run.grid, out / f"{name}.png", run.bounds, title))
@@ -198,6 +198,8 @@ def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
 
 
 def berkeley_maps_command(args: argparse.Namespace) -> int:
+    from grader.berkeley_check import SCENARIO_MAPS  # noqa: PLC0415  # where check reads them
+
     return _maps_command(args, "berkeley", make_berkeley_maps, {SCENARIO_MAPS: make_scenario_maps})
 
 
