@@ -223,19 +223,8 @@ def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
     from occugrid.commands.maps import make_kth_maps  # noqa: PLC0415
     from occugrid.sim import record, worlds  # noqa: PLC0415
 
-    if args.hidden < 1:
-        msg = f"--hidden needs at least one stage, got {args.hidden}"
-        raise SimError(msg)
-    if args.format != "ros1":
-        msg = "--hidden writes ROS1 bags (the grader's format for hidden stages)"
-        raise SimError(msg)
-    if args.out.exists() and any(args.out.iterdir()):
-        msg = f"{args.out}: exists and is not empty; choose a new folder for hidden stages"
-        raise SimError(msg)
     reference = args.reference or paths.reference_solution("kth")
-    base = args.seed if args.seed is not None else secrets.randbelow(2**31)
-    print(f"hidden stages from seed {base} (keep it to remake them)")
-    args.out.mkdir(parents=True, exist_ok=True)
+    base = _hidden_folder(args, "stage")
     for k in range(1, args.hidden + 1):
         seed = base + k
         bag = args.out / f"hidden_{k}.bag"
@@ -246,6 +235,24 @@ def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
         for path in make_kth_maps(bag, reference, args.out / "correct_maps" / bag.stem):
             print(f"wrote {path}")
     return 0
+
+
+def _hidden_folder(args: argparse.Namespace, what: str) -> int:
+    """Checks --hidden N (at least one, ROS1, a new or empty --out), makes the folder and returns
+    the base seed: --seed, or a random one it prints to keep."""
+    if args.hidden < 1:
+        msg = f"--hidden needs at least one {what}, got {args.hidden}"
+        raise SimError(msg)
+    if args.format not in (None, "ros1"):
+        msg = f"--hidden writes ROS1 bags (the grader's format for hidden {what}s)"
+        raise SimError(msg)
+    if args.out.exists() and any(args.out.iterdir()):
+        msg = f"{args.out}: exists and is not empty; choose a new folder for hidden {what}s"
+        raise SimError(msg)
+    base = args.seed if args.seed is not None else secrets.randbelow(2**31)
+    print(f"hidden {what}s from seed {base} (keep it to remake them)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    return base
 
 
 def _progress(path: Path) -> Callable[[float], None] | None:
@@ -351,18 +358,7 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
 
 def _hidden_drives(args: argparse.Namespace) -> list[tuple[Path, int, str, float, bool]]:
     """The jobs of --hidden N: fresh seeds, ROS1 bags in an empty folder."""
-    if args.hidden < 1:
-        msg = f"--hidden needs at least one drive, got {args.hidden}"
-        raise SimError(msg)
-    if args.format not in (None, "ros1"):
-        msg = "--hidden writes ROS1 bags (the grader's format for hidden bags)"
-        raise SimError(msg)
-    if args.out.exists() and any(args.out.iterdir()):
-        msg = f"{args.out}: exists and is not empty; choose a new folder for hidden drives"
-        raise SimError(msg)
-    base = args.seed if args.seed is not None else secrets.randbelow(2**31)
-    print(f"hidden drives from seed {base} (keep it to remake them)")
-    args.out.mkdir(parents=True, exist_ok=True)
+    base = _hidden_folder(args, "drive")
     drift = 1.0 if args.drift is None else args.drift
     return [
         (args.out / f"hidden_{k}.bag", base + k, "ros1", drift, True)
