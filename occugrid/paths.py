@@ -32,8 +32,12 @@ def _existing(path: Path, what: str) -> Path:
 
 
 def template_solution(lab: str) -> Path:
-    """The student template's solution file of a lab."""
-    rel = {"kth": "kth/mapping.py", "berkeley": "berkeley/mapping"}[lab]
+    """The student template's solution file of a lab (`berkeley_ros2`: the lab's ROS 2 package)."""
+    rel = {
+        "kth": "kth/mapping.py",
+        "berkeley": "berkeley/mapping",
+        "berkeley_ros2": "berkeley_ros2/mapping",
+    }[lab]
     return _existing(kit_root() / "student_template" / rel, f"the {lab} student template")
 
 

@@ -201,31 +201,9 @@ class _Loader:
     # -- XML with line numbers ---------------------------------------------------------------
 
     def parse(self, path: Path) -> ET.Element:
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            msg = f"{path}: cannot read the launch file ({exc.strerror or exc})"
-            raise LaunchError(msg) from None
+        root, lines = read_launch_xml(path)
         self.files.append(path)
-        builder = ET.TreeBuilder()
-        parser = expat.ParserCreate()
-
-        def start(tag: str, attrs: dict[str, str]) -> None:
-            self.lines[builder.start(tag, attrs)] = parser.CurrentLineNumber
-
-        parser.StartElementHandler = start
-        parser.EndElementHandler = builder.end
-        parser.CharacterDataHandler = builder.data
-        try:
-            parser.Parse(data, True)
-        except expat.ExpatError as exc:
-            reason = expat.ErrorString(exc.code)
-            msg = f"{path}:{exc.lineno}: malformed XML: {reason} (column {exc.offset + 1})"
-            raise LaunchError(msg) from None
-        root = builder.close()
-        if root.tag != "launch":
-            msg = f"{path}:{self.lines[root]}: the root tag must be <launch>, not <{root.tag}>"
-            raise LaunchError(msg)
+        self.lines.update(lines)
         return root
 
     def _where(self, el: ET.Element, ctx: _Context) -> str:
@@ -575,6 +553,37 @@ class _Loader:
         unused = sorted(set(passed) - inner.declared)
         if unused and not pass_all:
             raise self._error(el, ctx, f"unused args [{', '.join(unused)}] for include of [{path}]")
+
+
+def read_launch_xml(path: Path) -> tuple[ET.Element, dict[ET.Element, int]]:
+    """A launch file's XML (root `<launch>`) and the line of each element; LaunchError naming the
+    file and line when it cannot be read or parsed."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        msg = f"{path}: cannot read the launch file ({exc.strerror or exc})"
+        raise LaunchError(msg) from None
+    lines: dict[ET.Element, int] = {}
+    builder = ET.TreeBuilder()
+    parser = expat.ParserCreate()
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        lines[builder.start(tag, attrs)] = parser.CurrentLineNumber
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        reason = expat.ErrorString(exc.code)
+        msg = f"{path}:{exc.lineno}: malformed XML: {reason} (column {exc.offset + 1})"
+        raise LaunchError(msg) from None
+    root = builder.close()
+    if root.tag != "launch":
+        msg = f"{path}:{lines[root]}: the root tag must be <launch>, not <{root.tag}>"
+        raise LaunchError(msg)
+    return root, lines
 
 
 def _load_yaml(text: str) -> Any:
