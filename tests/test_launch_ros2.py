@@ -347,6 +347,23 @@ def test_ros_argv_with_params_dir_writes_the_files_launch_ros_writes(tmp_path: P
     }
 
 
+def test_plain_text_yaml_cannot_type_stays_a_string_and_type_forces_one(tmp_path: Path) -> None:
+    node = only_node(
+        launch(
+            tmp_path,
+            '<arg name="n" default="25"/>\n'
+            + NODE.format(
+                '<param name="d" value="{b: 1}"/><param name="mixed" value="[1, a]"/>'
+                '<param name="s" type="str" value="$(var n)"/>'
+                '<param name="f" type="float" value="$(var n)"/>'
+                '<param name="i" type="int" value="7"/>'
+            ),
+        )
+    )
+    assert node.parameters == {"d": "{b: 1}", "mixed": "[1, a]", "s": "25", "f": 25.0, "i": 7}
+    assert type(node.parameters["f"]) is float
+
+
 def test_nested_params_are_joined_with_dots(tmp_path: Path) -> None:
     node = only_node(
         launch(
@@ -557,7 +574,8 @@ def test_a_missing_parameters_file_is_an_error_with_the_node_line(tmp_path: Path
          "needs a ROS install, which occugrid never does in '$(command ls)'"),
         (NODE.format('<param name="a" value="$(var nope)"/>'), 2,
          "launch configuration 'nope' does not exist (declare it with an arg or a let)"),
-        (NODE.format('<param name="a" value="{b: 1}"/>'), 2, "parameter 'a': '{b: 1}' is a dict, "
+        ('<let name="d" value="{b: 1}"/>' + NODE.format('<param name="a" value="$(var d)"/>'),
+         2, "parameter 'a': '{b: 1}' is a dict, "
          "not a parameter value (bool, int, float, str or a list of one of them): quote it to "
          "make it a string"),
         ('<node pkg="p" exec="e" name="a/b"/>', 2,

@@ -7,17 +7,17 @@ each node would get, typed and merged as launch_ros and rclpy do, remappings, ar
 `ros_argv()`, what launch_ros passes the executable). It starts no process.
 
 XML (`*.launch.xml`, `*.xml`): `<arg name default description choices>` (no `value=`: that is
-`<let>`), `<let>`, `<node pkg exec name namespace output args ros_args exec_name>` with
-`<param name value [value-sep]>` (typed by YAML rules, nested `<param>`s joined with '.'),
-`<param from="file.yaml"/>` and `<remap from to>`, `<include file>` with `<let>`/`<arg>`
+`<let>`), `<let>`, `<node pkg exec name namespace output args ros_args exec_name>` with `<param
+name value [value-sep] [type]>` (typed by YAML rules unless type= says; nested `<param>`s joined
+with '.'), `<param from="file.yaml"/>` and `<remap from to>`, `<include file>` with `<let>`/`<arg>`
 children, `<group scoped forwarding>`, `<push_ros_namespace namespace>`, `<set_env>`,
 `<unset_env>`, `if`/`unless` on every action, and the substitutions `$(var)`, `$(env NAME
 [default])`, `$(find-pkg-share)`, `$(find-pkg-prefix)`, `$(eval '...')`, `$(dirname)`,
 `$(filename)`, `$(anon)`. An attribute or tag launch does not know is an error, as in launch;
 one that runs a program (`<executable>`, `$(command)`, `$(exec-in-pkg)`, `$(find-exec)`) is
 rejected. Python (`*.launch.py`, `*.py`): the file's `generate_launch_description()` is called
-with the stand-ins `site_ros2/launch` and `site_ros2/launch_ros` importable, and what it returns
-is evaluated like the XML.
+with the stand-ins `site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python`
+importable, and what it returns is evaluated like the XML.
 
 A launch file is code (`$(eval)`, and all of a Python one): when it is a student's, call this
 only inside the run's sandboxed process, never in the grader's.
@@ -68,6 +68,7 @@ _ROS1_HINTS = {
     ("group", "ns"): "ROS 2 pushes a namespace with <push_ros_namespace namespace=...>",
 }
 _RUNS_A_PROGRAM = {"command", "exec-in-pkg", "find-exec"}
+_PARAM_TYPES = {"str": str, "int": int, "float": float, "bool": bool}
 
 
 @dataclass
@@ -362,7 +363,7 @@ class _XmlFrontend:
 
     def _param(self, el: ET.Element) -> Any:
         """One <param>: a parameters file (from=) or a dict of (nested) name/value pairs."""
-        self._check(el, {"name", "value", "value-sep", "from"})
+        self._check(el, {"name", "value", "value-sep", "type", "from"})
         if "from" in el.attrib:
             if "name" in el.attrib or "value" in el.attrib or len(el):
                 raise self.error(el, "<param from=...> takes no name=, value= or children")
@@ -380,16 +381,31 @@ class _XmlFrontend:
             for child in el:
                 if child.tag != "param":
                     raise self.error(child, f"<{child.tag}> is not allowed inside <param>")
-                self._check(child, {"name", "value", "value-sep"})
+                self._check(child, {"name", "value", "value-sep", "type"})
                 values.update(self._param_values(child, name + "."))
             return values
         if "value" not in el.attrib:
             raise self.error(el, f"<param name='{name}'> needs value= (or nested <param>s)")
         text = el.attrib["value"]
         sep = el.attrib.get("value-sep")
+        if "type" in el.attrib:
+            kind = _PARAM_TYPES.get(el.attrib["type"])
+            if kind is None:
+                known = ", ".join(_PARAM_TYPES)
+                raise self.error(el, f"<param> type={el.attrib['type']!r} is not one of {known}")
+            return {name: ld.ParameterValue(self.subs(el, text), value_type=kind)}
         if sep is not None:
             return {name: [[self.subs(el, item)] for item in text.split(sep)]}
-        return {name: self.subs(el, text)}
+        value = self.subs(el, text)
+        if all(isinstance(p, ld.TextSubstitution) for p in value.parts):
+            # plain text is typed when read, and stays a string when YAML makes no parameter
+            # value of it (launch's coerce_to_type); only substituted text must type
+            try:
+                typed = typed_value(text)
+            except ValueError:
+                typed = text
+            return {name: ld.ParameterValue(typed, value_type=type(typed))}
+        return {name: value}
 
 
 def _unknown_tag(tag: str) -> str:
