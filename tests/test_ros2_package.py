@@ -296,6 +296,29 @@ def test_a_folder_that_is_neither_package_nor_node_file_is_one_line(tmp_path: Pa
     )
 
 
+def test_exec_with_the_ros1_script_name_says_to_run_the_console_script(tmp_path: Path) -> None:
+    resolved = resolve_ros2_package(make_package(tmp_path / "mapping"))
+    with pytest.raises(SubmissionError) as info:
+        resolved.entry_point("mapping_node.py")
+    assert str(info.value) == (
+        f"{tmp_path / 'mapping' / 'setup.py'}: no console_scripts entry point 'mapping_node.py' "
+        "(the launch file's exec=); it has: mapping_node (ROS 2 runs the console script: "
+        'exec="mapping_node")'
+    )
+
+
+def test_a_grid_module_beside_setup_py_is_named_where_it_is(tmp_path: Path) -> None:
+    root = make_package(tmp_path / "mapping")
+    (root / "mapping" / "occupancy_grid_2d.py").rename(root / "occupancy_grid_2d.py")
+    with pytest.raises(SubmissionError) as info:
+        resolve_ros2_package(root)
+    assert str(info.value) == (
+        f"{root}: the package has no mapping/occupancy_grid_2d.py (ros2 pkg create makes the "
+        "mapping/ folder: put occupancy_grid_2d.py in it); it is at "
+        f"{root / 'occupancy_grid_2d.py'}, where colcon does not install it"
+    )
+
+
 def test_a_package_without_the_grid_module_is_one_line(tmp_path: Path) -> None:
     root = make_package(tmp_path / "mapping")
     (root / "mapping" / "occupancy_grid_2d.py").unlink()

@@ -78,6 +78,9 @@ class Ros2Package:
                 f"{self.root / 'setup.py'}: no console_scripts entry point '{executable}' (the "
                 f"launch file's exec=); it has: {known}"
             )
+            stem = executable.removesuffix(".py")
+            if stem != executable and stem in self.entry_points:
+                msg += f' (ROS 2 runs the console script: exec="{stem}")'
             raise SubmissionError(msg)
         target = self.entry_points[executable]
         module, _, function = target.partition(":")
@@ -146,9 +149,11 @@ def resolve_ros2_package(solution: Path | None) -> Ros2Package:
         raise SubmissionError(msg)
     own = root / PACKAGE
     if not (own / f"{MODULE}.py").is_file():
+        elsewhere = _find_files(root, f"{MODULE}.py")
+        where = f"; it is at {elsewhere[0]}, where colcon does not install it" if elsewhere else ""
         msg = (
             f"{root}: the package has no {PACKAGE}/{MODULE}.py (ros2 pkg create makes the "
-            f"{PACKAGE}/ folder: put {MODULE}.py in it)"
+            f"{PACKAGE}/ folder: put {MODULE}.py in it){where}"
         )
         raise SubmissionError(msg)
     borrowed = []

@@ -258,9 +258,6 @@ class Substitution:
     def perform(self, context: LaunchContext) -> str:
         raise NotImplementedError
 
-    def describe(self) -> str:
-        return type(self).__name__
-
 
 def normalize_to_list_of_substitutions(value: SomeSubstitutions) -> list[Substitution]:
     """launch.utilities.normalize_to_list_of_substitutions."""
@@ -435,42 +432,18 @@ class Action:
     def execute(self, context: LaunchContext) -> list[Any] | None:
         return None
 
-    def get_sub_entities(self) -> list[Any]:
-        return []
-
 
 class LaunchDescription:
     """launch.LaunchDescription: the actions of a launch file, in order."""
 
     def __init__(self, initial_entities: Iterable[Any] | None = None) -> None:
         self.entities = list(initial_entities or [])
-        self.where = caller_where()
 
     def add_action(self, action: Any) -> None:
         self.entities.append(action)
 
     def add_entity(self, entity: Any) -> None:
         self.entities.append(entity)
-
-    def get_launch_arguments(self) -> list[DeclareLaunchArgument]:
-        """Every DeclareLaunchArgument in it (groups included, includes not)."""
-        found: list[DeclareLaunchArgument] = []
-
-        def visit(entities: Iterable[Any]) -> None:
-            for entity in entities:
-                if isinstance(entity, DeclareLaunchArgument):
-                    found.append(entity)
-                elif isinstance(entity, Action | LaunchDescription) and not isinstance(
-                    entity, IncludeLaunchDescription
-                ):
-                    visit(_children(entity))
-
-        visit(self.entities)
-        return found
-
-
-def _children(entity: Any) -> list[Any]:
-    return entity.entities if isinstance(entity, LaunchDescription) else entity.get_sub_entities()
 
 
 class DeclareLaunchArgument(Action):
@@ -562,9 +535,6 @@ class GroupAction(Action):
         self.scoped = scoped
         self.forwarding = forwarding
         self.launch_configurations = dict(launch_configurations or {})
-
-    def get_sub_entities(self) -> list[Any]:
-        return self.actions
 
     def execute(self, context: LaunchContext) -> None:
         saved = dict(context.launch_configurations)
@@ -815,7 +785,7 @@ class Node(Action):
 
     def _source(self, entry: Any, key: str | None, context: LaunchContext) -> Path | dict:
         if isinstance(entry, ParameterFile):
-            return _absolute(entry.evaluate(context), context)
+            return _absolute(entry.evaluate(context))
         if isinstance(entry, Mapping):
             values = {}
             for name, value in flatten_parameters(entry).items():
@@ -823,7 +793,7 @@ class Node(Action):
             return {key: values}
         if isinstance(entry, str | Path | Substitution | list | tuple):
             path = entry if isinstance(entry, Path) else Path(perform_substitutions(context, entry))
-            return _absolute(path, context)
+            return _absolute(path)
         msg = f"a Node parameters entry must be a dict or a file path, not {entry!r}"
         raise LaunchError(f"{self.where}: {msg}")
 
@@ -837,7 +807,8 @@ def _is_name(name: str) -> bool:
     )
 
 
-def _absolute(path: Path, context: LaunchContext) -> Path:
+def _absolute(path: Path) -> Path:
+    """A parameters file's path as the node gets it (relative: from the working directory)."""
     return path if path.is_absolute() else Path.cwd() / path
 
 
