@@ -316,6 +316,20 @@ def test_node_attributes_reach_ros_argv_in_launch_ros_order(tmp_path: Path) -> N
     ]  # fmt: skip
 
 
+def test_args_split_into_words_keeping_substitutions_whole(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("OCCUGRID_UNSET", raising=False)
+    node = only_node(
+        launch(
+            tmp_path,
+            '<arg name="cfg" default="map.rviz"/>\n<node pkg="rviz2" exec="rviz2" '
+            "args=\"-d $(dirname)/$(var cfg) --x $(env OCCUGRID_UNSET 'a b') 'q r'\"/>",
+        )
+    )
+    assert node.arguments == ["-d", f"{tmp_path}/map.rviz", "--x", "a b", "q r"]
+
+
 def test_ros_argv_keeps_each_value_type_through_yaml(tmp_path: Path) -> None:
     node = only_node(
         launch(
@@ -430,6 +444,34 @@ def test_include_passes_lets_and_every_launch_configuration(tmp_path: Path) -> N
     )
     assert only_node(config).parameters == {"x/num": 25, "topic": "/scan", "frame": "map"}
     assert config.arguments == {"frame": "map", "x_num": "25", "topic": "/scan"}
+
+
+def test_a_launch_file_that_includes_itself_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "t.launch.xml"
+    assert error_of(tmp_path, '<include file="$(filename)"/>') == (
+        f"{path}:2: {path} includes itself (through {path})"
+    )
+
+
+def test_opaque_function_reads_the_context(tmp_path: Path) -> None:
+    config = load_launch_ros2(
+        write(
+            tmp_path,
+            "o.launch.py",
+            "from launch import LaunchDescription\n"
+            "from launch.actions import DeclareLaunchArgument, OpaqueFunction\n"
+            "from launch.substitutions import LaunchConfiguration\n"
+            "from launch_ros.actions import Node\n"
+            "def nodes(context):\n"
+            "    n = int(context.perform_substitution(LaunchConfiguration('n')))\n"
+            "    return [Node(package='p', executable='e', name=f'm{i}') for i in range(n)]\n"
+            "def generate_launch_description():\n"
+            "    return LaunchDescription([DeclareLaunchArgument('n', default_value='1'),\n"
+            "                              OpaqueFunction(function=nodes)])\n",
+        ),
+        {"n": "3"},
+    )
+    assert [n.name for n in config.nodes] == ["m0", "m1", "m2"]
 
 
 def test_an_include_missing_a_required_arg_names_it_and_the_line(tmp_path: Path) -> None:

@@ -644,6 +644,9 @@ class IncludeLaunchDescription(Action):
             description, path = source, context.current_file
         else:
             path = source.location(context)
+            if any(path.resolve() == f.resolve() for f in context.files):
+                msg = f"{path} includes itself (through {context.current_file})"
+                raise LaunchError(f"{self.where}: {msg}")
             description = context.load_file(path)
         context.launch_configurations.update(given)
         context.files.append(path)
@@ -860,6 +863,9 @@ class LaunchContext:
     @property
     def current_file(self) -> Path:
         return self.files[-1]
+
+    def perform_substitution(self, substitution: Substitution) -> str:
+        return substitution.perform(self)
 
     def package_folder(self, package: str) -> Path:
         """A package's folder, from `packages`, else the folder above the launch file whose

@@ -354,12 +354,37 @@ class _XmlFrontend:
         )
 
     def _cmdline(self, el: ET.Element, name: str) -> list[ld.Substitution]:
-        text = el.attrib.get(name)
-        try:
-            words = shlex.split(text) if text else []
-        except ValueError as exc:
-            raise self.error(el, f"{name}= cannot be split into arguments ({exc})") from None
-        return [self.subs(el, word) for word in words]
+        """An args= attribute as launch splits it: the literal text by shell words, each
+        substitution kept whole and joined to the text it touches."""
+        if name not in el.attrib:
+            return []
+        words: list[list[ld.Substitution]] = []
+        word: list[ld.Substitution] = []
+
+        def end_word() -> None:
+            nonlocal word
+            if word:
+                words.append(word)
+            word = []
+
+        for part in self.subs(el, el.attrib[name]).parts:
+            if not isinstance(part, ld.TextSubstitution):
+                word.append(part)
+                continue
+            try:
+                tokens = shlex.split(part.text)
+            except ValueError as exc:
+                raise self.error(el, f"{name}= cannot be split into arguments ({exc})") from None
+            if part.text[:1].isspace() or not tokens:
+                end_word()
+            for index, token in enumerate(tokens):
+                if index:
+                    end_word()
+                word.append(ld.TextSubstitution(text=token))
+            if part.text[-1:].isspace():
+                end_word()
+        end_word()
+        return [_Template(w) for w in words]
 
     def _param(self, el: ET.Element) -> Any:
         """One <param>: a parameters file (from=) or a dict of (nested) name/value pairs."""
