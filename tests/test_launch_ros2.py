@@ -721,6 +721,18 @@ def test_python_launch_leaves_no_stand_in_module_behind(tmp_path: Path) -> None:
     assert not [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]
 
 
+def test_a_run_with_the_stand_ins_on_sys_path_keeps_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.syspath_prepend(SITE_DIR_ROS2 + "/")
+    monkeypatch.delitem(sys.modules, "launch", raising=False)
+    py_launch(tmp_path, PY_LAUNCH.replace("PARAMS", "{}"))
+    assert sys.path.count(SITE_DIR_ROS2) == 0
+    assert sys.modules["launch"].__file__ == f"{SITE_DIR_ROS2}/launch/__init__.py"
+    for name in [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]:
+        monkeypatch.delitem(sys.modules, name)
+
+
 def test_python_include_passes_launch_arguments_and_reads_xml(tmp_path: Path) -> None:
     write(tmp_path, "inner.launch.xml",
           '<launch><arg name="n"/><node pkg="p" exec="e" name="xml_node">'

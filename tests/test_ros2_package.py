@@ -181,9 +181,13 @@ def test_an_entry_point_named_mapper_is_what_exec_mapper_runs(tmp_path: Path) ->
     root = make_package(tmp_path / "mapping")
     setup = root / "setup.py"
     setup.write_text(setup.read_text().replace("'mapping_node = ", "'mapper = "))
+    launch = root / "launch" / "demo.launch.xml"
+    launch.write_text(launch.read_text().replace('exec="mapping_node"', 'exec="mapper"'))
     resolved = resolve_ros2_package(root)
     assert resolved.entry_points == {"mapper": "mapping.mapping_node:main"}
-    assert resolved.entry_point("mapper") == ("mapping.mapping_node", "main")
+    node = load_launch_ros2(resolved.find_launch("demo.launch.xml")).node()
+    assert (node.executable, node.name) == ("mapper", "mapper")
+    assert resolved.entry_point(node.executable) == ("mapping.mapping_node", "main")
     with pytest.raises(SubmissionError) as info:
         resolved.entry_point("mapping_node")
     assert str(info.value) == (

@@ -137,7 +137,8 @@ def _load_file(path: Path) -> ld.LaunchDescription:
 def _ros2_imports() -> Iterator[None]:
     """The ROS 2 stand-ins importable while a launch file is evaluated (a run that already has
     them on sys.path keeps them; otherwise they leave no module behind)."""
-    if SITE_DIR_ROS2 in sys.path:
+    site = Path(SITE_DIR_ROS2)
+    if any(entry and Path(entry).resolve() == site for entry in sys.path):
         yield
         return
     before = set(sys.modules)
