@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from occugrid.errors import LaunchError
+from occugrid.ros import SITE_DIR_ROS2
 from occugrid.ros.launch import parse_overrides
 from occugrid.ros.launch_ros2 import (
-    SITE_DIR_ROS2,
     Ros2LaunchConfig,
     Ros2LaunchNode,
     load_launch_ros2,
