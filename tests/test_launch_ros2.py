@@ -610,7 +610,13 @@ def test_a_missing_parameters_file_is_an_error_with_the_node_line(tmp_path: Path
         ('<frobnicate/>', 2, "unknown tag <frobnicate>"),
         (NODE.format('<param name="a"/>'), 3, "<param name='a'> needs value= (or nested <param>s)"),
         (NODE.format('<param name="a" value="$(arg x)"/>'), 3,
-         "unknown substitution $(arg) in '$(arg x)'"),
+         "unknown substitution $(arg) (ROS 2 reads a launch argument with $(var NAME)) in "
+         "'$(arg x)'"),
+        (NODE.format('<param name="a" value="$(find mapping)"/>'), 3,
+         "unknown substitution $(find) (ROS 2 finds a package with $(find-pkg-share NAME)) in "
+         "'$(find mapping)'"),
+        (NODE.format('<param name="a" value="$(frob)"/>'), 3,
+         "unknown substitution $(frob) in '$(frob)'"),
         (NODE.format('<param name="a" value="$(var x"/>'), 3, "unterminated $(var in '$(var x'"),
         (NODE.format('<param name="a" value="$(command ls)"/>'), 3, "$(command) runs a program or "
          "needs a ROS install, which occugrid never does in '$(command ls)'"),
@@ -630,6 +636,13 @@ def test_xml_errors_are_one_line_with_file_and_line(
     tmp_path: Path, body: str, line: int, reason: str
 ) -> None:
     assert error_of(tmp_path, body) == f"{tmp_path / 't.launch.xml'}:{line}: {reason}"
+
+
+def test_the_launch_root_may_carry_a_version(tmp_path: Path) -> None:
+    path = write(
+        tmp_path, "v.launch.xml", '<launch version="0.1.1"><arg name="a" default="1"/></launch>'
+    )
+    assert load_launch_ros2(path).arguments == {"a": "1"}
 
 
 def test_malformed_xml_names_the_line(tmp_path: Path) -> None:

@@ -68,6 +68,11 @@ _ROS1_HINTS = {
 }
 _RUNS_A_PROGRAM = {"command", "exec-in-pkg", "find-exec"}
 _PARAM_TYPES = {"str": str, "int": int, "float": float, "bool": bool}
+_ROS1_SUBSTITUTIONS = {
+    "arg": "ROS 2 reads a launch argument with $(var NAME)",
+    "find": "ROS 2 finds a package with $(find-pkg-share NAME)",
+    "optenv": "ROS 2 writes $(env NAME DEFAULT)",
+}
 
 
 @dataclass
@@ -213,7 +218,7 @@ class _XmlFrontend:
         self.root, self.lines = read_launch_xml(path)
 
     def description(self) -> ld.LaunchDescription:
-        self._check(self.root, set())
+        self._check(self.root, {"version"})
         return ld.LaunchDescription(self._actions(self.root))
 
     def where(self, el: ET.Element) -> str:
@@ -524,7 +529,9 @@ class _SubstitutionParser:
             raise self.error(f"$({name}) runs a program or needs a ROS install, which occugrid "
                              "never does")  # fmt: skip
         if name not in counts:
-            raise self.error(f"unknown substitution $({name})")
+            hint = _ROS1_SUBSTITUTIONS.get(name)
+            text = f"unknown substitution $({name})"
+            raise self.error(f"{text} ({hint})" if hint else text)
         low, high = counts[name]
         if not low <= len(args) <= high:
             want = str(low) if low == high else f"{low} or {high}"
