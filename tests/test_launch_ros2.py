@@ -453,6 +453,27 @@ def test_a_launch_file_that_includes_itself_is_an_error(tmp_path: Path) -> None:
     )
 
 
+def test_timer_actions_are_evaluated_at_once(tmp_path: Path) -> None:
+    config = launch(tmp_path, '<timer period="2.0"><node pkg="p" exec="e" name="late"/></timer>')
+    assert [n.name for n in config.nodes] == ["late"]
+
+
+def test_execute_process_is_an_error_naming_the_command(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "bag.launch.py",
+        "from launch import LaunchDescription\nfrom launch.actions import ExecuteProcess\n"
+        "def generate_launch_description():\n"
+        "    return LaunchDescription([ExecuteProcess(cmd=['ros2', 'bag', 'play', 'x'])])\n",
+    )
+    with pytest.raises(LaunchError) as info:
+        load_launch_ros2(path)
+    assert str(info.value) == (
+        f"{path}:4: ExecuteProcess runs 'ros2 bag play x', which occugrid never does (it replays "
+        "the bag and runs the node itself): leave it out of the launch file the kit runs"
+    )
+
+
 def test_opaque_function_reads_the_context(tmp_path: Path) -> None:
     config = load_launch_ros2(
         write(
@@ -606,7 +627,9 @@ def test_a_missing_parameters_file_is_an_error_with_the_node_line(tmp_path: Path
          "<rosparam> is not allowed here (in ROS 2 launch XML); is this a ROS 1 launch file?"),
         ('<param name="a" value="1"/>', 2,
          "<param> is not allowed here (inside <node>); is this a ROS 1 launch file?"),
-        ('<executable cmd="ls"/>', 2, "<executable> runs a program, which occugrid never does"),
+        ('<executable cmd="ls"/>', 2, "<executable> runs a program, which occugrid never "
+         "does (it replays the bag and runs the node itself): leave it out of the launch file the "
+         "kit runs"),
         ('<frobnicate/>', 2, "unknown tag <frobnicate>"),
         (NODE.format('<param name="a"/>'), 3, "<param name='a'> needs value= (or nested <param>s)"),
         (NODE.format('<param name="a" value="$(arg x)"/>'), 3,

@@ -574,6 +574,38 @@ class OpaqueFunction(Action):
         return list(result) if result else None
 
 
+class TimerAction(Action):
+    """launch.actions.TimerAction: `actions` after `period` seconds; evaluated at once here, as
+    what a launch describes does not depend on when it starts."""
+
+    def __init__(
+        self, *, period: float | SomeSubstitutions, actions: Iterable[Any], **kwargs: Any
+    ) -> None:
+        super().__init__(**kwargs)
+        self.period = period
+        self.actions = list(actions)
+
+    def execute(self, context: LaunchContext) -> list[Any] | None:
+        return self.actions
+
+
+class ExecuteProcess(Action):
+    """launch.actions.ExecuteProcess: a program occugrid never starts (a LaunchError when the
+    launch reaches it: occugrid replays the bag and runs the node itself)."""
+
+    def __init__(self, *, cmd: Iterable[SomeSubstitutions], **kwargs: Any) -> None:
+        super().__init__(**{k: v for k, v in kwargs.items() if k in ("condition", "where")})
+        self.cmd = list(cmd)
+
+    def execute(self, context: LaunchContext) -> None:
+        command = " ".join(perform_substitutions(context, c) for c in self.cmd)
+        msg = (
+            f"ExecuteProcess runs {command!r}, which occugrid never does (it replays the bag and "
+            "runs the node itself): leave it out of the launch file the kit runs"
+        )
+        raise LaunchError(f"{self.where}: {msg}")
+
+
 class LogInfo(Action):
     """launch.actions.LogInfo: noted in the context's log (launch prints it)."""
 

@@ -11,13 +11,14 @@ XML (`*.launch.xml`, `*.xml`): `<arg name default description choices>` (no `val
 name value [value-sep] [type]>` (typed by YAML rules unless type= says; nested `<param>`s joined
 with '.'), `<param from="file.yaml"/>` and `<remap from to>`, `<include file>` with `<let>`/`<arg>`
 children, `<group scoped forwarding>`, `<push_ros_namespace namespace>`, `<set_env>`,
-`<unset_env>`, `if`/`unless` on every action, and the substitutions `$(var)`, `$(env NAME
-[default])`, `$(find-pkg-share)`, `$(find-pkg-prefix)`, `$(eval '...')`, `$(dirname)`,
-`$(filename)`, `$(anon)`. An attribute or tag launch does not know is an error, as in launch;
-one that runs a program (`<executable>`, `$(command)`, `$(exec-in-pkg)`, `$(find-exec)`) is
-rejected. Python (`*.launch.py`, `*.py`): the file's `generate_launch_description()` is called
-with the stand-ins `site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python`
-importable, and what it returns is evaluated like the XML.
+`<unset_env>`, `<timer period>` (its actions at once), `if`/`unless` on every action, and the
+substitutions `$(var)`, `$(env NAME [default])`, `$(find-pkg-share)`, `$(find-pkg-prefix)`,
+`$(eval '...')`, `$(dirname)`, `$(filename)`, `$(anon)`. An attribute or tag launch does not know
+is an error, as in launch; one that runs a program (`<executable>`, `$(command)`,
+`$(exec-in-pkg)`, `$(find-exec)`, Python's `ExecuteProcess`) is rejected. Python (`*.launch.py`,
+`*.py`): the file's `generate_launch_description()` is called with the stand-ins
+`site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python` importable, and
+what it returns is evaluated like the XML.
 
 A launch file is code (`$(eval)`, and all of a Python one): when it is a student's, call this
 only inside the run's sandboxed process, never in the grader's.
@@ -315,6 +316,11 @@ class _XmlFrontend:
         namespace = self.subs(el, self._required(el, "namespace"))
         return ld.PushRosNamespace(namespace, **self._common(el))
 
+    def _tag_timer(self, el: ET.Element) -> ld.Action:
+        self._check(el, {"period"} | _IF_UNLESS)
+        period = self.subs(el, self._required(el, "period"))
+        return ld.TimerAction(period=period, actions=self._actions(el), **self._common(el))
+
     def _tag_include(self, el: ET.Element) -> ld.Action:
         self._check(el, {"file"} | _IF_UNLESS)
         arguments = []
@@ -439,8 +445,11 @@ class _XmlFrontend:
 
 
 def _unknown_tag(tag: str) -> str:
-    if tag in ("executable",):
-        return "<executable> runs a program, which occugrid never does"
+    if tag == "executable":
+        return (
+            "<executable> runs a program, which occugrid never does (it replays the bag and "
+            "runs the node itself): leave it out of the launch file the kit runs"
+        )
     if tag in ("rosparam", "param", "remap", "machine", "test", "env"):
         where = "inside <node>" if tag in ("param", "remap") else "in ROS 2 launch XML"
         return f"<{tag}> is not allowed here ({where}); is this a ROS 1 launch file?"
