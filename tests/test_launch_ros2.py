@@ -828,6 +828,10 @@ def test_python_include_passes_launch_arguments_and_reads_xml(tmp_path: Path) ->
          "    return LaunchDescription([Node(package='p', executable='e', parameters={'a': 1})])\n",
          ":4: generate_launch_description() raised TypeError: Node parameters must be a list of "
          "dicts and file paths, not {'a': 1}"),
+        ("from launch import LaunchDescription\nfrom launch.actions import DeclareLaunchArgument\n"
+         "def generate_launch_description():\n"
+         "    return LaunchDescription([DeclareLaunchArgument('n', default_value=25)])\n",
+         ":4: DeclareLaunchArgument raised TypeError: expected str or Substitution, got int: 25"),
         ("from launch import LaunchDescription\nfrom launch.actions import OpaqueFunction\n"
          "def boom(context):\n    raise KeyError('x')\n"
          "def generate_launch_description():\n"

@@ -263,6 +263,9 @@ def normalize_to_list_of_substitutions(value: SomeSubstitutions) -> list[Substit
     """launch.utilities.normalize_to_list_of_substitutions."""
     if isinstance(value, str | Substitution):
         value = [value]
+    if not isinstance(value, Iterable):
+        msg = f"expected str or Substitution, got {type(value).__name__}: {value!r}"
+        raise TypeError(msg)
     out: list[Substitution] = []
     for item in value:
         if isinstance(item, str):
