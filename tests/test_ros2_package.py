@@ -216,12 +216,25 @@ def test_setup_py_is_read_not_run_with_names_and_f_strings_resolved(tmp_path: Pa
         "    cfg_only = mapping.cfg:main\n"
     )
     assert entry_points_of(root) == {
-        "grid": "mapping.occupancy_grid_2d:main",
-        "cfg_only": "mapping.cfg:main",
         "mapping_node": "mapping.mapping_node:main",
+        "grid": "mapping.occupancy_grid_2d:main",
         "extra": "mapping.extra:run",
     }
     assert not marker.exists()
+
+
+def test_setup_cfg_gives_the_entry_points_when_setup_py_has_none(tmp_path: Path) -> None:
+    (tmp_path / "setup.py").write_text("from setuptools import setup\nsetup(name='mapping')\n")
+    (tmp_path / "setup.cfg").write_text(
+        "[options.entry_points]\nconsole_scripts =\n    mapping_node = mapping.mapping_node:main\n"
+    )
+    assert entry_points_of(tmp_path) == {"mapping_node": "mapping.mapping_node:main"}
+    (tmp_path / "setup.cfg").write_text("[options.entry_points]\nconsole_scripts =\n    broken\n")
+    with pytest.raises(SubmissionError) as info:
+        entry_points_of(tmp_path)
+    assert str(info.value) == (
+        f"{tmp_path / 'setup.cfg'}: console_scripts entry 'broken' is not 'name = module:function'"
+    )
 
 
 def test_an_entry_point_to_a_missing_module_is_one_line(tmp_path: Path) -> None:

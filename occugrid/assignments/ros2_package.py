@@ -276,26 +276,25 @@ def _package_name(root: Path) -> str:
 
 def entry_points_of(root: Path) -> dict[str, str]:
     """console_scripts of the package at `root`: setup.py's `entry_points` read with `ast` (never
-    run), then setup.cfg's [options.entry_points] (setup.py's win, as setuptools merges them)."""
-    points: dict[str, str] = {}
-    cfg = root / "setup.cfg"
-    if cfg.is_file():
-        parser = configparser.ConfigParser(interpolation=None)
-        try:
-            parser.read(cfg)
-        except configparser.Error as exc:
-            msg = f"{cfg}: not a valid setup.cfg ({str(exc).splitlines()[0]})"
-            raise SubmissionError(msg) from None
-        text = parser.get("options.entry_points", "console_scripts", fallback="")
-        points.update(_console_scripts(text.splitlines(), cfg))
+    run); without one, setup.cfg's [options.entry_points] (setuptools lets setup()'s keyword
+    replace the file's option)."""
     setup = root / "setup.py"
-    if setup.is_file():
-        entry = _setup_keywords(setup).get("entry_points")
-        scripts = entry.get("console_scripts", []) if isinstance(entry, dict) else []
-        if isinstance(scripts, str):
-            scripts = scripts.splitlines()
-        points.update(_console_scripts([s for s in scripts if isinstance(s, str)], setup))
-    return points
+    entry = _setup_keywords(setup).get("entry_points") if setup.is_file() else None
+    if isinstance(entry, dict):
+        scripts = entry.get("console_scripts", [])
+        lines = scripts.splitlines() if isinstance(scripts, str) else scripts
+        return _console_scripts([s for s in lines if isinstance(s, str)], setup)
+    cfg = root / "setup.cfg"
+    if not cfg.is_file():
+        return {}
+    parser = configparser.ConfigParser(interpolation=None)
+    try:
+        parser.read(cfg)
+    except configparser.Error as exc:
+        msg = f"{cfg}: not a valid setup.cfg ({str(exc).splitlines()[0]})"
+        raise SubmissionError(msg) from None
+    text = parser.get("options.entry_points", "console_scripts", fallback="")
+    return _console_scripts(text.splitlines(), cfg)
 
 
 def _console_scripts(lines: list[str], where: Path) -> dict[str, str]:
