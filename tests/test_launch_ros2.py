@@ -22,6 +22,7 @@ from occugrid.ros.launch_ros2 import (
 ROOT = Path(__file__).resolve().parents[1]
 LAB_LAUNCH = ROOT / "student_template" / "berkeley_ros2" / "mapping" / "launch" / "demo.launch.xml"
 LAUNCH_2026 = Path(__file__).parent / "fixtures" / "berkeley_ros2" / "demo_2026_03.launch.xml"
+LAB_LAUNCH_PY = Path(__file__).parent / "fixtures" / "berkeley_ros2" / "demo.launch.py"
 
 LAB_ARGS = {
     "fixed_frame": "odom",
@@ -158,6 +159,18 @@ def test_launch_2026_03_passes_the_grid_as_x_num_param() -> None:
         **UPDATE_PARAMS,
     }
     assert config.arguments["x_num_arg"] == "40"
+
+
+def test_the_python_form_of_the_lab_launch_gives_the_same_node(tmp_path: Path) -> None:
+    overrides = {"x_num": "40", "sensor_topic": "/scan_filtered"}
+    xml = load_launch_ros2(LAB_LAUNCH, overrides)
+    python = load_launch_ros2(LAB_LAUNCH_PY, overrides)
+    assert python.arguments == xml.arguments == {**LAB_ARGS, **overrides}
+    xml_node, python_node = only_node(xml), only_node(python)
+    assert python_node.parameters == xml_node.parameters
+    assert python_node.parameters["x/num"] == 40
+    assert python_node.ros_argv() == xml_node.ros_argv()
+    assert python_node.where == f"{LAB_LAUNCH_PY}:48"
 
 
 # -- the YAML typing rule -------------------------------------------------------------------------
