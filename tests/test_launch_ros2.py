@@ -260,6 +260,34 @@ def test_env_without_default_and_unset_is_an_error_with_the_line(
     )
 
 
+def test_set_env_and_unset_env_change_what_env_reads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("OCCUGRID_GONE", "here")
+    params = only_node(
+        launch(
+            tmp_path,
+            '<set_env name="OCCUGRID_SET" value="odom"/><unset_env name="OCCUGRID_GONE"/>\n'
+            + NODE.format(
+                '<param name="a" value="$(env OCCUGRID_SET)"/>'
+                '<param name="b" value="$(env OCCUGRID_GONE gone)"/>'
+            ),
+        )
+    ).parameters
+    assert params == {"a": "odom", "b": "gone"}
+
+
+def test_arg_choices_accept_theirs_and_refuse_others(tmp_path: Path) -> None:
+    body = (
+        '<arg name="lidar" default="lds01">\n<choice value="lds01"/><choice value="lds02"/>\n</arg>'
+    )
+    assert launch(tmp_path, body, lidar="lds02").arguments == {"lidar": "lds02"}
+    assert error_of(tmp_path, body, lidar="lds03") == (
+        f"{tmp_path / 't.launch.xml'}:2: launch argument 'lidar' is 'lds03', not one of its "
+        "choices: lds01, lds02"
+    )
+
+
 def test_eval_computes_with_vars_inside_quotes(tmp_path: Path) -> None:
     params = only_node(
         launch(

@@ -481,7 +481,7 @@ class DeclareLaunchArgument(Action):
         if self.choices is not None and configs[self.name] not in self.choices:
             msg = (
                 f"launch argument '{self.name}' is {configs[self.name]!r}, not one of its "
-                f"choices {self.choices}"
+                f"choices: {', '.join(self.choices)}"
             )
             raise LaunchError(f"{self.where}: {msg}")
         context.declared.setdefault(self.name, configs[self.name])

@@ -6,19 +6,19 @@ nodes it would start (`Ros2LaunchNode`: package, executable, name, namespace, th
 each node would get, typed and merged as launch_ros and rclpy do, remappings, arguments, and
 `ros_argv()`, what launch_ros passes the executable). It starts no process.
 
-XML (`*.launch.xml`, `*.xml`): `<arg name default description choices>` (no `value=`: that is
-`<let>`), `<let>`, `<node pkg exec name namespace output args ros_args exec_name>` with `<param
-name value [value-sep] [type]>` (typed by YAML rules unless type= says; nested `<param>`s joined
-with '.'), `<param from="file.yaml"/>` and `<remap from to>`, `<include file>` with `<let>`/`<arg>`
-children, `<group scoped forwarding>`, `<push_ros_namespace namespace>`, `<set_env>`,
-`<unset_env>`, `<timer period>` (its actions at once), `if`/`unless` on every action, and the
-substitutions `$(var)`, `$(env NAME [default])`, `$(find-pkg-share)`, `$(find-pkg-prefix)`,
-`$(eval '...')`, `$(dirname)`, `$(filename)`, `$(anon)`. An attribute or tag launch does not know
-is an error, as in launch; one that runs a program (`<executable>`, `$(command)`,
-`$(exec-in-pkg)`, `$(find-exec)`, Python's `ExecuteProcess`) is rejected. Python (`*.launch.py`,
-`*.py`): the file's `generate_launch_description()` is called with the stand-ins
-`site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python` importable, and
-what it returns is evaluated like the XML.
+XML (`*.launch.xml`, `*.xml`): `<arg name default description>` with `<choice value>`s (no
+`value=`: that is `<let>`), `<let>`, `<node pkg exec name namespace output args ros_args
+exec_name>` with `<param name value [value-sep] [type]>` (typed by YAML rules unless type= says;
+nested `<param>`s joined with '.'), `<param from="file.yaml"/>` and `<remap from to>`, `<include
+file>` with `<let>`/`<arg>` children, `<group scoped forwarding>`, `<push_ros_namespace
+namespace>`, `<set_env>`, `<unset_env>`, `<timer period>` (its actions at once), `if`/`unless`
+on every action, and the substitutions `$(var)`, `$(env NAME [default])`, `$(find-pkg-share)`,
+`$(find-pkg-prefix)`, `$(eval '...')`, `$(dirname)`, `$(filename)`, `$(anon)`. An attribute or
+tag launch does not know is an error, as in launch; one that runs a program (`<executable>`,
+`$(command)`, `$(exec-in-pkg)`, `$(find-exec)`, Python's `ExecuteProcess`) is rejected. Python
+(`*.launch.py`, `*.py`): the file's `generate_launch_description()` is called with the
+stand-ins `site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python`
+importable, and what it returns is evaluated like the XML.
 
 A launch file is code (`$(eval)`, and all of a Python one): when it is a student's, call this
 only inside the run's sandboxed process, never in the grader's.
@@ -274,13 +274,18 @@ class _XmlFrontend:
         return actions
 
     def _tag_arg(self, el: ET.Element) -> ld.Action:
-        self._check(el, {"name", "default", "description", "choices"} | _IF_UNLESS)
-        choices = el.attrib.get("choices")
+        self._check(el, {"name", "default", "description"} | _IF_UNLESS)
+        choices = []
+        for child in el:
+            if child.tag != "choice":
+                raise self.error(child, f"<{child.tag}> is not allowed inside <arg> (<choice>)")
+            self._check(child, {"value"})
+            choices.append(self._required(child, "value"))
         return ld.DeclareLaunchArgument(
             self._required(el, "name"),
             default_value=self.optional(el, "default"),
             description=el.attrib.get("description"),
-            choices=choices.split("|") if choices is not None else None,
+            choices=choices or None,
             **self._common(el),
         )
 
