@@ -1,4 +1,5 @@
-"""Read any ROS1 or ROS2 bag into occugrid messages; write ROS1 `.bag` and ROS2 mcap.
+"""Read any ROS1 or ROS2 bag into occugrid messages; write ROS1 `.bag` and ROS2 bags (mcap or
+sqlite3 storage, with the QoS profiles their publishers offered).
 
 Reading goes through rosbags' AnyReader (ROS1 `.bag`, ROS2 directories with mcap or sqlite3
 storage, or a bare `.mcap` file). Every failure a user can cause becomes a `BagError` naming the
@@ -28,7 +29,41 @@ from rosbags.rosbag2 import Writer as Writer2
 from occugrid.errors import BagError, MessageError
 from occugrid.msgs import ROS1_STORE, ROS2_STORE, from_rosbags, normalize_msgtype, to_rosbags
 
-BagFormat = Literal["ros1", "mcap"]
+BagFormat = Literal["ros1", "mcap", "sqlite3"]
+# rosbag2 metadata versions: sqlite3 bags keep the QoS profiles as one YAML string, the form Humble
+# reads and writes (version 8: the oldest rosbags writes); mcap bags are Jazzy's (version 9).
+_ROS2_WRITERS: dict[str, tuple[StoragePlugin, Literal[8, 9]]] = {
+    "mcap": (StoragePlugin.MCAP, 9),
+    "sqlite3": (StoragePlugin.SQLITE3, 8),
+}
+_FOREVER = QosTime(sec=2147483647, nsec=4294967295)  # DDS's infinite duration, as rmw reports it
+
+
+def qos_profile(
+    depth: int,
+    *,
+    best_effort: bool = False,
+    transient_local: bool = False,
+) -> Qos:
+    """An offered QoS profile as rosbag2 stores it: KEEP_LAST `depth`, RELIABLE (or BEST_EFFORT),
+    VOLATILE (or TRANSIENT_LOCAL), no deadline, lifespan or lease, automatic liveliness."""
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=QosReliability.BEST_EFFORT if best_effort else QosReliability.RELIABLE,
+        durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+        deadline=_FOREVER,
+        lifespan=_FOREVER,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_FOREVER,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+# rclcpp::SensorDataQoS(), what both TurtleBot3 lidar drivers offer on /scan (rmw's
+# rmw_qos_profile_sensor_data), and the StaticTransformBroadcaster's /tf_static profile.
+SENSOR_DATA_QOS = qos_profile(5, best_effort=True)
+TF_STATIC_QOS = qos_profile(1, transient_local=True)
 
 
 @dataclass(frozen=True)
@@ -134,23 +169,27 @@ def write_bag(
     fmt: BagFormat = "ros1",
     *,
     latched: Iterable[str] = (),
+    qos: Mapping[str, Qos] | None = None,
 ) -> Path:
-    """Write `(topic, timestamp_ns, message)` records to a new ROS1 `.bag` or ROS2 mcap bag.
+    """Write `(topic, timestamp_ns, message)` records to a new ROS1 `.bag` or ROS2 bag.
 
-    `fmt="mcap"` writes a ROS2 bag directory (metadata.yaml plus one .mcap file). Topics in
-    `latched` are marked latched (ROS1) or transient-local (ROS2), as `/tf_static` is.
+    `fmt="mcap"` or `"sqlite3"` writes a ROS2 bag directory (metadata.yaml plus one `.mcap` or
+    `.db3` file, named after the directory). Topics in `latched` are marked latched (ROS1) or
+    offered transient-local (ROS2, `TF_STATIC_QOS`), as `/tf_static` is. `qos` gives a ROS2
+    topic the profile its publisher offered (e.g. `SENSOR_DATA_QOS` for `/scan`); a ROS2 topic in
+    neither records no profile.
     """
     path = Path(path)
     if path.exists():
         msg = f"{path}: exists already; remove it or choose another output path"
         raise BagError(msg)
-    latched = set(latched)
+    profiles = dict.fromkeys(latched, TF_STATIC_QOS) | dict(qos or {})
     path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "ros1":
-        return _write_ros1(path, records, latched)
-    if fmt == "mcap":
-        return _write_mcap(path, records, latched)
-    msg = f"unknown bag format {fmt!r}; use 'ros1' or 'mcap'"
+        return _write_ros1(path, records, set(latched))
+    if fmt in _ROS2_WRITERS:
+        return _write_ros2(path, records, fmt, profiles)
+    msg = f"unknown bag format {fmt!r}; use 'ros1', 'mcap' or 'sqlite3'"
     raise BagError(msg)
 
 
@@ -174,40 +213,30 @@ def _write_ros1(path: Path, records: Iterable[tuple[str, int, Any]], latched: se
     return path
 
 
-def _write_mcap(path: Path, records: Iterable[tuple[str, int, Any]], latched: set[str]) -> Path:
-    with Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+def _write_ros2(
+    path: Path,
+    records: Iterable[tuple[str, int, Any]],
+    fmt: str,
+    profiles: Mapping[str, Qos],
+) -> Path:
+    storage, version = _ROS2_WRITERS[fmt]
+    with Writer2(path, version=version, storage_plugin=storage) as writer:
         conns: dict[str, Any] = {}
         for topic, timestamp, message in records:
             conn = conns.get(topic)
             if conn is None:
+                profile = profiles.get(topic)
                 conn = writer.add_connection(
                     topic,
                     message.__msgtype__,
                     typestore=ROS2_STORE,
-                    offered_qos_profiles=_latched_profiles() if topic in latched else (),
+                    offered_qos_profiles=() if profile is None else (profile,),
                 )
                 conns[topic] = conn
             _check_type(topic, conn.msgtype, message)
             data = ROS2_STORE.serialize_cdr(to_rosbags(message, ROS2_STORE), conn.msgtype)
             writer.write(conn, timestamp, data)
     return path
-
-
-def _latched_profiles() -> tuple[Any, ...]:
-    forever = QosTime(sec=2147483647, nsec=4294967295)
-    return (
-        Qos(
-            history=QosHistory.KEEP_LAST,
-            depth=1,
-            reliability=QosReliability.RELIABLE,
-            durability=QosDurability.TRANSIENT_LOCAL,
-            deadline=forever,
-            lifespan=forever,
-            liveliness=QosLiveliness.AUTOMATIC,
-            liveliness_lease_duration=forever,
-            avoid_ros_namespace_conventions=False,
-        ),
-    )
 
 
 def _check_type(topic: str, msgtype: str, message: Any) -> None:

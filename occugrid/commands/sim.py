@@ -121,6 +121,14 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
             "  occugrid sim berkeley --seed 7 --out hidden.bag\n"
             "  occugrid sim berkeley --hidden 3 --out hidden_berkeley   fresh hidden drives\n"
             "  occugrid sim berkeley --drift 0 --duration 20 --format mcap --out short\n"
+            "  occugrid sim berkeley --ros 2 --all --out bags/berkeley_ros2 --preview\n"
+            "  occugrid sim berkeley --ros 2 --lidar lds02 --storage mcap --out lds02\n"
+            "\n"
+            "--ros 2 records the TurtleBot3 as ROS 2 Humble's bringup does, into a rosbag2\n"
+            "folder: the same topics and frames, headers without seq, /scan offered best effort\n"
+            "(SensorDataQoS), /tf_static transient local; --lidar lds02 swaps in the LDS-02\n"
+            "(a scan a revolution, about 380 beams, range_min 0, range_max 100, NaN where no\n"
+            "point fell). See bags/berkeley_ros2/README.md."
         ),
     )
     berkeley.add_argument(
@@ -169,6 +177,23 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         "--format",
         choices=("ros1", "mcap"),
         help="ros1: a .bag file (default); mcap: a ROS2 bag folder",
+    )
+    berkeley.add_argument(
+        "--ros",
+        type=int,
+        choices=(1, 2),
+        default=1,
+        help="1: the ROS 1 lab's robot (default); 2: the TurtleBot3 on ROS 2 Humble, a rosbag2",
+    )
+    berkeley.add_argument(
+        "--storage",
+        choices=("sqlite3", "mcap"),
+        help="with --ros 2: the rosbag2 storage, sqlite3 (Humble's default) or mcap (Jazzy's)",
+    )
+    berkeley.add_argument(
+        "--lidar",
+        choices=("lds01", "lds02"),
+        help="with --ros 2: the TurtleBot3's LDS-01 (default) or LDS-02",
     )
     berkeley.add_argument(
         "--preview",
@@ -299,6 +324,7 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
     if args.all and args.hidden is not None:
         msg = "--all records the kit's committed bags; --hidden fresh ones: give one of them"
         raise SimError(msg)
+    _check_ros_flags(args)
     if args.all:
         given = [
             flag
@@ -307,6 +333,8 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
                 ("--duration", args.duration),
                 ("--drift", args.drift),
                 ("--format", args.format),
+                ("--storage", args.storage),
+                ("--lidar", args.lidar),
             )
             if value is not None
         ]
@@ -314,11 +342,19 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
             msg = f"--all records the kit's committed bags; drop {', '.join(given)}"
             raise SimError(msg)
         seed = record_berkeley.BERKELEY_SEED
-        jobs = [
-            (args.out / "lab_room.bag", seed, "ros1", 1.0, True),
-            (args.out / "lab_room_mcap", seed, "mcap", 1.0, False),
-            (args.out / "lab_room_nodrift.bag", seed, "ros1", 0.0, True),
-        ]
+        jobs = (
+            [
+                # a preview of each drive: the mcap bags drive as their sqlite3 twins
+                (args.out / name, seed, fmt, drift, lidar, fmt == "sqlite3")
+                for name, fmt, drift, lidar in record_berkeley.ROS2_BAGS
+            ]
+            if args.ros == 2
+            else [
+                (args.out / "lab_room.bag", seed, "ros1", 1.0, "lds01", True),
+                (args.out / "lab_room_mcap", seed, "mcap", 1.0, "lds01", False),
+                (args.out / "lab_room_nodrift.bag", seed, "ros1", 0.0, "lds01", True),
+            ]
+        )
         existing = [str(path) for path, *_ in jobs if path.exists()]
         if existing:
             msg = f"{', '.join(existing)}: exist already; remove them or choose another --out"
@@ -329,9 +365,10 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
     else:
         seed = record_berkeley.BERKELEY_SEED if args.seed is None else args.seed
         drift = 1.0 if args.drift is None else args.drift
-        jobs = [(args.out, seed, args.format or "ros1", drift, True)]
+        fmt = (args.storage or "sqlite3") if args.ros == 2 else (args.format or "ros1")
+        jobs = [(args.out, seed, fmt, drift, args.lidar or "lds01", True)]
     scenarios: dict[int, record_berkeley.Scenario] = {}
-    for path, seed, fmt, drift, preview in jobs:
+    for path, seed, fmt, drift, lidar, preview in jobs:
         if seed not in scenarios:
             scenarios[seed] = record_berkeley.berkeley_scenario(seed)
         scenario = scenarios[seed]
@@ -343,6 +380,8 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
             drift=drift,
             progress=_progress(path),
             scenario=scenario,
+            ros=args.ros,
+            lidar=lidar,
         )
         _report_berkeley(summary)
         if args.preview and preview:
@@ -356,12 +395,30 @@ def sim_berkeley_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _hidden_drives(args: argparse.Namespace) -> list[tuple[Path, int, str, float, bool]]:
+def _check_ros_flags(args: argparse.Namespace) -> None:
+    """--storage and --lidar belong to --ros 2, --format to ROS 1, --hidden to ROS 1."""
+    if args.ros == 2:
+        if args.format is not None:
+            msg = "--format is for ROS 1 recordings; with --ros 2 give --storage sqlite3|mcap"
+            raise SimError(msg)
+        if args.hidden is not None:
+            msg = (
+                "--hidden records ROS 1 bags (the grader's format for hidden drives); drop --ros 2"
+            )
+            raise SimError(msg)
+        return
+    for flag, value in (("--storage", args.storage), ("--lidar", args.lidar)):
+        if value is not None:
+            msg = f"{flag} is for ROS 2 recordings: add --ros 2"
+            raise SimError(msg)
+
+
+def _hidden_drives(args: argparse.Namespace) -> list[tuple[Path, int, str, float, str, bool]]:
     """The jobs of --hidden N: fresh seeds, ROS1 bags in an empty folder."""
     base = _hidden_folder(args, "drive")
     drift = 1.0 if args.drift is None else args.drift
     return [
-        (args.out / f"hidden_{k}.bag", base + k, "ros1", drift, True)
+        (args.out / f"hidden_{k}.bag", base + k, "ros1", drift, "lds01", True)
         for k in range(1, args.hidden + 1)
     ]
 
@@ -371,7 +428,8 @@ def _report_berkeley(summary: record_berkeley.RecordSummary) -> None:
     size = sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else path.stat().st_size
     print(
         f"wrote {path} (lab_room, seed {summary.seed}, {summary.duration:.1f} s, "
-        f"drift {summary.drift:g}, {size / 1e6:.1f} MB)"
+        f"drift {summary.drift:g}, {summary.lidar.upper().replace('LDS', 'LDS-')}, "
+        f"{size / 1e6:.1f} MB)"
     )
     for topic, (msgtype, count) in summary.topics.items():
         print(f"  {topic:<14} {msgtype:<27} {count:>5} messages")

@@ -13,6 +13,7 @@ import numpy as np
 
 from occugrid.msgs import LaserScan, Odometry, Quaternion, TFMessage, Time, TransformStamped
 from occugrid.sim.laser import LaserModel
+from occugrid.sim.lds02 import Frame
 
 ODOM_FRAME = "odom"
 BASE_FRAME = "base_footprint"
@@ -36,8 +37,15 @@ def yaw_quaternion(yaw: float) -> Quaternion:
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
 
 
-def laser_scan(seq: int, stamp_ns: int, model: LaserModel, ranges: np.ndarray) -> LaserScan:
-    """A LaserScan of `model` with float32 `ranges` (intensities all 0, as Gazebo's)."""
+def laser_scan(
+    seq: int,
+    stamp_ns: int,
+    model: LaserModel | Frame,
+    ranges: np.ndarray,
+    intensities: np.ndarray | None = None,
+) -> LaserScan:
+    """A LaserScan of `model` (a fixed-beam laser, or one LDS-02 revolution) with float32
+    `ranges` and `intensities` (default all 0, as Gazebo's)."""
     msg = LaserScan(
         angle_min=model.angle_min,
         angle_max=model.angle_max,
@@ -47,7 +55,11 @@ def laser_scan(seq: int, stamp_ns: int, model: LaserModel, ranges: np.ndarray) -
         range_min=model.range_min,
         range_max=model.range_max,
         ranges=np.asarray(ranges, dtype=np.float32).tolist(),
-        intensities=[0.0] * len(ranges),
+        intensities=(
+            [0.0] * len(ranges)
+            if intensities is None
+            else np.asarray(intensities, dtype=np.float32).tolist()
+        ),
     )
     _header(msg, seq, stamp_ns, model.frame_id)
     return msg

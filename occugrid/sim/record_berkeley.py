@@ -1,5 +1,5 @@
 """Recording Berkeley-lab bags: a person drives a TurtleBot3 Burger round the lab room with the
-teleop keys while its LDS-01 scans and its wheel odometry drifts.
+teleop keys while its LDS-01 (or LDS-02) scans and its wheel odometry drifts.
 
 Topics: /scan (LDS-01, 5 Hz), /odom (the drifting estimate, 30 Hz), /tf (odom -> base_footprint,
 the same estimate, with every /odom), /tf_static (latched), and /ground_truth (the true pose of
@@ -9,6 +9,12 @@ read the whole revolution over the serial line, so /tf always runs ahead of /sca
 Everything comes from the seed through separate random streams, one per concern: the same seed,
 duration and drift give a byte-identical bag, and a longer recording starts with the messages of
 a shorter one. Nothing here reads student code.
+
+`ros=2` records the robot as ROS 2 Humble's TurtleBot3 bringup does, into a rosbag2 (sqlite3,
+Humble's default storage, or mcap): the same topics and frames, headers without `seq`, and each
+topic with the QoS profile its publisher offers (`HUMBLE_QOS`). `lidar="lds02"` (ROS 2 only)
+swaps the LDS-01 for the LDS-02 and its `ld08_driver` (`occugrid.sim.lds02`): a scan at the end
+of every revolution of the wandering motor, its beam count with it.
 """
 
 from __future__ import annotations
@@ -16,13 +22,14 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from rosbags.interfaces import Qos
 
-from occugrid.bags import BagFormat, write_bag
+from occugrid.bags import SENSOR_DATA_QOS, BagFormat, qos_profile, write_bag
 from occugrid.errors import SimError
-from occugrid.sim import laser, messages, odometry, preview, teleop
+from occugrid.sim import laser, lds02, messages, odometry, preview, teleop
 from occugrid.sim.motion import States
 from occugrid.sim.worlds import LAB_DOOR_VIEW, World, lab_room
 
@@ -42,6 +49,23 @@ BERKELEY_TOPICS = {
     "/tf_static": "tf2_msgs/msg/TFMessage",
     "/ground_truth": "nav_msgs/msg/Odometry",
 }
+# What Humble's TurtleBot3 publishers offer (/tf_static: transient local, as latched): both lidar
+# drivers SensorDataQoS, turtlebot3_node's /odom KeepLast(10), its TransformBroadcaster depth 100.
+HUMBLE_QOS: dict[str, Qos] = {
+    "/scan": SENSOR_DATA_QOS,
+    "/odom": qos_profile(10),
+    "/tf": qos_profile(100),
+    "/ground_truth": qos_profile(10),
+}
+Lidar = Literal["lds01", "lds02"]
+LIDARS: tuple[Lidar, ...] = ("lds01", "lds02")
+# The kit's ROS 2 bags (bags/berkeley_ros2/): folder, storage, drift, lidar; all with BERKELEY_SEED.
+ROS2_BAGS: tuple[tuple[str, BagFormat, float, Lidar], ...] = (
+    ("lab_room", "sqlite3", 1.0, "lds01"),
+    ("lab_room_mcap", "mcap", 1.0, "lds01"),
+    ("lab_room_nodrift", "sqlite3", 0.0, "lds01"),
+    ("lab_room_lds02_mcap", "mcap", 1.0, "lds02"),
+)
 _MS = 1_000_000
 _STREAMS = (
     "drive",
@@ -56,6 +80,12 @@ _STREAMS = (
     "lat_odom",
     "lat_tf",
     "lat_truth",
+    "lds02_spin",
+    "lds02_phase",
+    "lds02_poll",
+    "lds02_noise",
+    "lds02_dropout",
+    "lds02_latency",
 )
 
 Progress = Callable[[float], None]
@@ -151,18 +181,24 @@ def berkeley_records(
     duration: float | None = None,
     drift: float = 1.0,
     progress: Progress | None = None,
+    lidar: Lidar = "lds01",
 ) -> list[Record]:
     """Every message of the recording as (topic, record time ns, message), in record order;
     `duration` None records the whole drive (`Scenario.default_duration`)."""
     seed = scenario.seed
     if duration is None:
         duration = scenario.default_duration
+    if lidar not in LIDARS:
+        msg = f"unknown lidar {lidar!r}; use one of {', '.join(LIDARS)}"
+        raise SimError(msg)
     schedule = berkeley_schedule(seed, duration)
     paths = trajectories(scenario, schedule, drift_model(drift))
-    model = laser.LDS_01
-    scans = _scan_ranges(scenario, schedule, model, progress)
-    n_scan, n_odom = len(schedule.scan_ns), len(schedule.odom_ns)
-    lat_scan = SCAN_READOUT_NS + stream(seed, "lat_scan").integers(1 * _MS, 8 * _MS, n_scan)
+    scans = (
+        _lds01_scans(scenario, schedule, progress)
+        if lidar == "lds01"
+        else _lds02_scans(scenario, schedule, duration, progress)
+    )
+    n_odom = len(schedule.odom_ns)
     lat_odom = stream(seed, "lat_odom").integers(1 * _MS, 5 * _MS, n_odom)
     lat_tf = lat_odom + stream(seed, "lat_tf").integers(50_000, 500_000, n_odom)
     lat_truth = stream(seed, "lat_truth").integers(500_000, 2 * _MS, n_odom)
@@ -170,9 +206,7 @@ def berkeley_records(
     records: list[tuple[int, int, Record]] = [
         (start, 0, ("/tf_static", start, messages.static_tf(start)))
     ]
-    for j, ns in enumerate(schedule.scan_ns.tolist()):
-        at = ns + int(lat_scan[j])
-        records.append((at, 1, ("/scan", at, messages.laser_scan(j, ns, model, scans[j]))))
+    records += [(at, 1, ("/scan", at, scan)) for at, scan in scans]
     odom, truth = paths.odom, paths.truth
     for k, ns in enumerate(schedule.odom_ns.tolist()):
         pose = (float(odom.x[k]), float(odom.y[k]), float(odom.yaw[k]))
@@ -192,6 +226,66 @@ def berkeley_records(
             records.append((at, 4, ("/ground_truth", at, msg)))
     records.sort(key=lambda r: (r[0], r[1]))
     return [r[2] for r in records]
+
+
+def _lds01_scans(
+    scenario: Scenario, schedule: Schedule, progress: Progress | None
+) -> list[tuple[int, Any]]:
+    """(record time, LaserScan) of the LDS-01: stamped when the revolution starts, recorded once
+    the driver has read it over the serial line."""
+    model = laser.LDS_01
+    ranges = _scan_ranges(scenario, schedule, model, progress)
+    stamps = schedule.scan_ns.tolist()
+    lat = SCAN_READOUT_NS + stream(scenario.seed, "lat_scan").integers(
+        1 * _MS, 8 * _MS, len(stamps)
+    )
+    return [
+        (ns + int(lat[j]), messages.laser_scan(j, ns, model, ranges[j]))
+        for j, ns in enumerate(stamps)
+    ]
+
+
+def _lds02_scans(
+    scenario: Scenario, schedule: Schedule, duration: float, progress: Progress | None
+) -> list[tuple[int, Any]]:
+    """(record time, LaserScan) of the LDS-02: one a revolution, stamped by ld08_driver's 100 Hz
+    loop after the revolution is in (`node->now()`), recorded 0.5-2 ms later. Every point is
+    measured from the laser's true pose at the stamp; the LDS-02 sits where the LDS-01 does."""
+    seed = scenario.seed
+    revs = lds02.revolutions(
+        duration, stream(seed, "lds02_spin"), float(stream(seed, "lds02_phase").random())
+    )
+    points = lds02.point_stream(revs)
+    frames = lds02.driver_frames(points, revs)
+    poll = stream(seed, "lds02_poll").integers(0, 10 * _MS, len(frames))
+    stamps = [round(f.ready * 1e9) + int(poll[k]) for k, (f, _) in enumerate(frames)]
+    limit = round(duration * 1e9)
+    kept = [(f, idx, ns) for (f, idx), ns in zip(frames, stamps, strict=True) if 0 <= ns < limit]
+    robot = scenario.drive.sample(np.array([ns for _, _, ns in kept]) / 1e9)
+    ox, oy, _ = laser.LDS_01.offset
+    c, s = np.cos(robot.yaw), np.sin(robot.yaw)
+    noise, dropouts = stream(seed, "lds02_noise"), stream(seed, "lds02_dropout")
+    latency = stream(seed, "lds02_latency").integers(500_000, 2 * _MS, len(kept))
+    scans = []
+    for j, (frame, idx, ns) in enumerate(kept):
+        origin = np.array([robot.x[j] + ox * c[j] - oy * s[j], robot.y[j] + ox * s[j] + oy * c[j]])
+        distance, confidence, survives = lds02.measure(
+            origin,
+            float(robot.yaw[j]),
+            points.true[idx],
+            scenario.world,
+            noise=noise,
+            dropouts=dropouts,
+        )
+        done, ranges, intensities = lds02.to_laserscan(
+            frame, points.reported[idx][survives], distance[survives], confidence[survives]
+        )
+        stamp = schedule.start_ns + ns
+        msg = messages.laser_scan(j, stamp, done, ranges, intensities)
+        scans.append((stamp + int(latency[j]), msg))
+        if progress is not None and j % 50 == 0:
+            progress(0.5 * j / len(kept))
+    return scans
 
 
 def _scan_ranges(
@@ -244,6 +338,7 @@ class RecordSummary:
     drift: float
     topics: dict[str, tuple[str, int]]
     errors: DriftSummary
+    lidar: Lidar = "lds01"
 
 
 def record_berkeley_bag(
@@ -255,15 +350,20 @@ def record_berkeley_bag(
     drift: float = 1.0,
     progress: Progress | None = None,
     scenario: Scenario | None = None,
+    ros: int = 1,
+    lidar: Lidar = "lds01",
 ) -> RecordSummary:
     """Record the lab-room drive of `seed` to a new bag at `out_path` (`duration` None: the
     whole drive; `drift` scales the default odometry errors, 0 for perfect odometry). A
-    `scenario` made by `berkeley_scenario(seed)` already saves planning the drive again."""
+    `scenario` made by `berkeley_scenario(seed)` already saves planning the drive again.
+    `ros=2` records as Humble does (`fmt` "sqlite3" or "mcap", the offered QoS profiles);
+    `lidar="lds02"` needs it."""
+    _check_ros(ros, fmt, lidar)
     if scenario is None or scenario.seed != seed:
         scenario = berkeley_scenario(seed)
     if duration is None:
         duration = scenario.default_duration
-    records = berkeley_records(scenario, duration, drift, progress)
+    records = berkeley_records(scenario, duration, drift, progress, lidar)
     counts = dict.fromkeys(BERKELEY_TOPICS, 0)
     for topic, _, _ in records:
         counts[topic] += 1
@@ -274,7 +374,8 @@ def record_berkeley_bag(
                 progress(0.5 + 0.5 * i / len(records))
             yield record
 
-    path = write_bag(out_path, reporting(), fmt, latched=["/tf_static"])
+    qos = HUMBLE_QOS if ros == 2 else None
+    path = write_bag(out_path, reporting(), fmt, latched=["/tf_static"], qos=qos)
     if progress is not None:
         progress(1.0)
     schedule = berkeley_schedule(seed, duration)
@@ -286,7 +387,20 @@ def record_berkeley_bag(
         drift=float(drift),
         topics={t: (BERKELEY_TOPICS[t], counts[t]) for t in BERKELEY_TOPICS},
         errors=errors,
+        lidar=lidar,
     )
+
+
+def _check_ros(ros: int, fmt: BagFormat, lidar: Lidar) -> None:
+    if ros not in (1, 2):
+        msg = f"ROS {ros} is not a ROS this kit records; use 1 or 2"
+        raise SimError(msg)
+    if ros == 2 and fmt == "ros1":
+        msg = "a ROS 2 recording is a rosbag2: give the storage, sqlite3 or mcap"
+        raise SimError(msg)
+    if lidar == "lds02" and ros != 2:
+        msg = "the LDS-02 is recorded as the ROS 2 ld08_driver reports it: give ROS 2"
+        raise SimError(msg)
 
 
 def save_preview(
