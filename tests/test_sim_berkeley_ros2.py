@@ -206,7 +206,7 @@ def test_lds02_needs_ros2_and_ros2_needs_a_rosbag2(tmp_path, scenario) -> None:
 
 def test_ld08_driver_bins_points_keeps_the_nearest_leaves_nan_and_writes_zero_as_0() -> None:
     # speed 2300 deg/s: beams one degree wide (in the driver's radians)
-    frame = lds02.Frame(2300.0, 0, 0, float(lds02._to_radian(1.0)), 0, 0.2, 0.0, 100.0, "b", 0.0)
+    frame = lds02.Frame(2300.0, 0, 0, float(lds02.to_radian(1.0)), 0, 0.2, 0.0, 100.0, "b", 0.0)
     # clockwise readings; the driver turns them counter-clockwise (360 - a) and shifts each by
     # the emitter's offset, 6.0-6.4 degrees at these distances: 16.21, 16.52, 19.41 degrees;
     # the point without a return (345) keeps 15 degrees and becomes the first beam
@@ -214,7 +214,7 @@ def test_ld08_driver_bins_points_keeps_the_nearest_leaves_nan_and_writes_zero_as
     distance = np.array([2000, 1500, 3000, 0])
     confidence = np.array([200, 210, 190, 0])
     done, ranges, intensities = lds02.to_laserscan(frame, reported, distance, confidence)
-    assert done.angle_min == float(lds02._to_radian(np.float32(15.0)))
+    assert done.angle_min == float(lds02.to_radian(np.float32(15.0)))
     assert done.angle_max == pytest.approx(math.radians(19.407) * 3.14159 / math.pi, abs=1e-5)
     assert (done.range_min, done.range_max) == (0.0, 100.0)
     # 16.21 and 16.52 share beam 1: the nearer (1.5 m, its offset-corrected 1514 mm) stays;

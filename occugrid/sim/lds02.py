@@ -142,7 +142,7 @@ def driver_frames(points: Points, revs: Revolutions) -> list[tuple[Frame, np.nda
             speed=speed,
             angle_min=0.0,
             angle_max=0.0,
-            angle_increment=float(_to_radian(speed / SAMPLE_HZ)),
+            angle_increment=float(to_radian(speed / SAMPLE_HZ)),
             time_increment=0.0,
             scan_time=float(np.float32(360.0 / speed)),
             range_min=RANGE_MIN,
@@ -154,7 +154,7 @@ def driver_frames(points: Points, revs: Revolutions) -> list[tuple[Frame, np.nda
     return frames
 
 
-def _to_radian(degrees: np.ndarray | float) -> np.ndarray:
+def to_radian(degrees: np.ndarray | float) -> np.ndarray:
     """ANGLE_TO_RADIAN of lipkg.hpp (`angle * 3141.59 / 180000`), stored as float32."""
     return np.float32(np.asarray(degrees, dtype=float) * (_DRIVER_PI * 1000.0) / 180000.0)
 
@@ -207,12 +207,12 @@ def to_laserscan(
     dist = np.where(distance > 0, np.hypot(x, y), 0.0).astype(np.uint16)
     order = np.argsort(angle, kind="stable")
     angle, dist, confidence = angle[order], dist[order], confidence[order]
-    angle_min, angle_max = _to_radian(angle[0]), _to_radian(angle[-1])
+    angle_min, angle_max = to_radian(angle[0]), to_radian(angle[-1])
     increment = f32(frame.angle_increment)
     beams = int(np.ceil(f32(angle_max - angle_min) / increment))
     ranges = np.full(beams, np.nan, dtype=np.float32)
     intensities = np.full(beams, np.nan, dtype=np.float32)
-    index = (_to_radian(angle) - angle_min) / increment
+    index = (to_radian(angle) - angle_min) / increment
     for i, r, conf in zip(
         index.tolist(), (dist / f32(1000.0)).tolist(), confidence.tolist(), strict=True
     ):
