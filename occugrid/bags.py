@@ -106,6 +106,19 @@ def topics(path: str | Path) -> dict[str, str]:
         reader.close()
 
 
+def offered_qos(path: str | Path) -> dict[str, tuple[Qos, ...]]:
+    """The QoS profiles a ROS2 bag recorded for each topic's publishers (none for a ROS1 bag or a
+    topic recorded without them): e.g. to see that /scan was offered best effort."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        return {
+            c.topic: tuple(getattr(c.ext, "offered_qos_profiles", ())) for c in reader.connections
+        }
+    finally:
+        reader.close()
+
+
 def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
     """Raise a `BagError` unless the bag has each required topic with the given type."""
     path = Path(path)

@@ -41,17 +41,10 @@ def record(tmp: Path, name: str, scenario, storage: str, *, lidar: str = "lds01"
 
 
 def offered(path: Path) -> dict[str, tuple[QosHistory, int, QosReliability, QosDurability]]:
-    with AnyReader([path]) as reader:
-        out = {}
-        for conn in reader.connections:
-            (profile,) = conn.ext.offered_qos_profiles  # type: ignore[union-attr]
-            out[conn.topic] = (
-                profile.history,
-                profile.depth,
-                profile.reliability,
-                profile.durability,
-            )
-        return out
+    out = {}
+    for topic, (profile,) in bags.offered_qos(path).items():
+        out[topic] = (profile.history, profile.depth, profile.reliability, profile.durability)
+    return out
 
 
 def assert_same_messages(a: list[bags.BagMessage], b: list[bags.BagMessage]) -> None:
@@ -117,10 +110,13 @@ def test_ros1_lab_mcap_keeps_recording_without_profiles_but_tf_static(tmp_path, 
     path = record_berkeley.record_berkeley_bag(
         BERKELEY_SEED, tmp_path / "m", "mcap", duration=1.0, scenario=scenario
     ).path
-    with AnyReader([path]) as reader:
-        profiles = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}  # type: ignore[union-attr]
+    profiles = bags.offered_qos(path)
     assert [t for t, p in profiles.items() if p] == ["/tf_static"]
-    assert profiles["/tf_static"][0].durability == QosDurability.TRANSIENT_LOCAL
+    assert profiles["/tf_static"] == (bags.TF_STATIC_QOS,)
+    ros1 = record_berkeley.record_berkeley_bag(
+        BERKELEY_SEED, tmp_path / "m.bag", duration=1.0, scenario=scenario
+    ).path
+    assert set(bags.offered_qos(ros1).values()) == {()}
 
 
 def humble_layout(path: Path) -> None:
