@@ -136,7 +136,9 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         action="store_true",
         help=(
             "the kit's bags with the committed seed: OUT/lab_room.bag, the same as ROS2 mcap "
-            "in OUT/lab_room_mcap, and OUT/lab_room_nodrift.bag with perfect odometry"
+            "in OUT/lab_room_mcap, and OUT/lab_room_nodrift.bag with perfect odometry; with "
+            "--ros 2 the four folders of bags/berkeley_ros2 (lab_room, lab_room_mcap, "
+            "lab_room_nodrift, lab_room_lds02_mcap)"
         ),
     )
     berkeley.add_argument(
