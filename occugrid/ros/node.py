@@ -361,6 +361,15 @@ def snapshot(value: Any) -> Any:
     return copy.deepcopy(value)
 
 
+def type_name(msg: Any) -> str:
+    """A message's type as rospy names it (`pkg/Name`), for ROS 1 and ROS 2 classes alike (a ROS 2
+    class cannot carry `_type`: Marker has a field `type`, stored in the slot `_type`)."""
+    msgtype = getattr(type(msg), "__msgtype__", None)
+    if isinstance(msgtype, str):
+        return msgtype.replace("/msg/", "/")
+    return str(getattr(msg, "_type", ""))
+
+
 def _namespace(ns: str) -> str:
     """A namespace as rospy keeps it: global, with a trailing slash ('/' for none)."""
     ns = canonicalize(SEP + ns.strip(SEP))
@@ -720,7 +729,7 @@ class Master:
         self._flush()
         if stamp is not None:
             self.set_time(stamp)
-        self.topic_types.setdefault(topic, getattr(msg, "_type", type(msg).__name__))
+        self.topic_types.setdefault(topic, type_name(msg) or type(msg).__name__)
         if latch:
             self._latched.setdefault(topic, []).append(msg)
         ran = self._dispatch(None, topic, msg)
@@ -740,7 +749,7 @@ class Master:
         for sub in subs:
             if not sub.active or self._closed:
                 continue
-            msgtype = getattr(msg, "_type", "")
+            msgtype = type_name(msg)
             if msgtype != sub.msgtype:
                 if not sub.type_error_logged:
                     sub.type_error_logged = True
