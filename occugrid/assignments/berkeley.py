@@ -273,8 +273,11 @@ def run_berkeley(
     master.add_publish_listener(on_publish)
     probe = _Probe(on_initialize=on_initialize)
     if animate:
-        probe.after_scan = _frame_recorder(
-            master, run=run, config=config, launch_node=launch_node, records=records,
+        scans = _resolved_param(config.params, launch_node, "topics/sensor")
+        frames = (_private(config.params, launch_node, "frames/fixed"),
+                  _private(config.params, launch_node, "frames/sensor"))  # fmt: skip
+        probe.after_scan = frame_recorder(
+            master, run=run, sensor_topic=scans, frames=frames, records=records,
             max_frames=max_frames,
         )  # fmt: skip
     master.replay(records)
@@ -371,9 +374,17 @@ def _import_module(path: Path) -> ModuleType:
     return module
 
 
-def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
-    """Wrap the lab class's methods to note its instances, Initialize's result and the time in
-    SensorCallback and Visualize."""
+LAB_METHODS = ("Initialize", "SensorCallback", "Visualize")
+"""The lab class's methods the run wraps: its initializer, scan callback and visualizer."""
+
+
+def _instrument(
+    module: ModuleType, path: Path, probe: _Probe, methods: tuple[str, str, str] = LAB_METHODS
+) -> None:
+    """Wrap the lab class's `methods` (by default its Initialize, SensorCallback and Visualize)
+    to note its instances, the initializer's result and the time in the callback and the
+    visualizer."""
+    initialize_name, callback_name, visualize_name = methods
     cls = getattr(module, CLASS, None)
     if not isinstance(cls, type):
         msg = f"{path}: no class {CLASS} (the lab's file defines class {CLASS})"
@@ -386,7 +397,7 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
         init(self, *args, **kwargs)
 
     cls.__init__ = noted_init  # type: ignore[misc]
-    initialize = getattr(cls, "Initialize", None)
+    initialize = getattr(cls, initialize_name, None)
     if callable(initialize):
 
         @functools.wraps(initialize)
@@ -407,8 +418,8 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
                 probe.on_initialize(self, result, None)
             return result
 
-        cls.Initialize = Initialize  # type: ignore[attr-defined]
-    callback = getattr(cls, "SensorCallback", None)
+        setattr(cls, initialize_name, Initialize)
+    callback = getattr(cls, callback_name, None)
     if callable(callback):
 
         @functools.wraps(callback)
@@ -423,8 +434,8 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
                 if probe.after_scan is not None:
                     probe.after_scan(self, msg)
 
-        cls.SensorCallback = SensorCallback  # type: ignore[attr-defined]
-    visualize = getattr(cls, "Visualize", None)
+        setattr(cls, callback_name, SensorCallback)
+    visualize = getattr(cls, visualize_name, None)
     if callable(visualize):
 
         @functools.wraps(visualize)
@@ -438,7 +449,7 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
                 if probe.visualize_depth == 0:
                     probe.visualize_seconds += time.perf_counter() - t0
 
-        cls.Visualize = Visualize  # type: ignore[attr-defined]
+        setattr(cls, visualize_name, Visualize)
 
 
 def _run_script(script: Path, package: Package, run: BerkeleyRun) -> Any:
@@ -514,40 +525,56 @@ def _collect(
     launch_node: LaunchNode,
 ) -> None:
     """The node's map, bounds and last cube list, with notes on anything odd."""
+    expected = tuple(_private(config.params, launch_node, f"{a}/num") for a in ("x", "y"))
+    collect_grid(run, probe, expected, "the launch file's x/num, y/num")
+    collect_marker(run, markers, _resolved_param(config.params, launch_node, "topics/vis"))
+    note_callback_errors(run)
+
+
+def collect_grid(run: BerkeleyRun, probe: _Probe, expected: tuple[Any, ...], named: str) -> None:
+    """The last lab object's `_map` (and its bounds) into `run`, with a note when it has none
+    or its shape is not the `expected` one (`named` says where that comes from)."""
     built = [obj for obj in probe.instances if hasattr(obj, "_map")]
     if not probe.instances:
         run.notes.append(f"the node never built an {CLASS}")
-    elif not built:
+        return
+    if not built:
         run.notes.append(f"the {CLASS} has no _map (Initialize sets self._map)")
-    else:
-        owner = built[-1]
-        try:
-            grid = np.array(owner._map, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            msg = f"{CLASS}._map is not an array of numbers ({exc})"
-            raise SubmissionError(msg) from exc
-        if grid.ndim != 2:
-            msg = f"{CLASS}._map must be 2-D (x_num, y_num), got shape {grid.shape}"
-            raise SubmissionError(msg)
-        run.grid = grid
-        expected = tuple(_private(config.params, launch_node, f"{a}/num") for a in ("x", "y"))
-        if grid.shape != expected:
-            run.notes.append(f"the map's shape is {grid.shape}, the launch file's x/num, y/num "
-                             f"are {expected}")  # fmt: skip
-        bounds = [getattr(owner, f"_{k}", None) for k in ("x_min", "x_max", "y_min", "y_max")]
-        if all(isinstance(b, int | float) for b in bounds):
-            run.bounds = (float(bounds[0]), float(bounds[1]), float(bounds[2]), float(bounds[3]))
-        if not all(math.isfinite(b) for b in run.bounds) or not (
-            run.bounds[0] < run.bounds[1] and run.bounds[2] < run.bounds[3]
-        ):
-            run.bounds = (0.0, float(grid.shape[0]), 0.0, float(grid.shape[1]))
-    vis = _resolved_param(config.params, launch_node, "topics/vis")
+        return
+    owner = built[-1]
+    try:
+        grid = np.array(owner._map, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        msg = f"{CLASS}._map is not an array of numbers ({exc})"
+        raise SubmissionError(msg) from exc
+    if grid.ndim != 2:
+        msg = f"{CLASS}._map must be 2-D (x_num, y_num), got shape {grid.shape}"
+        raise SubmissionError(msg)
+    run.grid = grid
+    if grid.shape != expected:
+        run.notes.append(f"the map's shape is {grid.shape}, {named} are {expected}")
+    bounds = [getattr(owner, f"_{k}", None) for k in ("x_min", "x_max", "y_min", "y_max")]
+    if all(isinstance(b, int | float) for b in bounds):
+        run.bounds = (float(bounds[0]), float(bounds[1]), float(bounds[2]), float(bounds[3]))
+    if not all(math.isfinite(b) for b in run.bounds) or not (
+        run.bounds[0] < run.bounds[1] and run.bounds[2] < run.bounds[3]
+    ):
+        run.bounds = (0.0, float(grid.shape[0]), 0.0, float(grid.shape[1]))
+
+
+def collect_marker(
+    run: BerkeleyRun, markers: Mapping[str, tuple[int, Any, list[Any], list[Any]]], vis: Any
+) -> None:
+    """The last Marker on the vis topic `vis` (else on the last topic one went to) into `run`."""
     topic = vis if vis in markers else next(reversed(markers), None)
     if topic is not None:
         stamp, msg, points, colors = markers[topic]
         run.marker = _marker_cubes(topic, stamp, msg, points, colors)
     elif run.grid is not None:
         run.notes.append(f"the node published no Marker (on {vis})")
+
+
+def note_callback_errors(run: BerkeleyRun) -> None:
     errors = run.callback_errors
     if errors:
         run.notes.append(
@@ -582,19 +609,27 @@ def _marker_cubes(topic: str, stamp: int, msg: Any, points: list[Any], colors: l
 # -- animation ---------------------------------------------------------------------------------
 
 
-def _frame_recorder(
+def stamp_ns(stamp: Any) -> int:
+    """Integer nanoseconds of a ROS 1 (`to_nsec`) or ROS 2 (`sec`, `nanosec`) message time."""
+    if hasattr(stamp, "to_nsec"):
+        return int(stamp.to_nsec())
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def frame_recorder(
     master: node.Master,
     *,
     run: BerkeleyRun,
-    config: LaunchConfig,
-    launch_node: LaunchNode,
+    sensor_topic: Any,
+    frames: tuple[Any, Any],
     records: list[Any],
     max_frames: int,
 ) -> Callable[[Any, Any], None]:
-    """A hook called after each SensorCallback that keeps every k-th map (at most `max_frames`)
-    with the sensor's pose, from the runner's own TF buffer, and the scan's points."""
-    sensor = _resolved_param(config.params, launch_node, "topics/sensor")
-    total = sum(1 for r in records if r.topic == sensor) or 1
+    """A hook called after each scan callback that keeps every k-th map (at most `max_frames`)
+    with the sensor's pose, from the runner's own TF buffer, and the scan's points. The pose is
+    looked up between the node's `_fixed_frame` and `_sensor_frame`, else `frames` (the
+    launch's fixed and sensor frame)."""
+    total = sum(1 for r in records if r.topic == sensor_topic) or 1
     stride = max(1, math.ceil(total / max(1, max_frames)))
     tf = TransformBuffer()
     start = records[0].timestamp if records else 0
@@ -603,7 +638,7 @@ def _frame_recorder(
         for t in msg.transforms:
             tr, q = t.transform.translation, t.transform.rotation
             tf.set_transform(
-                t.header.frame_id, t.child_frame_id, int(t.header.stamp.to_nsec()),
+                t.header.frame_id, t.child_frame_id, stamp_ns(t.header.stamp),
                 (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=static,
             )  # fmt: skip
 
@@ -619,12 +654,8 @@ def _frame_recorder(
         grid = getattr(owner, "_map", None)
         if grid is None:
             return
-        fixed = getattr(owner, "_fixed_frame", None) or _private(
-            config.params, launch_node, "frames/fixed"
-        )
-        frame = getattr(owner, "_sensor_frame", None) or _private(
-            config.params, launch_node, "frames/sensor"
-        )
+        fixed = getattr(owner, "_fixed_frame", None) or frames[0]
+        frame = getattr(owner, "_sensor_frame", None) or frames[1]
         pose = None
         points = np.zeros((0, 2))
         try:

@@ -798,12 +798,14 @@ class Master:
 
     # -- log ---------------------------------------------------------------------------------------
 
-    def write_log(self, level: int, text: str, print_key: Any = None) -> None:
-        """Keep one rospy.log* call and print it to stderr; identical warnings and errors past
-        REPEATS_PRINTED are counted instead of printed."""
+    def write_log(
+        self, level: int, text: str, print_key: Any = None, logger: str | None = None
+    ) -> None:
+        """Keep one rospy.log* call (or one of the named `logger`'s) and print it to stderr;
+        identical warnings and errors past REPEATS_PRINTED are counted instead of printed."""
         name = LEVEL_NAMES[level]
         if len(self.log) < LOG_RECORDS_KEPT:
-            self.log.append(LogRecord(name, self.now, self.caller_id, text))
+            self.log.append(LogRecord(name, self.now, logger or self.caller_id, text))
         else:
             self.log_dropped += 1
         self.log_counts[(name, text)] += 1
@@ -817,8 +819,11 @@ class Master:
                 return
             if seen == REPEATS_PRINTED:
                 text += "\n(occugrid: further repeats of this message are counted, not printed)"
-        secs = self.now / 1e9
-        print(f"[{name}] [{secs:.6f}]: {text}", file=sys.stderr, flush=True)
+        print(self.console_line(name, text, logger), file=sys.stderr, flush=True)
+
+    def console_line(self, level_name: str, text: str, logger: str | None) -> str:
+        """How the client library prints a log call (rospy: level and time in seconds)."""
+        return f"[{level_name}] [{self.now / 1e9:.6f}]: {text}"
 
     def suppressed(self) -> int:
         """How many warnings and errors were counted without being printed."""

@@ -1,0 +1,1 @@
+"""rclpy.impl: the logger rclpy implements over rcutils."""
