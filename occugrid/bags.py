@@ -7,7 +7,7 @@ file and what is wrong.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -101,11 +101,13 @@ def read_messages(
     topic_names: Iterable[str] | None = None,
     *,
     required: Mapping[str, str] | None = None,
+    convert: Callable[[Any], Any] = from_rosbags,
 ) -> Iterator[BagMessage]:
     """The bag's messages (optionally only some topics), as occugrid messages in time order.
 
     With `required` ({topic: type}), a `BagError` is raised before the first message unless the
-    bag has each of those topics with that type.
+    bag has each of those topics with that type. `convert` makes the message of a rosbags object
+    (default: the rospy-style classes; `occugrid.msgs_ros2.from_rosbags` for rclpy code).
     """
     path = Path(path)
     reader = _open(path)
@@ -119,7 +121,7 @@ def read_messages(
         try:
             for conn, timestamp, raw in reader.messages(connections=conns):
                 obj = reader.deserialize(raw, conn.msgtype)
-                yield BagMessage(conn.topic, timestamp, conn.msgtype, from_rosbags(obj))
+                yield BagMessage(conn.topic, timestamp, conn.msgtype, convert(obj))
         except BagError:
             raise
         except Exception as exc:  # rosbags raises many kinds on a damaged bag

@@ -189,24 +189,29 @@ def _default_expr(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str
 
 
 def _init_lines(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type]) -> list[str]:
-    """rosidl's constructor lines for one field: through the setter, numbers converted into
-    the field's array type first."""
+    """The constructor's lines for one field: the given value checked as the setter checks it
+    (numbers first converted into the field's array type, as rosidl's constructor does), else
+    the default, which needs no check."""
     kind, rest = node
     default = _default_expr(msgtype, name, node, deps)
-    numeric = kind in (_ARRAY, _SEQUENCE) and rest[0][0] == _BASE and rest[0][1][0] in _NUMPY
-    if numeric and kind == _SEQUENCE:
-        code = _typecode(rest[0][1][0])
-        return [f"        self.{name} = array.array('{code}', kwargs.get({name!r}, []))"]
-    if numeric:
-        dtype = _NUMPY[rest[0][1][0]].name
-        return [
-            f"        if {name!r} not in kwargs:",
-            f"            self.{name} = {default}",
-            "        else:",
-            f"            self.{name} = numpy.array(kwargs.get({name!r}), dtype=numpy.{dtype})",
-            f"            assert self.{name}.shape == ({rest[1]}, )",
-        ]
-    return [f"        self.{name} = kwargs.get({name!r}, {default})"]
+    first: list[str] = []
+    if kind in (_ARRAY, _SEQUENCE) and rest[0][0] == _BASE and rest[0][1][0] in _NUMPY:
+        typ = rest[0][1][0]
+        if kind == _SEQUENCE:
+            first = [f"value = array.array('{_typecode(typ)}', value)"]
+        else:
+            first = [
+                f"value = numpy.array(value, dtype=numpy.{_NUMPY[typ].name})",
+                f"assert value.shape == ({rest[1]}, )",
+            ]
+    body = [*first, *_checks(msgtype, name, node, deps), f"self._{name} = value"]
+    return [
+        f"        if {name!r} in kwargs:",
+        f"            value = kwargs[{name!r}]",
+        *("            " + line for line in body),
+        "        else:",
+        f"            self._{name} = {default}",
+    ]
 
 
 def _typecode(typ: str) -> str:
@@ -217,8 +222,9 @@ def _cls_var(msgtype: str) -> str:
     return "_" + msgtype.replace("/", "__")
 
 
-def _setter(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type]) -> list[str]:
-    """The body of rosidl's setter for one field (indented by 8)."""
+def _checks(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type]) -> list[str]:
+    """rosidl's setter for one field, without its final `self._name = value`: the checks of
+    `value` and its conversion into the field's array type (unindented)."""
     kind, rest = node
     out: list[str] = []
     if kind == _BASE:
@@ -253,14 +259,18 @@ def _setter(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type
             )
             if typ in _NUMPY and kind == _ARRAY:
                 dtype = _NUMPY[typ].name
+            check = f"assert {seq}{length} and all({cond} for v in value)), {text!r}"
+            if typ in _NUMPY and kind == _ARRAY:
+                dtype = _NUMPY[typ].name
                 out += [
                     "if isinstance(value, numpy.ndarray):",
                     f"    assert value.dtype == numpy.{dtype}, "
                     f"\"The '{name}' numpy.ndarray() must have the dtype of 'numpy.{dtype}'\"",
                     f"    assert value.size == {count}, "
                     f"\"The '{name}' numpy.ndarray() must have a size of {count}\"",
-                    f"    self._{name} = value",
-                    "    return",
+                    "else:",
+                    f"    {check}",
+                    f"    value = numpy.array(value, dtype=numpy.{dtype})",
                 ]
             elif typ in _NUMPY:
                 code = _typecode(typ)
@@ -268,14 +278,12 @@ def _setter(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type
                     "if isinstance(value, array.array):",
                     f"    assert value.typecode == '{code}', "
                     f"\"The '{name}' array.array() must have the type code of '{code}'\"",
-                    f"    self._{name} = value",
-                    "    return",
+                    "else:",
+                    f"    {check}",
+                    f"    value = array.array('{code}', value)",
                 ]
-            out.append(f"assert {seq}{length} and all({cond} for v in value)), {text!r}")
-            if typ in _NUMPY and kind == _ARRAY:
-                out.append(f"value = numpy.array(value, dtype=numpy.{_NUMPY[typ].name})")
-            elif typ in _NUMPY:
-                out.append(f"value = array.array('{_typecode(typ)}', value)")
+            else:
+                out.append(check)
         else:
             var = _cls_var(sub[1])
             deps[var] = msg_class(sub[1])
@@ -287,8 +295,7 @@ def _setter(msgtype: str, name: str, node: tuple[int, Any], deps: dict[str, type
             out.append(
                 f"assert {seq}{length} and all(isinstance(v, {var}) for v in value)), {text!r}"
             )
-    out.append(f"self._{name} = value")
-    return ["        " + line for line in out]
+    return out
 
 
 def _generate(msgtype: str) -> type:
@@ -297,12 +304,12 @@ def _generate(msgtype: str) -> type:
     deps: dict[str, type] = {}
     slots = [f"_{f}" for f, _ in fields]
     lines = [f"class {name}(Ros2Message):", f"    __slots__ = {tuple(slots)!r}"]
-    init = ["    def __init__(self, **kwargs):"]
-    init.append(
-        "        assert all('_' + key in self.__slots__ for key in kwargs), "
-        "'Invalid arguments passed to constructor: %s' % ', '.join(sorted(k for k in kwargs "
-        "if '_' + k not in self.__slots__))"
-    )
+    init = [
+        "    def __init__(self, **kwargs):",
+        "        if not _FIELDS.issuperset(kwargs):",
+        "            raise AssertionError('Invalid arguments passed to constructor: %s' % "
+        "', '.join(sorted(k for k in kwargs if k not in _FIELDS)))",
+    ]
     for field, node in fields:
         init += _init_lines(msgtype, field, node, deps)
     if not fields:
@@ -315,7 +322,8 @@ def _generate(msgtype: str) -> type:
             f"        return self._{field}",
             f"    @{field}.setter",
             f"    def {field}(self, value):",
-            *_setter(msgtype, field, node, deps),
+            *("        " + line for line in _checks(msgtype, field, node, deps)),
+            f"        self._{field} = value",
         ]
     namespace: dict[str, Any] = {
         "Ros2Message": Ros2Message,
@@ -326,6 +334,7 @@ def _generate(msgtype: str) -> type:
         "Set": Set,
         "UserList": UserList,
         "UserString": UserString,
+        "_FIELDS": frozenset(f for f, _ in fields),
         **deps,
     }
     source = "\n".join(lines) + "\n"

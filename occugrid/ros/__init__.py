@@ -12,3 +12,5 @@ from pathlib import Path
 
 SITE_DIR = str(Path(__file__).resolve().parent / "site")
 """The directory to prepend to `sys.path` (a `str`, as `sys.path` wants)."""
+SITE_DIR_ROS2 = str(Path(__file__).resolve().parent / "site_ros2")
+"""The same for ROS 2 code (`rclpy`, the ROS 2 `tf2_ros` and messages); a run uses one of them."""

@@ -1,0 +1,418 @@
+"""The Berkeley C106A mapping lab in its ROS 2 form: run the node as `ros2 launch` would.
+
+`run_berkeley_ros2` resolves the submission's ament_python package (occugrid.assignments.
+ros2_package), loads its launch file with `name:=value` overrides (occugrid.ros.launch_ros2),
+and runs the launch's node: the console_scripts entry point (`mapping_node =
+mapping.mapping_node:main`) called with the command line launch_ros gives the executable
+(`--ros-args -r __node:=mapper --params-file ...`), the bag replayed into its subscriptions on
+the ROS 2 graph (occugrid.ros.graph_ros2). It hands back what the ROS 1 form does (the node's
+`OccupancyGrid2d._map`, its last cube list, its log, timings) and, beside the node and never
+changing what it does, the launch parameters the node never declared (rclpy ignores them: the
+node runs on its defaults, the commonest real mistake) and the declared ones the launch never set.
+
+`run_ros2_node` is the run itself, for a node, command line and parameters given directly.
+
+It finds the map without the node's help: it imports `mapping.occupancy_grid_2d` itself before
+the entry point does, and wraps the class's `__init__`, `load_parameters`, `sensor_callback` and
+`visualize` to note the instances and time the callbacks.
+
+This module runs the solution in the current process; it never grades.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from occugrid import bags, msgs_ros2
+from occugrid.assignments.berkeley import (
+    CLASS,
+    SCAN_TYPE,
+    TF_TYPE,
+    BerkeleyRun,
+    _instrument,
+    _Probe,
+    _where,
+    collect_grid,
+    collect_marker,
+    frame_recorder,
+    note_callback_errors,
+)
+from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
+from occugrid.ros import SITE_DIR, SITE_DIR_ROS2, graph_ros2, node
+from occugrid.ros.tfbuffer import TransformBuffer
+
+PACKAGE = "mapping"
+MODULE = f"{PACKAGE}.occupancy_grid_2d"
+LAUNCH_FILE = "demo.launch.xml"
+LAB_METHODS = ("load_parameters", "sensor_callback", "visualize")
+MARKER_TYPE = "visualization_msgs/Marker"
+MAX_FRAMES = 80
+_KIT = "occugrid"  # the logger name of the kit's own lines in node.log
+
+
+@dataclass
+class Ros2Run(BerkeleyRun):
+    """What one run of the ROS 2 node produced; `params` are the launch's (full name ->
+    value). `undeclared` are launch parameters the node never declared, `unset` declared
+    parameters the launch never set, with the value the node used."""
+
+    executable: str = ""
+    launch: Path | None = None
+    undeclared: list[str] = field(default_factory=list)
+    unset: dict[str, Any] = field(default_factory=dict)
+
+    def stats(self) -> dict[str, Any]:
+        return super().stats() | {
+            "ros": 2,
+            "launch_parameters_not_declared": self.undeclared,
+            "declared_parameters_not_in_launch": sorted(self.unset),
+        }
+
+    def log_text(self) -> str:
+        """The node's log as rcutils prints it, then the kit's lines about the parameters."""
+        lines = [_console(r) for r in self.log]
+        lines += [f"[WARN] [{_KIT}]: {text}" for text in self.parameter_notes()]
+        return "".join(f"{line}\n" for line in lines)
+
+    def parameter_notes(self) -> list[str]:
+        """One line per launch parameter the node ignored, and per declared one the launch
+        left at the node's default."""
+        where = f" ({self.launch.name})" if self.launch is not None else ""
+        notes = [
+            f"the launch file{where} sets parameter '{name}' = {self.params[name]!r}, which the "
+            "node never declares: rclpy ignores it (declare it under this name to use it)"
+            for name in self.undeclared
+        ]
+        notes += [
+            f"the node declares parameter '{name}', which the launch file{where} does not set: "
+            f"it ran with its default {value!r}"
+            for name, value in self.unset.items()
+        ]
+        return notes
+
+
+def _console(record: node.LogRecord) -> str:
+    secs, nsecs = divmod(record.stamp, 1_000_000_000)
+    return f"[{record.level}] [{secs}.{nsecs:09d}] [{record.node}]: {record.text}"
+
+
+# -- the submission ------------------------------------------------------------------------------
+
+
+def run_berkeley_ros2(
+    bag: str | Path,
+    solution: str | Path | None = None,
+    *,
+    launch: str | Path | None = None,
+    overrides: Mapping[str, str] | None = None,
+    seed: int | None = 0,
+    animate: bool = False,
+    max_frames: int = MAX_FRAMES,
+) -> Ros2Run:
+    """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
+    would: the submission's package (None: the lab's), its launch file (or `launch`), the
+    launch's node run through its console_scripts entry point. Raises `NodeError` when the node
+    crashes or exits with an error status (the partial run is its `run` attribute),
+    `SubmissionError` / `LaunchError` / `BagError` for bad input."""
+    from occugrid.assignments.ros2_package import resolve_ros2_package  # noqa: PLC0415
+    from occugrid.ros.launch_ros2 import load_launch_ros2  # noqa: PLC0415
+
+    package = resolve_ros2_package(None if solution is None else Path(solution))
+    launch_file = Path(launch) if launch is not None else package.find_launch(LAUNCH_FILE)
+    if not launch_file.is_file():
+        msg = f"{launch_file}: no such launch file"
+        raise LaunchError(msg)
+    config = load_launch_ros2(launch_file, dict(overrides or {}), {package.name: package.root})
+    nodes = [n for n in config.nodes if n.package == package.name] or config.nodes
+    if len(nodes) != 1:
+        listing = ", ".join(f"{n.name} ({n.package} {n.executable})" for n in config.nodes)
+        msg = f"{launch_file}: cannot tell which node runs the mapper (nodes: {listing or 'none'})"
+        raise LaunchError(msg)
+    launch_node = nodes[0]
+    entry = package.entry_point(launch_node.executable)
+    run = run_ros2_node(
+        bag,
+        python_paths=package.python_paths,
+        entry=entry,
+        argv=[launch_node.executable, *launch_node.ros_argv()],
+        params=launch_node.parameters,
+        seed=seed,
+        animate=animate,
+        max_frames=max_frames,
+    )
+    run.launch = launch_file
+    run.package = package  # type: ignore[assignment]  # the ROS 2 package, for the report
+    return run
+
+
+# -- the run -------------------------------------------------------------------------------------
+
+
+def run_ros2_node(
+    bag: str | Path,
+    *,
+    python_paths: Sequence[Path],
+    entry: tuple[str, str],
+    argv: Sequence[str],
+    params: Mapping[str, Any],
+    seed: int | None = 0,
+    animate: bool = False,
+    max_frames: int = MAX_FRAMES,
+) -> Ros2Run:
+    """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
+    sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
+    report). `seed` seeds numpy's global generator first (None leaves it alone)."""
+    started = time.perf_counter()
+    bag = Path(bag)
+    records = _bag_records(bag, params)
+    graph = graph_ros2.reset()
+    graph.record_published = False  # a cube list per scan is large: keep only the last one
+    run = Ros2Run(
+        grid=None, bounds=_bounds(params), params=dict(params), package=None,  # type: ignore[arg-type]
+        executable=argv[0] if argv else "",
+    )  # fmt: skip
+    markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
+
+    def on_publish(topic: str, stamp: int, msg: Any) -> None:
+        # rclpy serializes at publish; the lists are copied now so that a node appending to
+        # them later does not change what was published (the objects in them are not)
+        if node.type_name(msg) == MARKER_TYPE:
+            markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
+
+    graph.add_publish_listener(on_publish)
+    probe = _Probe()
+    if animate:
+        frames = (params.get("frames/fixed"), params.get("frames/sensor"))
+        probe.after_scan = frame_recorder(
+            graph, run=run, sensor_topic=_scan_topic(params), frames=frames, records=records,
+            max_frames=max_frames,
+        )  # fmt: skip
+    graph.replay(records)
+    files = [p for folder in python_paths for p in Path(folder).rglob("*.py")]
+    np_state = np.random.get_state()
+    if seed is not None:
+        np.random.seed(seed)
+    failure: BaseException | None = None
+    try:
+        with _student_process(python_paths, argv):
+            function = _entry_function(entry, probe)
+            try:
+                status = _call(function)
+            except Exception as exc:  # the node's own crash: rclpy would print it and exit 1
+                failure = exc
+                status = 1
+                _log_traceback(graph, run.executable, exc)
+    finally:
+        graph.shutdown("end of replay")
+        if seed is not None:
+            np.random.set_state(np_state)
+        run.log = list(graph.log)
+        run.callback_errors = list(graph.callback_errors)
+        run.scans = probe.scans
+        run.callback_seconds = probe.callback_seconds
+        run.callback_cpu_seconds = probe.callback_cpu_seconds
+        run.visualize_seconds = probe.visualize_seconds
+        run.replay_seconds = time.perf_counter() - started
+    _parameter_report(run, graph, params)
+    if failure is not None or status not in (0, None):
+        raise _node_error(run, failure, status, files, in_callback=probe.scans > 0)
+    collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
+                 "the launch file's x/num, y/num")  # fmt: skip
+    collect_marker(run, markers, params.get("topics/vis"))
+    note_callback_errors(run)
+    if probe.instances and run.grid is None and probe.initialize_errors:
+        run.notes.append(f"the node's error log: {probe.initialize_errors[-1]!r}")
+    return run
+
+
+def _bag_records(bag: Path, params: Mapping[str, Any]) -> list[bags.BagMessage]:
+    """The bag's messages in their ROS 2 form, every /tf_static first (at the bag's first time:
+    the node knows the static frames before its first scan), after checking the bag has the
+    scans, /tf and a TF path between the launch's fixed and sensor frames."""
+    present = bags.topics(bag)
+    scans = _scan_topic(params)
+    listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
+    for topic, msgtype in {"/tf": TF_TYPE, scans: SCAN_TYPE}.items():
+        if topic not in present:
+            msg = f"{bag}: topic {topic} is missing (the node needs it); the bag has: {listing}"
+            raise BagError(msg)
+        if present[topic] != msgtype:
+            msg = f"{bag}: topic {topic} carries {present[topic]}, the node needs {msgtype}"
+            raise BagError(msg)
+    records = list(bags.read_messages(bag, convert=msgs_ros2.from_rosbags))
+    start = records[0].timestamp if records else 0
+    static = [r for r in records if r.topic == "/tf_static"]
+    ordered = [bags.BagMessage(r.topic, start, r.msgtype, r.msg) for r in static]
+    ordered += [r for r in records if r.topic != "/tf_static"]
+    _check_tf_path(bag, ordered, params)
+    return ordered
+
+
+def _scan_topic(params: Mapping[str, Any]) -> str:
+    topic = params.get("topics/sensor")
+    return topic if isinstance(topic, str) and topic.startswith("/") else "/scan"
+
+
+def _check_tf_path(bag: Path, records: list[bags.BagMessage], params: Mapping[str, Any]) -> None:
+    """BagError when the bag's transforms never connect the launch's fixed and sensor frames."""
+    fixed, sensor = params.get("frames/fixed"), params.get("frames/sensor")
+    if not (isinstance(fixed, str) and isinstance(sensor, str) and fixed and sensor):
+        return
+    tf = TransformBuffer()
+    for record in records:
+        if record.topic not in ("/tf", "/tf_static"):
+            continue
+        for t in record.msg.transforms:
+            tr, q = t.transform.translation, t.transform.rotation
+            tf.set_transform(
+                t.header.frame_id, t.child_frame_id, record.timestamp,
+                (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=record.topic == "/tf_static",
+            )  # fmt: skip
+    ok, _ = tf.can_transform(fixed, sensor.lstrip("/"), 0)
+    if not ok:
+        frames = ", ".join(tf.frames()) or "none"
+        msg = (
+            f"{bag}: no TF path between the fixed frame {fixed!r} and the sensor frame "
+            f"{sensor!r} (the bag's frames: {frames})"
+        )
+        raise BagError(msg)
+
+
+def _bounds(params: Mapping[str, Any]) -> tuple[float, float, float, float]:
+    values = [params.get(k) for k in ("x/min", "x/max", "y/min", "y/max")]
+    floats = [float(v) if isinstance(v, int | float) else float("nan") for v in values]
+    return (floats[0], floats[1], floats[2], floats[3])
+
+
+@contextmanager
+def _student_process(python_paths: Sequence[Path], argv: Sequence[str]) -> Iterator[None]:
+    """sys.path, sys.argv and sys.modules as the node's own process has them: the package's
+    paths and the ROS 2 site first, no ROS 1 stand-in or earlier run's module in sight; all of
+    it restored afterwards."""
+    saved_path, saved_argv = list(sys.path), list(sys.argv)
+    sites = (str(Path(SITE_DIR).resolve()), str(Path(SITE_DIR_ROS2).resolve()))
+    stashed = {
+        name: module
+        for name, module in sys.modules.items()
+        if _is_under(module, sites) or name == PACKAGE or name.startswith(f"{PACKAGE}.")
+    }
+    for name in stashed:
+        del sys.modules[name]
+    before = set(sys.modules)
+    sys.path[:0] = [*(str(p) for p in python_paths), SITE_DIR_ROS2]
+    sys.argv = list(argv)
+    try:
+        yield
+    finally:
+        sys.path[:], sys.argv[:] = saved_path, saved_argv
+        for name in set(sys.modules) - before:
+            del sys.modules[name]
+        sys.modules.update(stashed)
+
+
+def _is_under(module: ModuleType | None, folders: tuple[str, ...]) -> bool:
+    filename = getattr(module, "__file__", None)
+    return bool(filename) and str(Path(filename).resolve()).startswith(folders)
+
+
+def _entry_function(entry: tuple[str, str], probe: _Probe) -> Callable[[], Any]:
+    """The entry point's function, after importing and instrumenting the lab's module."""
+    module_name, function_name = entry
+    lab = _import(MODULE, optional=True)
+    if lab is not None:
+        _instrument(lab, Path(lab.__file__ or MODULE), probe, LAB_METHODS)
+    module = _import(module_name, optional=False)
+    assert module is not None
+    if lab is None:
+        _instrument(module, Path(module.__file__ or module_name), probe, LAB_METHODS)
+    function = getattr(module, function_name, None)
+    if not callable(function):
+        msg = f"{module.__file__}: no function {function_name} (the entry point's)"
+        raise SubmissionError(msg)
+    return function
+
+
+def _import(name: str, *, optional: bool) -> ModuleType | None:
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if optional and exc.name in (name, PACKAGE):
+            return None
+        msg = f"importing {name} failed: {_where(exc, [])}"
+        raise SubmissionError(msg) from exc
+    except SyntaxError as exc:
+        msg = f"{exc.filename}:{exc.lineno}: syntax error: {exc.msg}"
+        raise SubmissionError(msg) from exc
+    except SubmissionError:
+        raise
+    except Exception as exc:
+        msg = f"importing {name} failed: {_where(exc, [])}"
+        raise SubmissionError(msg) from exc
+
+
+def _call(function: Callable[[], Any]) -> Any:
+    """Call the entry point as its console script would; its exit status (None: returned)."""
+    try:
+        function()
+    except SystemExit as exc:
+        return exc.code
+    except graph_ros2.CallbackRaised as raised:  # a callback run outside spin (at a publish)
+        raise raised.error from None
+    return None
+
+
+def _log_traceback(graph: graph_ros2.Ros2Graph, executable: str, exc: BaseException) -> None:
+    """The traceback Python prints when the node dies, from the entry point down, in the log."""
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_frame.f_code.co_filename == __file__:
+        tb = tb.tb_next
+    text = "".join(traceback.format_exception(type(exc), exc, tb)).rstrip()
+    graph.callback_errors.append(text)
+    graph.write_log(node.ERROR, text, logger=executable or "node")
+
+
+def _node_error(
+    run: Ros2Run,
+    failure: BaseException | None,
+    status: Any,
+    files: list[Path],
+    *,
+    in_callback: bool,
+) -> NodeError:
+    if failure is not None:
+        where = (
+            "in a callback, which ends rclpy.spin() as on the robot"
+            if in_callback
+            else ("before spinning")
+        )
+        text = f"the node crashed {where}: {_where(failure, files)}"
+    else:
+        text = f"{run.executable}: the node exited with status {status}"
+    error = NodeError(text)
+    error.run = run  # type: ignore[attr-defined]
+    return error
+
+
+def _parameter_report(run: Ros2Run, graph: graph_ros2.Ros2Graph, params: Mapping[str, Any]) -> None:
+    """The launch parameters no node declared, and the declared ones the launch did not set."""
+    declared: dict[str, Any] = {}
+    for made in graph.nodes:
+        for name, param in made._parameters.items():
+            declared.setdefault(name, param.value)
+    declared.pop("use_sim_time", None)
+    run.undeclared = sorted(name for name in params if name not in declared)
+    run.unset = {name: value for name, value in declared.items() if name not in params}
+
+
+__all__ = ["CLASS", "Ros2Run", "run_berkeley_ros2", "run_ros2_node"]
