@@ -48,8 +48,10 @@ from occugrid.assignments.berkeley import (
     frame_recorder,
     note_callback_errors,
 )
+from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.ros import SITE_DIR, SITE_DIR_ROS2, graph_ros2, node
+from occugrid.ros.launch_ros2 import load_launch_ros2
 from occugrid.ros.tfbuffer import TransformBuffer
 
 PACKAGE = "mapping"
@@ -125,9 +127,6 @@ def run_berkeley_ros2(
     launch's node run through its console_scripts entry point. Raises `NodeError` when the node
     crashes or exits with an error status (the partial run is its `run` attribute),
     `SubmissionError` / `LaunchError` / `BagError` for bad input."""
-    from occugrid.assignments.ros2_package import resolve_ros2_package  # noqa: PLC0415
-    from occugrid.ros.launch_ros2 import load_launch_ros2  # noqa: PLC0415
-
     package = resolve_ros2_package(None if solution is None else Path(solution))
     launch_file = Path(launch) if launch is not None else package.find_launch(LAUNCH_FILE)
     if not launch_file.is_file():
@@ -147,6 +146,7 @@ def run_berkeley_ros2(
         entry=entry,
         argv=[launch_node.executable, *launch_node.ros_argv()],
         params=launch_node.parameters,
+        prepare=lambda: import_mapping(package),
         seed=seed,
         animate=animate,
         max_frames=max_frames,
@@ -166,13 +166,16 @@ def run_ros2_node(
     entry: tuple[str, str],
     argv: Sequence[str],
     params: Mapping[str, Any],
+    prepare: Callable[[], Any] | None = None,
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
 ) -> Ros2Run:
     """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
     sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
-    report). `seed` seeds numpy's global generator first (None leaves it alone)."""
+    report). `prepare()` runs first in the node's process (it imports the package `mapping` as
+    the submission lays it out). `seed` seeds numpy's global generator first (None leaves it
+    alone)."""
     started = time.perf_counter()
     bag = Path(bag)
     records = _bag_records(bag, params)
@@ -206,6 +209,8 @@ def run_ros2_node(
     failure: BaseException | None = None
     try:
         with _student_process(python_paths, argv):
+            if prepare is not None:
+                _guarded_import(prepare)
             function = _entry_function(entry, probe)
             try:
                 status = _call(function)
@@ -345,19 +350,25 @@ def _entry_function(entry: tuple[str, str], probe: _Probe) -> Callable[[], Any]:
 
 def _import(name: str, *, optional: bool) -> ModuleType | None:
     try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if optional and exc.name in (name, PACKAGE):
+        return _guarded_import(lambda: importlib.import_module(name))
+    except SubmissionError as exc:
+        cause = exc.__cause__
+        if optional and isinstance(cause, ModuleNotFoundError) and cause.name in (name, PACKAGE):
             return None
-        msg = f"importing {name} failed: {_where(exc, [])}"
-        raise SubmissionError(msg) from exc
+        raise
+
+
+def _guarded_import(load: Callable[[], Any]) -> Any:
+    """`load()`, which imports the submission's code; its failures as one line."""
+    try:
+        return load()
     except SyntaxError as exc:
         msg = f"{exc.filename}:{exc.lineno}: syntax error: {exc.msg}"
         raise SubmissionError(msg) from exc
     except SubmissionError:
         raise
     except Exception as exc:
-        msg = f"importing {name} failed: {_where(exc, [])}"
+        msg = f"importing the submission failed: {_where(exc, [])}"
         raise SubmissionError(msg) from exc
 
 

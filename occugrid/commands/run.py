@@ -148,17 +148,41 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
     berkeley.add_argument(
         "--animate", action="store_true", help="also write map.gif, the map building over time"
     )
+    berkeley.add_argument(
+        "--ros",
+        type=int,
+        choices=(1, 2),
+        default=None,
+        help=(
+            "the lab's form: 1 (rospy, roslaunch) or 2 (rclpy, ros2 launch: the package's "
+            "console_scripts entry point, demo.launch.xml); default: detected from the solution"
+        ),
+    )
     berkeley.set_defaults(func=run_berkeley_command)
 
 
+def _ros_version(args: argparse.Namespace) -> int:
+    """--ros, else what the solution is written for (a ROS 2 launch file alone says 2)."""
+    from occugrid.assignments.ros2_package import ros_version_of  # noqa: PLC0415
+
+    if args.ros is not None:
+        return int(args.ros)
+    if args.solution is None and args.launch is not None:
+        return 2 if args.launch.name.endswith((".launch.xml", ".launch.py")) else 1
+    return ros_version_of(args.solution)
+
+
 def run_berkeley_command(args: argparse.Namespace) -> int:
-    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
+    from occugrid.assignments.berkeley import LAB_METHODS, run_berkeley  # noqa: PLC0415
+    from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2  # noqa: PLC0415
     from occugrid.ros.launch import parse_overrides  # noqa: PLC0415
 
     out: Path = args.out
     overrides = parse_overrides(args.overrides)
+    ros = _ros_version(args)
+    runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
-        result = run_berkeley(
+        result = runner(
             args.bag, args.solution, launch=args.launch, overrides=overrides,
             seed=args.seed, animate=args.animate,
         )  # fmt: skip
@@ -196,17 +220,18 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     stats = result.stats() | {
         "bag": str(args.bag),
         "solution": str(args.solution or "template"),
-        "launch": str(result.package.launch),
+        "launch": str(getattr(result, "launch", None) or result.package.launch),
         "from_the_lab": result.package.borrowed,
         "seed": args.seed,
     }
     (out / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
     written.append(out / "stats.json")
-    for note in result.notes:
+    for note in [*result.notes, *getattr(result, "parameter_notes", list)()]:
         print(f"note: {note}")
+    callback, visualize = ("sensor_callback", "visualize") if ros == 2 else LAB_METHODS[1:]
     print(
-        f"{args.bag}: {result.scans} scans, {result.callback_seconds:.3f} s in SensorCallback "
-        f"({result.visualize_seconds:.3f} s of it in Visualize)"
+        f"{args.bag}: {result.scans} scans, {result.callback_seconds:.3f} s in {callback} "
+        f"({result.visualize_seconds:.3f} s of it in {visualize})"
     )
     for path in written:
         print(f"wrote {path}")

@@ -51,6 +51,7 @@ from typing import Any
 import yaml
 
 from occugrid.ros import node
+from occugrid.ros.launch_description import typed_value
 
 SEVERITIES = {"DEBUG": 10, "INFO": 20, "WARN": 30, "ERROR": 40, "FATAL": 50}
 """rcutils' severities by name (rclpy.logging.LoggingSeverity)."""
@@ -83,17 +84,6 @@ class RosArgs:
     params: list[tuple[str, str, Any]] = field(default_factory=list)  # (node key, name, value)
     log_levels: dict[str, int] = field(default_factory=dict)  # logger ('' = default) -> severity
     other: list[str] = field(default_factory=list)  # the non-ROS arguments
-
-
-def typed(text: str) -> Any:
-    """A `-p name:=value` value typed as rcl's YAML parser types it ('25' int, '1.0' float)."""
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
-    if value is None or isinstance(value, dict):
-        return text
-    return value
 
 
 def parse_ros_args(argv: Sequence[str]) -> RosArgs:
@@ -139,7 +129,12 @@ def _ros_flag(out: RosArgs, flag: str, value: str) -> None:
     elif flag in ("-p", "--param"):
         name, text = value.split(":=", 1)
         who, _, name = name.rpartition(":")
-        out.params.append((who or "/**", name, typed(text)))
+        try:
+            typed = typed_value(text)
+        except ValueError as exc:
+            msg = f"Couldn't parse parameter override rule: '{flag} {value}' ({exc})"
+            raise RCLError(msg) from None
+        out.params.append((who or "/**", name, typed))
     else:
         logger, _, level = value.rpartition(":=")
         severity = SEVERITIES.get(level.upper())

@@ -45,14 +45,13 @@ from typing import Any
 from xml.etree import ElementTree as ET
 
 from occugrid.errors import LaunchError
+from occugrid.ros import SITE_DIR_ROS2
 from occugrid.ros import launch_description as ld
 from occugrid.ros.launch import read_launch_xml
 from occugrid.ros.launch_description import Ros2LaunchNode, typed_value
 
 __all__ = ["Ros2LaunchConfig", "Ros2LaunchNode", "load_launch_ros2", "typed_value"]
 
-SITE_DIR_ROS2 = str(Path(__file__).resolve().parent / "site_ros2")
-"""The folder of the ROS 2 stand-ins (`launch`, `launch_ros`, `rclpy`, ...) for `sys.path`."""
 
 _IF_UNLESS = {"if", "unless"}
 _NODE_ATTRS = {

@@ -7,6 +7,7 @@ describe, and occugrid.ros.launch_ros2 evaluates what generate_launch_descriptio
 from __future__ import annotations
 
 from launch import actions, conditions, launch_description_sources, substitutions
+
 from occugrid.ros.launch_description import (
     Action,
     LaunchContext,
