@@ -208,7 +208,7 @@ def run_ros2_node(
         np.random.seed(seed)
     failure: BaseException | None = None
     try:
-        with _student_process(python_paths, argv):
+        with ros2_process(python_paths, argv):
             if prepare is not None:
                 _guarded_import(prepare)
             function = _entry_function(entry, probe)
@@ -230,6 +230,7 @@ def run_ros2_node(
         run.visualize_seconds = probe.visualize_seconds
         run.replay_seconds = time.perf_counter() - started
     _parameter_report(run, graph, params)
+    run.notes += _subscription_notes(graph, records)
     if failure is not None or status not in (0, None):
         raise _node_error(run, failure, status, files, in_callback=probe.scans > 0)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
@@ -301,7 +302,7 @@ def _bounds(params: Mapping[str, Any]) -> tuple[float, float, float, float]:
 
 
 @contextmanager
-def _student_process(python_paths: Sequence[Path], argv: Sequence[str]) -> Iterator[None]:
+def ros2_process(python_paths: Sequence[Path], argv: Sequence[str]) -> Iterator[None]:
     """sys.path, sys.argv and sys.modules as the node's own process has them: the package's
     paths and the ROS 2 site first, no ROS 1 stand-in or earlier run's module in sight; all of
     it restored afterwards."""
@@ -413,6 +414,30 @@ def _node_error(
     error = NodeError(text)
     error.run = run  # type: ignore[attr-defined]
     return error
+
+
+RELIABLE = 1  # rclpy.qos.ReliabilityPolicy.RELIABLE
+
+
+def _subscription_notes(graph: graph_ros2.Ros2Graph, records: list[bags.BagMessage]) -> list[str]:
+    """What the node's subscriptions would miss: a topic the bag does not carry, and /scan
+    subscribed RELIABLE, which the TurtleBot3's best-effort lidar never matches (facts §2.3)."""
+    carried = {r.topic for r in records}
+    notes = []
+    for topic, (msgtype, reliability) in graph.subscribed.items():
+        if topic not in carried:
+            scans = sorted({r.topic for r in records if r.msgtype == SCAN_TYPE}) or ["none"]
+            notes.append(
+                f"the node subscribes to {topic} ({msgtype}), which the bag does not carry "
+                f"(its LaserScan topics: {', '.join(scans)})"
+            )
+        elif msgtype == "sensor_msgs/LaserScan" and reliability == RELIABLE:
+            notes.append(
+                f"the node subscribes to {topic} RELIABLE: the TurtleBot3's lidar publishes "
+                "BEST_EFFORT (SensorDataQoS), so on the robot it would receive no scan (the "
+                "lab's register_callbacks uses ReliabilityPolicy.BEST_EFFORT)"
+            )
+    return notes
 
 
 def _parameter_report(run: Ros2Run, graph: graph_ros2.Ros2Graph, params: Mapping[str, Any]) -> None:

@@ -196,6 +196,7 @@ class Ros2Graph(node.Master):
         self.ros_args = RosArgs()
         self.logger_levels: dict[str, int] = {}
         self.nodes: list[Any] = []
+        self.subscribed: dict[str, tuple[str, int]] = {}  # topic -> (type, reliability policy)
         self._pumps_at_ok: int | None = None
 
     # -- the context ---------------------------------------------------------------------------

@@ -31,12 +31,9 @@ class Subscription:
         self.callback = callback
         self.qos_profile = qos_profile
         self._graph = graph_ros2.current()
-        self._sub = self._graph.subscribe(
-            topic,
-            msg_type.__msgtype__.replace("/msg/", "/"),
-            guarded(callback),
-            queue_size=None,
-        )
+        msgtype = msg_type.__msgtype__.replace("/msg/", "/")
+        self._graph.subscribed.setdefault(topic, (msgtype, int(qos_profile.reliability)))
+        self._sub = self._graph.subscribe(topic, msgtype, guarded(callback), queue_size=None)
 
     @property
     def topic_name(self) -> str:
