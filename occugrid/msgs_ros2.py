@@ -15,6 +15,7 @@ This module knows messages only: nothing here reads a bag or runs a node.
 from __future__ import annotations
 
 import array
+import linecache
 import math
 from collections import UserList, UserString
 from collections.abc import Sequence, Set
@@ -338,7 +339,10 @@ def _generate(msgtype: str) -> type:
         **deps,
     }
     source = "\n".join(lines) + "\n"
-    exec(compile(source, f"<rosidl {msgtype}>", "exec"), namespace)  # the class rosidl would write
+    filename = f"<rosidl {msgtype}>"
+    # a traceback through a setter shows its assertion, as one through rosidl's file does
+    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
+    exec(compile(source, filename, "exec"), namespace)  # the class rosidl would write
     cls = namespace[name]
     cls.__module__ = f"{pkg}.msg"
     cls.__qualname__ = name

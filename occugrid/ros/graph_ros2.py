@@ -245,7 +245,9 @@ class Ros2Graph(node.Master):
         self._pumps += 1
         stamp = self.next_stamp()
         try:
-            if stamp is None:
+            if self._pending:  # latched messages for a new subscription, a node's own publish
+                self._flush()
+            elif stamp is None:
                 self.bag_over = True
             elif timeout_ns is None or stamp <= self.now + timeout_ns:
                 self.step()
