@@ -202,7 +202,6 @@ def run_ros2_node(
             max_frames=max_frames,
         )  # fmt: skip
     graph.replay(records)
-    files = [p for folder in python_paths for p in Path(folder).rglob("*.py")]
     np_state = np.random.get_state()
     if seed is not None:
         np.random.seed(seed)
@@ -232,7 +231,7 @@ def run_ros2_node(
     _parameter_report(run, graph, params)
     run.notes += _subscription_notes(graph, records)
     if failure is not None or status not in (0, None):
-        raise _node_error(run, failure, status, files, in_callback=probe.scans > 0)
+        raise _node_error(run, failure, status, in_callback=probe.scans > 0)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
                  "the launch file's x/num, y/num")  # fmt: skip
     collect_marker(run, markers, params.get("topics/vis"))
@@ -384,12 +383,33 @@ def _call(function: Callable[[], Any]) -> Any:
     return None
 
 
+_KIT_DIR = str(Path(__file__).resolve().parents[1])
+_STAND_INS = str(Path(SITE_DIR_ROS2).resolve())
+
+
+def _is_kit_frame(filename: str) -> bool:
+    """A frame of the kit's own machinery (not of the rclpy stand-ins, whose frames a
+    traceback on the robot shows too)."""
+    path = str(Path(filename).resolve())
+    return path.startswith(_KIT_DIR) and not path.startswith(_STAND_INS)
+
+
+def _student_files(exc: BaseException) -> list[Path]:
+    """The files of the traceback's frames that are neither the kit's nor Python's own."""
+    own = (_KIT_DIR, sys.prefix, sys.base_prefix)
+    return [
+        Path(frame.filename)
+        for frame in traceback.extract_tb(exc.__traceback__)
+        if not str(Path(frame.filename).resolve()).startswith(own)
+    ]
+
+
 def _log_traceback(graph: graph_ros2.Ros2Graph, executable: str, exc: BaseException) -> None:
-    """The traceback Python prints when the node dies, from the entry point down, in the log."""
-    tb = exc.__traceback__
-    while tb is not None and tb.tb_frame.f_code.co_filename == __file__:
-        tb = tb.tb_next
-    text = "".join(traceback.format_exception(type(exc), exc, tb)).rstrip()
+    """The traceback Python prints when the node dies, without the kit's frames, in the log."""
+    report = traceback.TracebackException.from_exception(exc)
+    frames = [f for f in report.stack if not _is_kit_frame(f.filename)]
+    report.stack = traceback.StackSummary.from_list(frames)
+    text = "".join(report.format()).rstrip()
     graph.callback_errors.append(text)
     graph.write_log(node.ERROR, text, logger=executable or "node")
 
@@ -398,7 +418,6 @@ def _node_error(
     run: Ros2Run,
     failure: BaseException | None,
     status: Any,
-    files: list[Path],
     *,
     in_callback: bool,
 ) -> NodeError:
@@ -408,7 +427,7 @@ def _node_error(
             if in_callback
             else ("before spinning")
         )
-        text = f"the node crashed {where}: {_where(failure, files)}"
+        text = f"the node crashed {where}: {_where(failure, _student_files(failure))}"
     else:
         text = f"{run.executable}: the node exited with status {status}"
     error = NodeError(text)
