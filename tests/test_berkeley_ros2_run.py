@@ -267,6 +267,45 @@ def test_run_command_bad_input_is_one_line_and_writes_nothing(
     assert not out.exists()
 
 
+def test_a_launch_file_that_does_not_parse_is_one_line(short_bag: Path, tmp_path: Path) -> None:
+    launch = tmp_path / "demo.launch.xml"
+    launch.write_text(
+        '<launch>\n  <node pkg="mapping" exec="mapping_node" name="mapper">\n</launch>\n'
+    )
+    out = tmp_path / "out"
+    done = occugrid("run", "berkeley", short_bag, "--solution", PER_RAY, "--launch", launch,
+                    "--out", out)  # fmt: skip
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"occugrid: error: {launch}:")
+    assert not out.exists()
+
+
+def test_a_node_that_returns_before_spinning_says_why_it_has_no_map(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    source = tmp_path / "occupancy_grid_2d.py"
+    text = (SUBMISSIONS / "declare_value.py").read_text()
+    source.write_text(
+        text.replace(
+            "        return True\n\n    def register_callbacks",
+            "        return False\n\n    def register_callbacks",
+            1,
+        )
+    )
+    run = run_berkeley_ros2(short_bag, source)
+    assert run.grid is None and run.scans == 0
+    assert run.notes == [
+        "the OccupancyGrid2d has no _map (__init__, once load_parameters and register_callbacks "
+        "return True, sets self._map)",
+        "the node's first error: 'Error loading parameters.'",
+    ]
+    assert [r.text for r in run.log if r.level == "ERROR"] == [
+        "Error loading parameters.",
+        "Failed to initialize the mapping node.",
+    ]
+
+
 def test_forcing_ros1_on_a_ros2_package_says_what_is_missing(short_bag: Path) -> None:
     with pytest.raises(SubmissionError, match=r"no src/occupancy_grid_2d\.py"):
         run_berkeley(short_bag, PER_RAY / "src" / "mapping")

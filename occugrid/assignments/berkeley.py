@@ -531,15 +531,22 @@ def _collect(
     note_callback_errors(run)
 
 
-def collect_grid(run: BerkeleyRun, probe: _Probe, expected: tuple[Any, ...], named: str) -> None:
+def collect_grid(
+    run: BerkeleyRun,
+    probe: _Probe,
+    expected: tuple[Any, ...],
+    named: str,
+    maker: str = "Initialize",
+) -> None:
     """The last lab object's `_map` (and its bounds) into `run`, with a note when it has none
-    or its shape is not the `expected` one (`named` says where that comes from)."""
+    (`maker` says which method sets it) or its shape is not the `expected` one (`named` says
+    where that comes from)."""
     built = [obj for obj in probe.instances if hasattr(obj, "_map")]
     if not probe.instances:
         run.notes.append(f"the node never built an {CLASS}")
         return
     if not built:
-        run.notes.append(f"the {CLASS} has no _map (Initialize sets self._map)")
+        run.notes.append(f"the {CLASS} has no _map ({maker} sets self._map)")
         return
     owner = built[-1]
     try:

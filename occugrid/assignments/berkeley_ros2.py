@@ -233,11 +233,13 @@ def run_ros2_node(
     if failure is not None or status not in (0, None):
         raise _node_error(run, failure, status, in_callback=probe.scans > 0)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
-                 "the launch file's x/num, y/num")  # fmt: skip
+                 "the launch file's x/num, y/num",
+                 "__init__, once load_parameters and register_callbacks return True,")  # fmt: skip
     collect_marker(run, markers, params.get("topics/vis"))
     note_callback_errors(run)
-    if probe.instances and run.grid is None and probe.initialize_errors:
-        run.notes.append(f"the node's error log: {probe.initialize_errors[-1]!r}")
+    errors = [r.text for r in run.log if r.level in ("ERROR", "FATAL")]
+    if probe.instances and run.grid is None and errors:
+        run.notes.append(f"the node's first error: {errors[0]!r}")
     return run
 
 
