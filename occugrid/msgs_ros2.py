@@ -24,6 +24,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from occugrid import msgs
 from occugrid.errors import MessageError
 from occugrid.msgs import ROS2_STORE, Message, normalize_msgtype
 
@@ -109,12 +110,7 @@ def msg_class(msgtype: str) -> type:
 
 def package(pkg: str) -> SimpleNamespace:
     """Every message class of a ROS 2 package, by name: `package('sensor_msgs').LaserScan`."""
-    prefix = f"{pkg}/msg/"
-    names = [t for t in ROS2_STORE.fielddefs if t.startswith(prefix)]
-    if not names:
-        msg = f"no ROS 2 message package {pkg!r}"
-        raise MessageError(msg)
-    return SimpleNamespace(**{t[len(prefix) :]: msg_class(t) for t in names})
+    return msgs.package(pkg, ROS2_STORE, msg_class)
 
 
 # -- code generation, as rosidl_generator_py's _msg.py.em ----------------------------------------

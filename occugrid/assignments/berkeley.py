@@ -263,14 +263,7 @@ def run_berkeley(
         package=package,
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
-
-    def on_publish(topic: str, stamp: int, msg: Any) -> None:
-        # rospy serializes at publish; the lists are copied now so that a node appending to
-        # them later does not change what was published (the objects in them are not)
-        if getattr(msg, "_type", "") == MARKER_TYPE:
-            markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
-
-    master.add_publish_listener(on_publish)
+    master.add_publish_listener(marker_listener(markers))
     probe = _Probe(on_initialize=on_initialize)
     if animate:
         scans = _resolved_param(config.params, launch_node, "topics/sensor")
@@ -311,6 +304,21 @@ def run_berkeley(
         raise _exit_error(status, script, probe, run)
     _collect(run, probe=probe, markers=markers, config=config, launch_node=launch_node)
     return run
+
+
+def marker_listener(
+    markers: dict[str, tuple[int, Any, list[Any], list[Any]]],
+) -> Callable[[str, int, Any], None]:
+    """A publish listener keeping, per topic, the last Marker published: its time, the message
+    and copies of its point and colour lists."""
+
+    def on_publish(topic: str, stamp: int, msg: Any) -> None:
+        # the client library serializes at publish; the lists are copied now so that a node
+        # appending to them later does not change what was published (their objects are not)
+        if node.type_name(msg) == MARKER_TYPE:
+            markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
+
+    return on_publish
 
 
 def _bag_records(bag: Path, config: LaunchConfig, launch_node: LaunchNode) -> list[Any]:

@@ -46,6 +46,7 @@ from occugrid.assignments.berkeley import (
     collect_grid,
     collect_marker,
     frame_recorder,
+    marker_listener,
     note_callback_errors,
 )
 from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
@@ -58,7 +59,6 @@ PACKAGE = "mapping"
 MODULE = f"{PACKAGE}.occupancy_grid_2d"
 LAUNCH_FILE = "demo.launch.xml"
 LAB_METHODS = ("load_parameters", "sensor_callback", "visualize")
-MARKER_TYPE = "visualization_msgs/Marker"
 MAX_FRAMES = 80
 _KIT = "occugrid"  # the logger name of the kit's own lines in node.log
 
@@ -186,14 +186,7 @@ def run_ros2_node(
         executable=argv[0] if argv else "",
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
-
-    def on_publish(topic: str, stamp: int, msg: Any) -> None:
-        # rclpy serializes at publish; the lists are copied now so that a node appending to
-        # them later does not change what was published (the objects in them are not)
-        if node.type_name(msg) == MARKER_TYPE:
-            markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
-
-    graph.add_publish_listener(on_publish)
+    graph.add_publish_listener(marker_listener(markers))
     probe = _Probe()
     if animate:
         frames = (params.get("frames/fixed"), params.get("frames/sensor"))
