@@ -317,18 +317,14 @@ def _slot_type(node: tuple[int, Any]) -> str:
     return f"{sub}[{rest[1]}]" if kind == _ARRAY else f"{sub}[]"
 
 
-def package(
-    pkg: str, store: Typestore = ROS1_STORE, make: Callable[[str], type] | None = None
-) -> SimpleNamespace:
-    """Every message class of a package, by name: `package('sensor_msgs').LaserScan` (the
-    classes `make` makes of `store`'s types; by default rospy-style ones of ROS 1's)."""
-    make = make or msg_class
+def package(pkg: str) -> SimpleNamespace:
+    """Every message class of a package, by name: `package('sensor_msgs').LaserScan`."""
     prefix = f"{pkg}/msg/"
-    names = [t for t in store.fielddefs if t.startswith(prefix)]
+    names = [t for t in ROS1_STORE.fielddefs if t.startswith(prefix)]
     if not names:
         msg = f"no message package {pkg!r}"
         raise MessageError(msg)
-    return SimpleNamespace(**{t[len(prefix) :]: make(t) for t in names})
+    return SimpleNamespace(**{t[len(prefix) :]: msg_class(t) for t in names})
 
 
 # -- conversion at the bag boundary ---------------------------------------------------------------

@@ -17,14 +17,13 @@ from __future__ import annotations
 import array
 import linecache
 import math
+import sys
 from collections import UserList, UserString
-from collections.abc import Sequence, Set
-from types import SimpleNamespace
+from collections.abc import Callable, Sequence, Set
 from typing import Any, ClassVar
 
 import numpy as np
 
-from occugrid import msgs
 from occugrid.errors import MessageError
 from occugrid.msgs import ROS2_STORE, Message, normalize_msgtype
 
@@ -108,9 +107,23 @@ def msg_class(msgtype: str) -> type:
     return cls
 
 
-def package(pkg: str) -> SimpleNamespace:
-    """Every message class of a ROS 2 package, by name: `package('sensor_msgs').LaserScan`."""
-    return msgs.package(pkg, ROS2_STORE, msg_class)
+def lazy_package(module_name: str) -> tuple[list[str], Callable[[str], type]]:
+    """`__all__` and a module `__getattr__` for the module `PKG.msg` (its `__name__`): its
+    classes are generated when first imported, not all at once (most code takes a few)."""
+    pkg = module_name.split(".", maxsplit=1)[0]
+    prefix = f"{pkg}/msg/"
+    names = [t[len(prefix) :] for t in ROS2_STORE.fielddefs if t.startswith(prefix)]
+    module = sys.modules[module_name]
+
+    def getattr_(name: str) -> type:
+        if name not in names:
+            msg = f"module {module_name!r} has no attribute {name!r}"
+            raise AttributeError(msg)
+        cls = msg_class(prefix + name)
+        setattr(module, name, cls)
+        return cls
+
+    return names, getattr_
 
 
 # -- code generation, as rosidl_generator_py's _msg.py.em ----------------------------------------
@@ -357,36 +370,56 @@ def _generate(msgtype: str) -> type:
 def from_rosbags(obj: Any) -> Any:
     """The rosidl-style message for a rosbags object of the ROS 2 store, filled without the
     setters' checks (a bag's values are already of their declared types)."""
-    cls = msg_class(obj.__msgtype__)
+    cls, fields = _converter(obj.__msgtype__)
     msg = cls.__new__(cls)
-    for name, node in cls._fields:
-        setattr(msg, f"_{name}", _value(getattr(obj, name), node))
+    for name, slot, convert in fields:
+        setattr(msg, slot, convert(getattr(obj, name)))
     return msg
 
 
-def _value(value: Any, node: tuple[int, Any]) -> Any:
+_CONVERTERS: dict[str, tuple[type, list[tuple[str, str, Callable[[Any], Any]]]]] = {}
+
+
+def _converter(msgtype: str) -> tuple[type, list[tuple[str, str, Callable[[Any], Any]]]]:
+    """The class of `msgtype` and, per field, its name, slot and value converter (worked out
+    once per type: a bag holds thousands of messages of a few types)."""
+    known = _CONVERTERS.get(msgtype)
+    if known is None:
+        cls = msg_class(msgtype)
+        known = _CONVERTERS[msgtype] = (
+            cls,
+            [(name, f"_{name}", _value_converter(node)) for name, node in cls._fields],
+        )
+    return known
+
+
+def _value_converter(node: tuple[int, Any]) -> Callable[[Any], Any]:
     kind, rest = node
     if kind == _BASE:
         typ = rest[0]
-        if typ in _FLOATS:
-            return float(value)
-        if typ in _INTS:
-            return int(value)
-        return value
+        return float if typ in _FLOATS else int if typ in _INTS else _same
     if kind == _NAME:
-        return from_rosbags(value)
+        return from_rosbags
     sub = rest[0]
     if sub[0] == _BASE and sub[1][0] in _NUMPY:
-        typ = sub[1][0]
-        data = np.ascontiguousarray(value, dtype=_NUMPY[typ])
+        dtype, code = _NUMPY[sub[1][0]], _typecode(sub[1][0])
         if kind == _ARRAY:
-            return data.copy()
-        out = array.array(_typecode(typ))
-        out.frombytes(data.tobytes())
-        return out
+            return lambda value: np.array(value, dtype=dtype)
+
+        def numbers(value: Any) -> array.array[Any]:
+            out = array.array(code)
+            out.frombytes(np.ascontiguousarray(value, dtype=dtype).tobytes())
+            return out
+
+        return numbers
     if sub[0] == _BASE:
-        return list(value)
-    return [_value(v, sub) for v in value]
+        return list
+    element = _value_converter(sub)
+    return lambda value: [element(v) for v in value]
+
+
+def _same(value: Any) -> Any:
+    return value
 
 
 def to_rosbags(msg: Any) -> Any:

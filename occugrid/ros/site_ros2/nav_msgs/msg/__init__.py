@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from occugrid.msgs_ros2 import package
+from occugrid.msgs_ros2 import lazy_package
 
-_classes = vars(package("nav_msgs"))
-globals().update(_classes)
-__all__ = list(_classes)
+__all__, __getattr__ = lazy_package(__name__)
