@@ -235,13 +235,15 @@ def occugrid(*args: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT)
 
 
-def test_run_command_detects_ros2_and_writes_the_outputs(short_bag: Path, tmp_path: Path) -> None:
+def test_run_command_detects_ros2_and_writes_the_outputs_and_animation(
+    short_bag: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "out"
     done = occugrid("run", "berkeley", short_bag, "--solution", SUBMISSIONS / "declares_x_num",
-                    "--out", out, "x_num:=30")  # fmt: skip
+                    "--out", out, "x_num:=30", "--animate")  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "map.npy", "map.png", "markers.png", "node.log", "stats.json",
+        "map.gif", "map.npy", "map.png", "markers.png", "node.log", "stats.json",
     ]  # fmt: skip
     stats = json.loads((out / "stats.json").read_text())
     assert stats["ros"] == 2 and stats["launch_parameters_not_declared"] == sorted(GRID)

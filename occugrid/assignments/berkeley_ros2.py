@@ -270,16 +270,19 @@ def _check_tf_path(bag: Path, records: list[bags.BagMessage], params: Mapping[st
     if not (isinstance(fixed, str) and isinstance(sensor, str) and fixed and sensor):
         return
     tf = TransformBuffer()
+    links: set[tuple[str, str]] = set()
     for record in records:
         if record.topic not in ("/tf", "/tf_static"):
             continue
         for t in record.msg.transforms:
+            link = (t.header.frame_id, t.child_frame_id)
+            if link in links:  # the tree's shape is all this asks: each link once
+                continue
+            links.add(link)
             tr, q = t.transform.translation, t.transform.rotation
-            tf.set_transform(
-                t.header.frame_id, t.child_frame_id, record.timestamp,
-                (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=record.topic == "/tf_static",
-            )  # fmt: skip
-    ok, _ = tf.can_transform(fixed, sensor.lstrip("/"), 0)
+            tf.set_transform(*link, 0, (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=True)
+    # a leading slash is the node's error (tf2 refuses it at every lookup), not the bag's
+    ok, _ = tf.can_transform(fixed.lstrip("/"), sensor.lstrip("/"), 0)
     if not ok:
         frames = ", ".join(tf.frames()) or "none"
         msg = (
