@@ -308,6 +308,23 @@ def test_a_node_that_returns_before_spinning_says_why_it_has_no_map(
     ]
 
 
+def test_a_reliable_scan_subscription_is_noted_and_still_fed(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    source = tmp_path / "occupancy_grid_2d.py"
+    text = (SUBMISSIONS / "declare_value.py").read_text()
+    source.write_text(
+        text.replace("self.sensor_callback, qos_profile)", "self.sensor_callback, 10)")
+    )
+    run = run_berkeley_ros2(short_bag, source)
+    assert run.notes == [
+        "the node subscribes to /scan RELIABLE: the TurtleBot3's lidar publishes BEST_EFFORT "
+        "(SensorDataQoS), so on the robot it would receive no scan (the lab's register_callbacks "
+        "uses ReliabilityPolicy.BEST_EFFORT)"
+    ]
+    assert run.scans == 20
+
+
 def test_forcing_ros1_on_a_ros2_package_says_what_is_missing(short_bag: Path) -> None:
     with pytest.raises(SubmissionError, match=r"no src/occupancy_grid_2d\.py"):
         run_berkeley(short_bag, PER_RAY / "src" / "mapping")

@@ -365,6 +365,7 @@ def test_lab_package_is_what_ros2_pkg_create_makes_with_the_lab_s_files() -> Non
         "launch/demo.launch.xml",
         "mapping/__init__.py",
         "mapping/mapping_node.py",
+        "mapping/occupancy_grid_2d.py",
         "package.xml",
         "resource/mapping",
         "setup.cfg",

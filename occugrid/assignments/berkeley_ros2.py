@@ -315,12 +315,14 @@ def ros2_process(python_paths: Sequence[Path], argv: Sequence[str]) -> Iterator[
     before = set(sys.modules)
     sys.path[:0] = [*(str(p) for p in python_paths), SITE_DIR_ROS2]
     sys.argv = list(argv)
+    own = (*sites, *(str(Path(p).resolve()) for p in python_paths))
     try:
         yield
     finally:
         sys.path[:], sys.argv[:] = saved_path, saved_argv
-        for name in set(sys.modules) - before:
-            del sys.modules[name]
+        for name in set(sys.modules) - before:  # the node's and the stand-ins' (libraries stay)
+            if _is_under(sys.modules[name], own) or name.split(".")[0] == PACKAGE:
+                del sys.modules[name]
         sys.modules.update(stashed)
 
 
