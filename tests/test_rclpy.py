@@ -80,6 +80,11 @@ def test_unknown_ros_argument_is_refused(ros2: SimpleNamespace, graph: Any) -> N
         ros2.rclpy.init(args=["x", "--ros-args", "--bogus"])
 
 
+def test_remove_ros_args_keeps_the_programs_own_arguments(ros2: SimpleNamespace) -> None:
+    argv = ["mapping_node", "--verbose", "--ros-args", "-r", "__node:=mapper", "--", "extra"]
+    assert ros2.rclpy.utilities.remove_ros_args(argv) == ["mapping_node", "--verbose", "extra"]
+
+
 def test_create_node_is_a_node_and_topics_resolve_in_its_namespace(
     ros2: SimpleNamespace, graph: Any
 ) -> None:

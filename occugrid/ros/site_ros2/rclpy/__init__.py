@@ -21,6 +21,7 @@ from rclpy import (
     logging,
     qos,
     time,
+    utilities,
 )
 from rclpy import node as node  # `rclpy.node` after `import rclpy`
 from rclpy.node import Node
@@ -43,7 +44,7 @@ def init(
 
 def ok(*, context: Any = None) -> bool:
     """True until the context is shut down or the bag is over."""
-    return graph_ros2.current().ok()
+    return utilities.ok()
 
 
 def shutdown(*, context: Any = None, uninstall_handlers: bool | None = None) -> None:
@@ -52,7 +53,7 @@ def shutdown(*, context: Any = None, uninstall_handlers: bool | None = None) -> 
 
 
 def try_shutdown(*, context: Any = None, uninstall_handlers: bool | None = None) -> None:
-    graph_ros2.current().shutdown_context(strict=False)
+    utilities.try_shutdown()
 
 
 def create_node(node_name: str, **kwargs: Any) -> Node:
@@ -105,4 +106,5 @@ __all__ = [
     "spin_until_future_complete",
     "time",
     "try_shutdown",
+    "utilities",
 ]
