@@ -536,7 +536,12 @@ def _collect(
     expected = tuple(_private(config.params, launch_node, f"{a}/num") for a in ("x", "y"))
     collect_grid(run, probe, expected, "the launch file's x/num, y/num")
     collect_marker(run, markers, _resolved_param(config.params, launch_node, "topics/vis"))
-    note_callback_errors(run)
+    errors = run.callback_errors
+    if errors:
+        run.notes.append(
+            f"{len(errors)} callback(s) raised an exception; the first: "
+            f"{_last_line_of_traceback(errors[0])}"
+        )
 
 
 def collect_grid(
@@ -587,15 +592,6 @@ def collect_marker(
         run.marker = _marker_cubes(topic, stamp, msg, points, colors)
     elif run.grid is not None:
         run.notes.append(f"the node published no Marker (on {vis})")
-
-
-def note_callback_errors(run: BerkeleyRun) -> None:
-    errors = run.callback_errors
-    if errors:
-        run.notes.append(
-            f"{len(errors)} callback(s) raised an exception; the first: "
-            f"{_last_line_of_traceback(errors[0])}"
-        )
 
 
 def _last_line_of_traceback(text: str) -> str:

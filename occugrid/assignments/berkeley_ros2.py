@@ -47,7 +47,6 @@ from occugrid.assignments.berkeley import (
     collect_marker,
     frame_recorder,
     marker_listener,
-    note_callback_errors,
 )
 from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
@@ -224,12 +223,11 @@ def run_ros2_node(
     _parameter_report(run, graph, params)
     run.notes += _subscription_notes(graph, records)
     if failure is not None or status not in (0, None):
-        raise _node_error(run, failure, status, in_callback=probe.scans > 0)
+        raise _node_error(run, failure, status, in_callback=graph.callback_raised)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
                  "the launch file's x/num, y/num",
                  "__init__, once load_parameters and register_callbacks return True,")  # fmt: skip
     collect_marker(run, markers, params.get("topics/vis"))
-    note_callback_errors(run)
     errors = [r.text for r in run.log if r.level in ("ERROR", "FATAL")]
     if probe.instances and run.grid is None and errors:
         run.notes.append(f"the node's first error: {errors[0]!r}")
@@ -379,6 +377,7 @@ def _call(function: Callable[[], Any]) -> Any:
     except SystemExit as exc:
         return exc.code
     except graph_ros2.CallbackRaised as raised:  # a callback run outside spin (at a publish)
+        graph_ros2.current().callback_raised = True
         raise raised.error from None
     return None
 

@@ -197,6 +197,7 @@ class Ros2Graph(node.Master):
         self.logger_levels: dict[str, int] = {}
         self.nodes: list[Any] = []
         self.subscribed: dict[str, tuple[str, int]] = {}  # topic -> (type, reliability policy)
+        self.callback_raised = False  # a callback's exception ended a spin
         self._pumps_at_ok: int | None = None
 
     # -- the context ---------------------------------------------------------------------------
@@ -237,6 +238,7 @@ class Ros2Graph(node.Master):
         try:
             self.advance(None)
         except CallbackRaised as raised:
+            self.callback_raised = True
             raise raised.error from None
         self.bag_over = True
 
@@ -254,6 +256,7 @@ class Ros2Graph(node.Master):
             else:
                 self.set_time(self.now + timeout_ns)
         except CallbackRaised as raised:
+            self.callback_raised = True
             raise raised.error from None
 
     def next_stamp(self) -> int | None:
