@@ -147,10 +147,17 @@ def test_static_transforms_recorded_late_are_known_at_the_first_scan(short_bag: 
     assert run.grid is not None and counts(run.grid)[0] > 0
 
 
-def test_launch_override_reaches_the_node(short_bag: Path) -> None:
-    run = run_berkeley_ros2(short_bag, PER_RAY, overrides={"x_num": "50", "y_num": "40"})
+def test_launch_override_reaches_the_node_and_load_parameters_is_reported(
+    short_bag: Path,
+) -> None:
+    seen: list[tuple[Any, Any]] = []
+    run = run_berkeley_ros2(
+        short_bag, PER_RAY, overrides={"x_num": "50", "y_num": "40"},
+        on_initialize=lambda node, result, error: seen.append((node._x_num, result, error)),
+    )  # fmt: skip
     assert run.grid is not None and run.grid.shape == (50, 40)
     assert run.params["x/num"] == 50
+    assert seen == [(50, True, None)]
 
 
 # -- the starter and the node's own failures -----------------------------------------------------

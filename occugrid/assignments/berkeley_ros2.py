@@ -120,12 +120,14 @@ def run_berkeley_ros2(
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
 ) -> Ros2Run:
     """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
     would: the submission's package (None: the lab's), its launch file (or `launch`), the
-    launch's node run through its console_scripts entry point. Raises `NodeError` when the node
-    crashes or exits with an error status (the partial run is its `run` attribute),
-    `SubmissionError` / `LaunchError` / `BagError` for bad input."""
+    launch's node run through its console_scripts entry point. `on_initialize(instance,
+    result, error)` is called when the class's `load_parameters` returns or raises. Raises
+    `NodeError` when the node crashes or exits with an error status (the partial run is its
+    `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input."""
     package = resolve_ros2_package(None if solution is None else Path(solution))
     launch_file = Path(launch) if launch is not None else package.find_launch(LAUNCH_FILE)
     if not launch_file.is_file():
@@ -149,6 +151,7 @@ def run_berkeley_ros2(
         seed=seed,
         animate=animate,
         max_frames=max_frames,
+        on_initialize=on_initialize,
     )
     run.launch = launch_file
     run.package = package  # type: ignore[assignment]  # the ROS 2 package, for the report
@@ -169,6 +172,7 @@ def run_ros2_node(
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
 ) -> Ros2Run:
     """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
     sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
@@ -186,7 +190,7 @@ def run_ros2_node(
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
     graph.add_publish_listener(marker_listener(markers))
-    probe = _Probe()
+    probe = _Probe(on_initialize=on_initialize)
     if animate:
         frames = (params.get("frames/fixed"), params.get("frames/sensor"))
         probe.after_scan = frame_recorder(
