@@ -115,7 +115,10 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
             "occupancy_grid_2d.py; what it lacks comes from the lab's originals. Writes map.npy "
             "(float64 log-odds, shape (x_num, y_num), index [ii, jj]), map.png (probability, "
             "x right, y up), markers.png (the last Marker on the vis topic, top-down as RViz "
-            "shows it), node.log, stats.json, and with --animate map.gif."
+            "shows it), node.log, stats.json, and with --animate map.gif. A ROS 2 solution (rclpy, "
+            "an ament_python package) runs as `ros2 launch mapping demo.launch.xml name:=value` "
+            "would: the launch's node through the package's console_scripts entry point; node.log "
+            "and stats.json then also list the launch parameters the node never declared."
         ),
     )
     berkeley.__class__ = _IntermixedParser  # argparse offers no other hook for this
@@ -137,7 +140,10 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         "--launch",
         type=Path,
         default=None,
-        help="launch file (default: the solution's launch/demo.launch, else the lab's)",
+        help=(
+            "launch file (default: the solution's launch/demo.launch, else the lab's; ROS 2: "
+            "its demo.launch.xml found anywhere in the package, as ros2 launch finds it)"
+        ),
     )
     berkeley.add_argument(
         "--seed",
