@@ -160,6 +160,44 @@ def test_launch_override_reaches_the_node_and_load_parameters_is_reported(
     assert seen == [(50, True, None)]
 
 
+LAB_PY_LAUNCH = """\
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument('fixed_frame', default_value='odom'),
+        Node(package='mapping', executable='mapping_node', name='mapper', output='screen',
+             parameters=[{'frames/fixed': LaunchConfiguration('fixed_frame'),
+                          'frames/sensor': 'base_link', 'topics/sensor': '/scan',
+                          'random_downsample': 1.0}, PARAMS]),
+    ])
+"""
+
+
+def test_python_launch_file_with_a_parameters_file_drives_the_node(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    params = tmp_path / "grid.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    x/num: 30\n    y/num: 20\n")
+    launch = tmp_path / "demo.launch.py"
+    launch.write_text(LAB_PY_LAUNCH.replace("PARAMS", repr(str(params))))
+    run = run_berkeley_ros2(short_bag, SUBMISSIONS / "declare_value.py", launch=launch)
+    assert run.grid is not None and run.grid.shape == (30, 20)
+    assert run.params == {
+        "frames/fixed": "odom", "frames/sensor": "base_link", "topics/sensor": "/scan",
+        "random_downsample": 1.0, "x/num": 30, "y/num": 20,
+    }  # fmt: skip
+    assert run.undeclared == []
+    assert sorted(run.unset) == [
+        "topics/vis", "update/free", "update/free_threshold", "update/occupied",
+        "update/occupied_threshold", "x/max", "x/min", "y/max", "y/min",
+    ]  # fmt: skip
+
+
 # -- the starter and the node's own failures -----------------------------------------------------
 
 
