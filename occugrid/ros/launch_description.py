@@ -258,14 +258,14 @@ class Substitution:
     def perform(self, context: LaunchContext) -> str:
         raise NotImplementedError
 
-    def describe(self) -> str:
-        return type(self).__name__
-
 
 def normalize_to_list_of_substitutions(value: SomeSubstitutions) -> list[Substitution]:
     """launch.utilities.normalize_to_list_of_substitutions."""
     if isinstance(value, str | Substitution):
         value = [value]
+    if not isinstance(value, Iterable):
+        msg = f"expected str or Substitution, got {type(value).__name__}: {value!r}"
+        raise TypeError(msg)
     out: list[Substitution] = []
     for item in value:
         if isinstance(item, str):
@@ -435,42 +435,18 @@ class Action:
     def execute(self, context: LaunchContext) -> list[Any] | None:
         return None
 
-    def get_sub_entities(self) -> list[Any]:
-        return []
-
 
 class LaunchDescription:
     """launch.LaunchDescription: the actions of a launch file, in order."""
 
     def __init__(self, initial_entities: Iterable[Any] | None = None) -> None:
         self.entities = list(initial_entities or [])
-        self.where = caller_where()
 
     def add_action(self, action: Any) -> None:
         self.entities.append(action)
 
     def add_entity(self, entity: Any) -> None:
         self.entities.append(entity)
-
-    def get_launch_arguments(self) -> list[DeclareLaunchArgument]:
-        """Every DeclareLaunchArgument in it (groups included, includes not)."""
-        found: list[DeclareLaunchArgument] = []
-
-        def visit(entities: Iterable[Any]) -> None:
-            for entity in entities:
-                if isinstance(entity, DeclareLaunchArgument):
-                    found.append(entity)
-                elif isinstance(entity, Action | LaunchDescription) and not isinstance(
-                    entity, IncludeLaunchDescription
-                ):
-                    visit(_children(entity))
-
-        visit(self.entities)
-        return found
-
-
-def _children(entity: Any) -> list[Any]:
-    return entity.entities if isinstance(entity, LaunchDescription) else entity.get_sub_entities()
 
 
 class DeclareLaunchArgument(Action):
@@ -505,7 +481,7 @@ class DeclareLaunchArgument(Action):
         if self.choices is not None and configs[self.name] not in self.choices:
             msg = (
                 f"launch argument '{self.name}' is {configs[self.name]!r}, not one of its "
-                f"choices {self.choices}"
+                f"choices: {', '.join(self.choices)}"
             )
             raise LaunchError(f"{self.where}: {msg}")
         context.declared.setdefault(self.name, configs[self.name])
@@ -563,9 +539,6 @@ class GroupAction(Action):
         self.forwarding = forwarding
         self.launch_configurations = dict(launch_configurations or {})
 
-    def get_sub_entities(self) -> list[Any]:
-        return self.actions
-
     def execute(self, context: LaunchContext) -> None:
         saved = dict(context.launch_configurations)
         given = {
@@ -602,6 +575,38 @@ class OpaqueFunction(Action):
     def execute(self, context: LaunchContext) -> list[Any] | None:
         result = self.function(context, *self.args, **self.kwargs)
         return list(result) if result else None
+
+
+class TimerAction(Action):
+    """launch.actions.TimerAction: `actions` after `period` seconds; evaluated at once here, as
+    what a launch describes does not depend on when it starts."""
+
+    def __init__(
+        self, *, period: float | SomeSubstitutions, actions: Iterable[Any], **kwargs: Any
+    ) -> None:
+        super().__init__(**kwargs)
+        self.period = period
+        self.actions = list(actions)
+
+    def execute(self, context: LaunchContext) -> list[Any] | None:
+        return self.actions
+
+
+class ExecuteProcess(Action):
+    """launch.actions.ExecuteProcess: a program occugrid never starts (a LaunchError when the
+    launch reaches it: occugrid replays the bag and runs the node itself)."""
+
+    def __init__(self, *, cmd: Iterable[SomeSubstitutions], **kwargs: Any) -> None:
+        super().__init__(**{k: v for k, v in kwargs.items() if k in ("condition", "where")})
+        self.cmd = list(cmd)
+
+    def execute(self, context: LaunchContext) -> None:
+        command = " ".join(perform_substitutions(context, c) for c in self.cmd)
+        msg = (
+            f"ExecuteProcess runs {command!r}, which occugrid never does (it replays the bag and "
+            "runs the node itself): leave it out of the launch file the kit runs"
+        )
+        raise LaunchError(f"{self.where}: {msg}")
 
 
 class LogInfo(Action):
@@ -674,6 +679,9 @@ class IncludeLaunchDescription(Action):
             description, path = source, context.current_file
         else:
             path = source.location(context)
+            if any(path.resolve() == f.resolve() for f in context.files):
+                msg = f"{path} includes itself (through {context.current_file})"
+                raise LaunchError(f"{self.where}: {msg}")
             description = context.load_file(path)
         context.launch_configurations.update(given)
         context.files.append(path)
@@ -815,7 +823,7 @@ class Node(Action):
 
     def _source(self, entry: Any, key: str | None, context: LaunchContext) -> Path | dict:
         if isinstance(entry, ParameterFile):
-            return _absolute(entry.evaluate(context), context)
+            return _absolute(entry.evaluate(context))
         if isinstance(entry, Mapping):
             values = {}
             for name, value in flatten_parameters(entry).items():
@@ -823,7 +831,7 @@ class Node(Action):
             return {key: values}
         if isinstance(entry, str | Path | Substitution | list | tuple):
             path = entry if isinstance(entry, Path) else Path(perform_substitutions(context, entry))
-            return _absolute(path, context)
+            return _absolute(path)
         msg = f"a Node parameters entry must be a dict or a file path, not {entry!r}"
         raise LaunchError(f"{self.where}: {msg}")
 
@@ -837,7 +845,8 @@ def _is_name(name: str) -> bool:
     )
 
 
-def _absolute(path: Path, context: LaunchContext) -> Path:
+def _absolute(path: Path) -> Path:
+    """A parameters file's path as the node gets it (relative: from the working directory)."""
     return path if path.is_absolute() else Path.cwd() / path
 
 
@@ -889,6 +898,9 @@ class LaunchContext:
     @property
     def current_file(self) -> Path:
         return self.files[-1]
+
+    def perform_substitution(self, substitution: Substitution) -> str:
+        return substitution.perform(self)
 
     def package_folder(self, package: str) -> Path:
         """A package's folder, from `packages`, else the folder above the launch file whose
