@@ -370,6 +370,20 @@ def test_a_reliable_scan_subscription_is_noted_and_still_fed(
     assert run.scans == 20
 
 
+def test_a_reliable_scan_subscription_to_a_reliable_publisher_is_not_noted(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    records = [(r.topic, r.timestamp, r.msg) for r in bags.read_messages(short_bag)]
+    bag = bags.write_bag(tmp_path / "reliable", records, "mcap", latched=["/tf_static"],
+                         qos={"/scan": bags.qos_profile(10)})  # fmt: skip
+    source = tmp_path / "occupancy_grid_2d.py"
+    text = (SUBMISSIONS / "declare_value.py").read_text()
+    source.write_text(
+        text.replace("self.sensor_callback, qos_profile)", "self.sensor_callback, 10)")
+    )
+    assert run_berkeley_ros2(bag, source).notes == []
+
+
 def test_forcing_ros1_on_a_ros2_package_says_what_is_missing(short_bag: Path) -> None:
     with pytest.raises(SubmissionError, match=r"no src/occupancy_grid_2d\.py"):
         run_berkeley(short_bag, PER_RAY / "src" / "mapping")

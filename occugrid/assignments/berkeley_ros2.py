@@ -225,7 +225,7 @@ def run_ros2_node(
         run.visualize_seconds = probe.visualize_seconds
         run.replay_seconds = time.perf_counter() - started
     _parameter_report(run, graph, params)
-    run.notes += _subscription_notes(graph, records)
+    run.notes += _subscription_notes(graph, records, bags.offered_qos(bag))
     if failure is not None or status not in (0, None):
         raise _node_error(run, failure, status, in_callback=graph.callback_raised)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
@@ -438,12 +438,15 @@ def _node_error(
     return error
 
 
-RELIABLE = 1  # rclpy.qos.ReliabilityPolicy.RELIABLE
+RELIABLE = 1  # rclpy.qos.ReliabilityPolicy.RELIABLE, rosbags' QosReliability.RELIABLE
 
 
-def _subscription_notes(graph: graph_ros2.Ros2Graph, records: list[bags.BagMessage]) -> list[str]:
-    """What the node's subscriptions would miss: a topic the bag does not carry, and /scan
-    subscribed RELIABLE, which the TurtleBot3's best-effort lidar never matches (facts §2.3)."""
+def _subscription_notes(
+    graph: graph_ros2.Ros2Graph, records: list[bags.BagMessage], offered: Mapping[str, Any]
+) -> list[str]:
+    """What the node's subscriptions would miss: a topic the bag does not carry, and a scan
+    topic subscribed RELIABLE when no publisher offered it reliable (the TurtleBot3's lidar
+    offers BEST_EFFORT; a bag without QoS is taken as from the TurtleBot3, facts §2.3)."""
     carried = {r.topic for r in records}
     notes = []
     for topic, (msgtype, reliability) in graph.subscribed.items():
@@ -453,7 +456,10 @@ def _subscription_notes(graph: graph_ros2.Ros2Graph, records: list[bags.BagMessa
                 f"the node subscribes to {topic} ({msgtype}), which the bag does not carry "
                 f"(its LaserScan topics: {', '.join(scans)})"
             )
-        elif msgtype == "sensor_msgs/LaserScan" and reliability == RELIABLE:
+            continue
+        profiles = offered.get(topic, ())
+        reliable = any(p.reliability.value == RELIABLE for p in profiles)
+        if msgtype == "sensor_msgs/LaserScan" and reliability == RELIABLE and not reliable:
             notes.append(
                 f"the node subscribes to {topic} RELIABLE: the TurtleBot3's lidar publishes "
                 "BEST_EFFORT (SensorDataQoS), so on the robot it would receive no scan (the "
