@@ -25,9 +25,9 @@ What the node sees, as on Humble (facts berkeley-lab6-ros2.md §2):
   `--params-file` entries whose node key (`/**`, `NAME`, `/ns/NAME`, with `*` and `**`) matches
   it, in command-line order (later wins). Values are YAML-typed.
 - `rclpy.spin(node)` delivers every remaining message, one callback at a time in bag-time
-  order, then the context stops being ok (the end of the bag stands for Ctrl-C) and spin
-  returns; `rclpy.shutdown()` afterwards works once, as it does after spin returns on a
-  shut-down context.
+  order, then returns with `rclpy.ok()` False. The context itself stays initialized (the end of
+  the bag is not a Ctrl-C, after which Humble's `rclpy.shutdown()` would raise), so the lab's
+  `rclpy.shutdown()` after spin works, once.
 - `rclpy.spin_once(node, timeout_sec=T)` delivers the next message when it is stamped within T
   of the clock (None: whenever it is), else moves the clock on by T (firing timers).
 - `rclpy.ok()` called again with no replay since its previous call (a loop that never spins)
