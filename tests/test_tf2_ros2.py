@@ -134,3 +134,34 @@ def test_static_broadcast_reaches_a_later_listener(ros2: SimpleNamespace) -> Non
     ros2.rclpy.spin_once(node, timeout_sec=0.0)
     pose = buffer.lookup_transform("base_link", "laser", ros2.rclpy_time.Time())
     assert pose.transform.translation.x == pytest.approx(0.2)
+
+
+def test_a_spin_thread_listener_fills_its_buffer_while_the_node_polls(
+    ros2: SimpleNamespace,
+) -> None:
+    graph = graph_ros2.reset()
+    ros2.rclpy.init(args=[])
+    node = ros2.rclpy.create_node("tf_waiter")
+    heard: list[str] = []
+    node.create_subscription(
+        ros2.std_msgs_msg.String, "/chatter", lambda m: heard.append(m.data), 10
+    )
+    buffer = ros2.tf2_ros.Buffer()
+    ros2.tf2_ros.TransformListener(buffer, node, spin_thread=True)
+    string = msgs_ros2.msg_class("std_msgs/msg/String")
+    graph.replay([
+        ("/chatter", SEC, string(data="not spun")),
+        ("/tf", 2 * SEC, TFMessage(transforms=[transform("odom", "base_link", 2 * SEC, 1.0)])),
+        ("/tf", 3 * SEC, TFMessage(transforms=[transform("odom", "base_link", 3 * SEC, 2.0)])),
+    ])  # fmt: skip
+    latest = ros2.rclpy_time.Time()
+    polls = 0
+    while not buffer.can_transform("odom", "base_link", latest):
+        polls += 1
+    assert (polls, heard, graph.now) == (1, [], 2 * SEC)  # /chatter went by unspun
+    short = ros2.rclpy_duration.Duration(seconds=0.5)
+    assert buffer.can_transform("odom", "map", latest, timeout=short) is False
+    assert graph.now == 2 * SEC  # the next message is 1 s away: not within the timeout
+    pose = buffer.lookup_transform("odom", "base_link", ros2.rclpy_time.Time(seconds=3),
+                                   timeout=ros2.rclpy_duration.Duration(seconds=2))  # fmt: skip
+    assert pose.transform.translation.x == pytest.approx(2.0)

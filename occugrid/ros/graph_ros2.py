@@ -264,15 +264,36 @@ class Ros2Graph(node.Master):
         record = None if self.closed else self._peek()
         return None if record is None else record[1]
 
-    def skip(self) -> bool:
-        """Let the next bag message go by undelivered (its time passes); False at the end."""
+    def skip(self, served: Iterable[Any] = ()) -> bool:
+        """Let the next bag message go by (its time passes) undelivered but to the `served`
+        subscriptions of its topic (those a spin thread of their own serves); False at the
+        end of the bag."""
         self._pumps += 1
         record = None if self.closed else self._peek()
         if record is None:
             return False
         self._next = None
-        self.set_time(record[1])
+        topic, stamp, msg = record
+        self.set_time(stamp)
+        if topic in self._latched_topics:
+            self._latched.setdefault(topic, []).append(msg)
+        for sub in served:
+            if sub.topic == topic:
+                self._dispatch(sub, topic, msg)
         return True
+
+    def spin_threads(self, served: Iterable[Any]) -> bool:
+        """A query that waits on what spin threads deliver (tf2 with `spin_thread=True`) while
+        the node's own executor does not spin: the bag plays one message, only the `served`
+        subscriptions get it; False at the end of the bag or inside a callback (the replay
+        runs one callback at a time)."""
+        if self._depth or self.closed:
+            return False
+        try:
+            return self.skip(served)
+        except CallbackRaised as raised:
+            self.callback_raised = True
+            raise raised.error from None
 
     # -- logging -------------------------------------------------------------------------------
 

@@ -5,7 +5,10 @@ node)`, `TransformListener(buffer, node, spin_thread=...)`, lookups at an rclpy 
 message `Time` (zero: the latest common time), results as ROS 2 `TransformStamped`. A thin layer
 over occugrid.ros.tfbuffer (the math) and the node's subscriptions (the replayed /tf and
 /tf_static). A lookup never waits: the single-threaded replay delivers no transform while a
-callback runs, as rclpy's executor does not, so a timeout changes nothing.
+callback runs, as rclpy's executor does not, so a timeout changes nothing there. A listener
+with `spin_thread=True` has its own executor on the robot: while the node's code waits on such
+a buffer outside a callback, the bag plays to the listener alone (graph_ros2.spin_threads), up
+to the timeout in bag time, or one message per query without one (a polling loop).
 """
 
 from __future__ import annotations
@@ -95,6 +98,7 @@ class Buffer(BufferInterface):
         ns = DEFAULT_CACHE_TIME_NS if cache_time is None else int(cache_time.nanoseconds)
         self._core = TransformBuffer(ns)
         self._node = node
+        self._served: list[Any] = []  # the subscriptions a spin-thread listener fills it from
 
     # -- feeding -------------------------------------------------------------------------------
 
@@ -137,11 +141,28 @@ class Buffer(BufferInterface):
     ) -> tuple[bool, str]:
         return self._core.can_transform(target_frame, source_frame, _stamp_ns(time))
 
+    def _wait(self, target_frame: str, source_frame: str, time: Any, timeout: Any) -> None:
+        """Let a spin-thread listener's subscriptions take the bag on until the transform is
+        there or the next message is later than `timeout` of bag time (without a timeout, one
+        message: the spin thread's progress while a loop polls)."""
+        if not self._served or self.can_transform_core(target_frame, source_frame, time)[0]:
+            return
+        graph = graph_ros2.current()
+        if timeout is None or timeout.nanoseconds == 0:
+            graph.spin_threads(self._served)
+            return
+        deadline = graph.now + int(timeout.nanoseconds)
+        while not self.can_transform_core(target_frame, source_frame, time)[0]:
+            stamp = graph.next_stamp()
+            if stamp is None or stamp > deadline or not graph.spin_threads(self._served):
+                return
+
     def lookup_transform(
         self, target_frame: str, source_frame: str, time: Any, timeout: Duration | None = None
     ) -> Any:
         """target_frame <- source_frame at `time` (zero: the latest common time), as a
         TransformStamped stamped with the time used; tf2's exceptions on failure."""
+        self._wait(target_frame, source_frame, time, timeout)
         return self.lookup_transform_core(target_frame, source_frame, time)
 
     def lookup_transform_full(  # noqa: PLR0917  # tf2_ros's signature
@@ -168,6 +189,7 @@ class Buffer(BufferInterface):
         timeout: Duration | None = None,
         return_debug_tuple: bool = False,
     ) -> Any:
+        self._wait(target_frame, source_frame, time, timeout)
         ok, error = self.can_transform_core(target_frame, source_frame, time)
         return (ok, error) if return_debug_tuple else ok
 
@@ -243,6 +265,8 @@ class TransformListener:
         self.tf_static_sub = node.create_subscription(
             TFMessage, "/tf_static", self.static_callback, static_qos
         )
+        if spin_thread:
+            buffer._served += [self.tf_sub._sub, self.tf_static_sub._sub]
 
     def __del__(self) -> None:
         """Nothing to stop: no thread was started."""
