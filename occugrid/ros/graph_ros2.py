@@ -25,9 +25,9 @@ What the node sees, as on Humble (facts berkeley-lab6-ros2.md §2):
   `--params-file` entries whose node key (`/**`, `NAME`, `/ns/NAME`, with `*` and `**`) matches
   it, in command-line order (later wins). Values are YAML-typed.
 - `rclpy.spin(node)` delivers every remaining message, one callback at a time in bag-time
-  order, then the context stops being ok (the end of the bag stands for Ctrl-C) and spin
-  returns; `rclpy.shutdown()` afterwards works once, as it does after spin returns on a
-  shut-down context.
+  order, then returns with `rclpy.ok()` False. The context itself stays initialized (the end of
+  the bag is not a Ctrl-C, after which Humble's `rclpy.shutdown()` would raise), so the lab's
+  `rclpy.shutdown()` after spin works, once.
 - `rclpy.spin_once(node, timeout_sec=T)` delivers the next message when it is stamped within T
   of the clock (None: whenever it is), else moves the clock on by T (firing timers).
 - `rclpy.ok()` called again with no replay since its previous call (a loop that never spins)
@@ -264,15 +264,36 @@ class Ros2Graph(node.Master):
         record = None if self.closed else self._peek()
         return None if record is None else record[1]
 
-    def skip(self) -> bool:
-        """Let the next bag message go by undelivered (its time passes); False at the end."""
+    def skip(self, served: Iterable[Any] = ()) -> bool:
+        """Let the next bag message go by (its time passes) undelivered but to the `served`
+        subscriptions of its topic (those a spin thread of their own serves); False at the
+        end of the bag."""
         self._pumps += 1
         record = None if self.closed else self._peek()
         if record is None:
             return False
         self._next = None
-        self.set_time(record[1])
+        topic, stamp, msg = record
+        self.set_time(stamp)
+        if topic in self._latched_topics:
+            self._latched.setdefault(topic, []).append(msg)
+        for sub in served:
+            if sub.topic == topic:
+                self._dispatch(sub, topic, msg)
         return True
+
+    def spin_threads(self, served: Iterable[Any]) -> bool:
+        """A query that waits on what spin threads deliver (tf2 with `spin_thread=True`) while
+        the node's own executor does not spin: the bag plays one message, only the `served`
+        subscriptions get it; False at the end of the bag or inside a callback (the replay
+        runs one callback at a time)."""
+        if self._depth or self.closed:
+            return False
+        try:
+            return self.skip(served)
+        except CallbackRaised as raised:
+            self.callback_raised = True
+            raise raised.error from None
 
     # -- logging -------------------------------------------------------------------------------
 
