@@ -245,9 +245,27 @@ def test_params_file_without_ros__parameters_is_refused(
     params.write_text("mapper:\n  x_num: 25\n")
     with pytest.raises(graph_ros2.RCLError) as caught:
         ros2.rclpy.init(args=["x", "--ros-args", "--params-file", str(params)])
-    assert (
-        str(caught.value) == f"Failed to parse parameters file {params}: mapper: no ros__parameters"
+    assert str(caught.value) == (
+        f"Failed to parse parameters file {params}: 'mapper/x_num' holds a value outside "
+        "ros__parameters, so this is not a ROS 2 parameters file (expected node_name: (or /**:), "
+        "then ros__parameters:, then the parameters)"
     )
+
+
+def test_params_file_own_name_beats_a_later_wildcard_and_other_wildcards_are_not_matched(
+    ros2: SimpleNamespace, graph: Any, tmp_path: Path
+) -> None:
+    own = tmp_path / "own.yaml"
+    own.write_text("mapper:\n  ros__parameters:\n    x: {num: 50}\n")
+    later = tmp_path / "later.yaml"
+    later.write_text(
+        "/**:\n  ros__parameters:\n    x: {num: 30, min: -5.0}\n"
+        "/*:\n  ros__parameters:\n    y: {num: 99}\n"
+    )
+    node = mapper(ros2, "--params-file", str(own), "--params-file", str(later))
+    assert node.declare_parameter("x.num", 25).value == 50
+    assert node.declare_parameter("x.min", -10.0).value == -5.0
+    assert node.declare_parameter("y.num", 25).value == 25
 
 
 # -- QoS and topics ------------------------------------------------------------------------------

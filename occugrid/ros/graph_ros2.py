@@ -42,16 +42,14 @@ What the node sees, as on Humble (facts berkeley-lab6-ros2.md §2):
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from occugrid.errors import LaunchError
 from occugrid.ros import node
-from occugrid.ros.launch_description import typed_value
+from occugrid.ros.launch_description import WILDCARD, read_parameter_file, typed_value
 
 SEVERITIES = {"DEBUG": 10, "INFO": 20, "WARN": 30, "ERROR": 40, "FATAL": 50}
 """rcutils' severities by name (rclpy.logging.LoggingSeverity)."""
@@ -145,43 +143,29 @@ def _ros_flag(out: RosArgs, flag: str, value: str) -> None:
 
 
 def load_params_file(path: Path) -> list[tuple[str, str, Any]]:
-    """(node key, full parameter name, value) of a ROS 2 parameters file, nested names joined
-    with '.' (rcl_yaml_param_parser)."""
+    """(node key, full parameter name, value) of a ROS 2 parameters file, node keys made absolute
+    and nested names joined with '.' (rcl_yaml_param_parser), read by launch's own reader."""
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        msg = f"Failed to parse parameters file {path}: {str(exc).splitlines()[0]}"
-        raise RCLError(msg) from exc
-    if not isinstance(data, dict):
-        msg = f"Failed to parse parameters file {path}: expected node names at the top level"
-        raise RCLError(msg)
-    out: list[tuple[str, str, Any]] = []
-    for key, body in data.items():
-        params = body.get("ros__parameters") if isinstance(body, dict) else None
-        if not isinstance(params, dict):
-            msg = f"Failed to parse parameters file {path}: {key}: no ros__parameters"
-            raise RCLError(msg)
-        out.extend((str(key), name, value) for name, value in _flatten(params, ""))
+        nodes = read_parameter_file(path)
+    except LaunchError as exc:
+        reason = str(exc).removeprefix(f"{path}: ")
+        msg = f"Failed to parse parameters file {path}: {reason}"
+        raise RCLError(msg) from None
+    return [(key, name, value) for key, params in nodes.items() for name, value in params.items()]
+
+
+def node_overrides(entries: Iterable[tuple[str, str, Any]], fq_name: str) -> dict[str, Any]:
+    """The parameter overrides a node named `fq_name` (`/mapper`) takes from the command line's
+    `-p` rules and `--params-file`s in order: as Humble's rclpy applies them, the `/**` entries
+    first, then those under its own full name (so its own key wins whichever came first); no
+    other wildcard is matched (rclpy's `_rclpy_node.cpp`: "implement further wildcard
+    matching" is a TODO there)."""
+    out: dict[str, Any] = {}
+    for wanted in (WILDCARD, fq_name):
+        for key, name, value in entries:
+            if (key if key.startswith("/") else "/" + key) == wanted:
+                out[name] = value
     return out
-
-
-def _flatten(tree: dict[str, Any], prefix: str) -> Iterable[tuple[str, Any]]:
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            yield from _flatten(value, name + ".")
-        else:
-            yield name, value
-
-
-def node_key_matches(key: str, fq_name: str) -> bool:
-    """Whether a parameters-file node key (`/**`, `mapper`, `/ns/*`, `/**/mapper`) names the
-    node `fq_name` (`/mapper`)."""
-    key = key if key.startswith("/") else "/" + key
-    parts = []
-    for piece in key.strip("/").split("/"):
-        parts.append({"**": "(/[^/]+)*", "*": "/[^/]+"}.get(piece, "/" + re.escape(piece)))
-    return re.fullmatch("".join(parts) or "/", fq_name) is not None
 
 
 class Ros2Graph(node.Master):

@@ -117,9 +117,8 @@ class Node:
             if who in (None, node_name, name) and not src.startswith("__")
         }
         self._parameter_overrides: dict[str, Parameter] = {}
-        for key, pname, value in args.params:
-            if graph_ros2.node_key_matches(key, fq):
-                self._parameter_overrides[pname] = Parameter(pname, value=value)
+        for pname, value in graph_ros2.node_overrides(args.params, fq).items():
+            self._parameter_overrides[pname] = Parameter(pname, value=value)
         for param in parameter_overrides or []:
             self._parameter_overrides[param.name] = param
         self._parameters: dict[str, Parameter] = {}
