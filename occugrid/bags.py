@@ -28,7 +28,7 @@ from rosbags.rosbag2 import Writer as Writer2
 from occugrid.errors import BagError, MessageError
 from occugrid.msgs import ROS1_STORE, ROS2_STORE, from_rosbags, normalize_msgtype, to_rosbags
 
-BagFormat = Literal["ros1", "mcap"]
+BagFormat = Literal["ros1", "mcap", "sqlite3"]
 
 
 @dataclass(frozen=True)
@@ -137,7 +137,8 @@ def write_bag(
 ) -> Path:
     """Write `(topic, timestamp_ns, message)` records to a new ROS1 `.bag` or ROS2 mcap bag.
 
-    `fmt="mcap"` writes a ROS2 bag directory (metadata.yaml plus one .mcap file). Topics in
+    `fmt="mcap"` writes a ROS2 bag directory (metadata.yaml plus one .mcap file), `fmt="sqlite3"`
+    one with a .db3 file (the storage of Humble's default). Topics in
     `latched` are marked latched (ROS1) or transient-local (ROS2), as `/tf_static` is.
     """
     path = Path(path)
@@ -150,7 +151,9 @@ def write_bag(
         return _write_ros1(path, records, latched)
     if fmt == "mcap":
         return _write_mcap(path, records, latched)
-    msg = f"unknown bag format {fmt!r}; use 'ros1' or 'mcap'"
+    if fmt == "sqlite3":
+        return _write_mcap(path, records, latched, StoragePlugin.SQLITE3)
+    msg = f"unknown bag format {fmt!r}; use 'ros1', 'mcap' or 'sqlite3'"
     raise BagError(msg)
 
 
@@ -174,8 +177,13 @@ def _write_ros1(path: Path, records: Iterable[tuple[str, int, Any]], latched: se
     return path
 
 
-def _write_mcap(path: Path, records: Iterable[tuple[str, int, Any]], latched: set[str]) -> Path:
-    with Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+def _write_mcap(
+    path: Path,
+    records: Iterable[tuple[str, int, Any]],
+    latched: set[str],
+    storage: StoragePlugin = StoragePlugin.MCAP,
+) -> Path:
+    with Writer2(path, version=9, storage_plugin=storage) as writer:
         conns: dict[str, Any] = {}
         for topic, timestamp, message in records:
             conn = conns.get(topic)

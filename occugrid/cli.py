@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import keyword
 import sys
 import warnings
 from collections.abc import Sequence
@@ -14,7 +15,17 @@ from collections.abc import Sequence
 from occugrid import __version__
 from occugrid.errors import OccugridError
 
-COMMANDS = ("run", "sim", "maps", "check", "grade", "grade-all", "release", "gradescope")
+COMMANDS = (
+    "run",
+    "sim",
+    "maps",
+    "check",
+    "grade",
+    "grade-all",
+    "release",
+    "gradescope",
+    "import",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"occugrid {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"occugrid.commands.{name.replace('-', '_')}").register(subparsers)
+        module = name.replace("-", "_") + ("_" if keyword.iskeyword(name) else "")
+        importlib.import_module(f"occugrid.commands.{module}").register(subparsers)
     return parser
 
 

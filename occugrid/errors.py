@@ -33,3 +33,7 @@ class NodeError(SubmissionError):
 
 class SandboxError(OccugridError):
     """The sandbox cannot run as asked (bad path, bubblewrap required but unusable, survivors)."""
+
+
+class CarmenError(OccugridError):
+    """A CARMEN log is missing, unreadable, or has a malformed line."""

@@ -35,13 +35,13 @@ def nearest_within(targets: np.ndarray, queries: np.ndarray, tolerance_ns: int) 
     return best
 
 
-def progress(items: Iterable[T], total: int, label: str) -> Iterator[T]:
+def progress(items: Iterable[T], total: int, label: str, unit: str = "scan") -> Iterator[T]:
     """`items` with a progress bar on stderr when stderr is a terminal, silently otherwise."""
     yield from tqdm(
         items,
         total=total,
         desc=label,
-        unit="scan",
+        unit=unit,
         leave=False,
         disable=not sys.stderr.isatty(),
     )

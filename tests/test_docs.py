@@ -191,9 +191,11 @@ def test_every_documented_command_line_parses(doc: str) -> None:
 
 def test_help_lists_every_command(capsys) -> None:
     modules = sorted(
-        p.stem.replace("_", "-") for p in (ROOT / "occugrid" / "commands").glob("*.py")
+        # a command named by a Python keyword lives in NAME_.py (import_.py)
+        p.stem.rstrip("_").replace("_", "-")
+        for p in (ROOT / "occugrid" / "commands").glob("*.py")
     )
-    modules.remove("--init--")
+    modules.remove("--init")
     assert sorted(COMMANDS) == modules
     with pytest.raises(SystemExit) as exit_status:
         main(["--help"])
