@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from grader.capture import KthCapture, Ragged
-from grader.kth import SHAPE, BagGrade, KthGrade, find_submission, hints
+from grader.kth import BagGrade, KthGrade, find_submission, hints
 from grader.kth_compare import (
     BagComparison,
     Criterion,
@@ -29,7 +29,7 @@ from grader.kth_compare import (
 from grader.report import kth_report_html
 from grader.runs import run_kth_capture
 from grader.sandbox import Limits
-from occugrid.assignments.kth import read_pairs
+from occugrid.assignments.kth import COURSE, KthSetup, read_pairs
 from occugrid.errors import OccugridError, SubmissionError
 from occugrid.grid import KTH_CELLS
 from occugrid.render import kth_diff_rgb, load_kth_map, save_kth_map, save_png
@@ -52,8 +52,9 @@ class CorrectMaps:
     c_inflated_map: np.ndarray
 
 
-def load_correct_maps(folder: Path) -> CorrectMaps:
-    """The three correct maps in `folder` (as `occugrid maps kth` writes them), validated."""
+def load_correct_maps(folder: Path, shape: tuple[int, int] = COURSE.shape) -> CorrectMaps:
+    """The three correct maps in `folder` (as `occugrid maps kth` writes them) of a map of
+    `shape` (height, width), validated."""
     maps = {}
     for name in CORRECT_MAP_FILES:
         path = folder / name
@@ -64,8 +65,11 @@ def load_correct_maps(folder: Path) -> CorrectMaps:
             )
             raise CorrectMapsError(msg)
         grid = load_kth_map(path)
-        if grid.shape != SHAPE:
-            msg = f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {SHAPE[1]}x{SHAPE[0]}"
+        if grid.shape != shape:
+            msg = (
+                f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {shape[1]}x{shape[0]} "
+                "(the map's width x height)"
+            )
             raise CorrectMapsError(msg)
         if not np.isin(grid, list(KTH_CELLS)).all():
             msg = f"{path}: has colours that are not the course's cell colours"
@@ -141,19 +145,25 @@ def check_kth(
     *,
     tolerance: int = 0,
     limits: Limits | None = None,
+    setup: KthSetup = COURSE,
 ) -> KthGrade:
-    """Run `solution` (a mapping.py or its folder) on every bag in the sandbox and grade it
-    against the correct maps in `maps_dir/<bag name>/`."""
+    """Run `solution` (a mapping.py or its folder) on every bag in the sandbox, with `setup`'s
+    map and topics, and grade it against the correct maps in `maps_dir/<bag name>/`."""
     entry = find_submission(solution)
-    correct = {bag.stem: load_correct_maps(maps_dir / bag.stem) for bag in bags}
+    correct = {bag.stem: load_correct_maps(maps_dir / bag.stem, setup.shape) for bag in bags}
     limits = limits or Limits()
     graded: list[BagGrade] = []
     isolation, note = "", ""
     with tempfile.TemporaryDirectory(prefix="occugrid-check-") as tmp:
         for bag in bags:
-            scans = len(read_pairs(bag)[0])
+            scans = len(read_pairs(bag, setup)[0])
             outcome = run_kth_capture(
-                {entry: "mapping.py"}, "mapping.py", bag, Path(tmp) / bag.stem, limits=limits
+                {entry: "mapping.py"},
+                "mapping.py",
+                bag,
+                Path(tmp) / bag.stem,
+                limits=limits,
+                setup=setup,
             )
             isolation, note = outcome.sandbox.isolation, outcome.sandbox.isolation_note
             right = correct_capture(correct[bag.stem], scans)

@@ -3,7 +3,9 @@
 E when every bag's occupied cells are right; C when, on every bag, the map with free space, every
 update and the inflated map are right as well; F otherwise (design.md, "Grading rules").
 The reference's captures (and those of the known-mistake variants used for hints) are cached per
-bag and per reference, so a class is graded against one reference run per bag.
+bag and per reference, so a class is graded against one reference run per bag. The reference runs
+and the submission's share one `KthSetup` (the map geometry, topics and laser mounting), the
+reference's.
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
 from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
+from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import SubmissionError
-from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
+from occugrid.grid import KTH_CELLS
 
-SHAPE = (int(KTH_GEOMETRY["height"]), int(KTH_GEOMETRY["width"]))
 MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
 
 # Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
@@ -116,9 +118,12 @@ class ReferenceRuns:
     """The reference's captures on each bag (and the mistake variants'), run once, cached on
     disk under a key of the reference, the variants, the kit's version and the bag's bytes."""
 
-    def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
+    def __init__(
+        self, reference: Path, cache_dir: Path | None, limits: Limits, setup: KthSetup = COURSE
+    ) -> None:
         self.reference = reference
         self.limits = limits
+        self.setup = setup
         self._tmp = None
         if cache_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-ref-")
@@ -127,7 +132,10 @@ class ReferenceRuns:
         self._memo: dict[tuple[str, str], KthCapture] = {}
         self._lock = threading.Lock()  # grade-all's workers share one cache
         self._salt = hashlib.sha256(
-            reference.read_bytes() + MISTAKES_FILE.read_bytes() + occugrid.__version__.encode()
+            reference.read_bytes()
+            + MISTAKES_FILE.read_bytes()
+            + occugrid.__version__.encode()
+            + setup.to_json().encode()
         ).hexdigest()[:16]
 
     def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
@@ -141,7 +149,7 @@ class ReferenceRuns:
         digest = hashlib.sha256(bag.read_bytes()).hexdigest()[:16]
         out = self.cache_dir / f"{self._salt}-{digest}" / class_name
         if (out / "complete").exists():
-            capture = load_kth_capture(out, SHAPE)
+            capture = load_kth_capture(out, self.setup.shape)
         else:
             capture = self._run(bag, class_name, out, slot)
         self._memo[key] = capture
@@ -153,7 +161,14 @@ class ReferenceRuns:
         files = {self.reference: "mapping.py", MISTAKES_FILE: "kth_mistakes.py"}
         entry = "mapping.py" if class_name in ("Mapping", "MappingE") else "kth_mistakes.py"
         outcome = run_kth_capture(
-            files, entry, bag, partial, class_name=class_name, limits=self.limits, slot=slot
+            files,
+            entry,
+            bag,
+            partial,
+            class_name=class_name,
+            limits=self.limits,
+            slot=slot,
+            setup=self.setup,
         )
         if outcome.capture is None:
             msg = f"the reference ({class_name}) failed on {bag.name}: {outcome.problem}"
@@ -175,7 +190,8 @@ def grade_kth(
     slot: int = 0,
     workdir: Path | None = None,
 ) -> KthGrade:
-    """Run the submission on every bag in the sandbox and grade it against the reference."""
+    """Run the submission on every bag in the sandbox and grade it against the reference, with
+    the reference's setup (map geometry, topics, laser mounting)."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
@@ -190,6 +206,7 @@ def grade_kth(
                 Path(tmp) / bag.stem,
                 limits=limits,
                 slot=slot,
+                setup=references.setup,
             )
             isolation = outcome.sandbox.isolation
             note = outcome.sandbox.isolation_note

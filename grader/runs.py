@@ -13,6 +13,7 @@ from pathlib import Path
 
 from grader.capture import CaptureError, KthCapture, load_kth_capture, read_error
 from grader.sandbox import Limits, SandboxResult, run_sandboxed
+from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.capture import CAPTURE_FILE
 from occugrid.errors import SubmissionError
 
@@ -41,11 +42,12 @@ def run_kth_capture(
     out: Path,
     *,
     class_name: str = "Mapping",
-    shape: tuple[int, int] = (300, 300),
     limits: Limits | None = None,
     slot: int = 0,
+    setup: KthSetup = COURSE,
 ) -> RunOutcome:
-    """Capture `entry` (a file name among `files`' names inside the solution folder) on `bag`.
+    """Capture `entry` (a file name among `files`' names inside the solution folder) on `bag`,
+    with `setup`'s map and topics.
 
     `files` maps host files to their names in the sandbox's solution folder.
     """
@@ -65,6 +67,8 @@ def run_kth_capture(
         "--class",
         class_name,
     ]
+    if setup != COURSE:
+        argv += ["--setup", setup.to_json()]
     result = run_sandboxed(
         argv, readonly=readonly, writable_dir=out, limits=limits or Limits(), slot=slot
     )
@@ -80,7 +84,7 @@ def run_kth_capture(
             out,
         )
     try:
-        capture = load_kth_capture(out, shape)
+        capture = load_kth_capture(out, setup.shape)
     except CaptureError as exc:
         return RunOutcome(None, f"its output could not be used: {exc}", result, out)
     return RunOutcome(capture, "", result, out)

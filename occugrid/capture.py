@@ -1,9 +1,10 @@
 """What a solution's process hands back to the grader: its outputs as plain arrays, never code.
 
-`python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR` runs inside the
-sandbox. It replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays
-only, so `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution
-fails, `DIR/error.json` says how. The grader validates all of it before it compares anything:
+`python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR [--setup JSON]`
+runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay). It
+replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
+`np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution fails,
+`DIR/error.json` says how. The grader validates all of it before it compares anything:
 this module runs next to untrusted code and decides nothing.
 
 `python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
@@ -97,12 +98,16 @@ def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarra
     return offsets, flat
 
 
-def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping") -> None:
-    """Replay `bag` through `solution` and write what it produced into `out`."""
-    from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # after argument checks
+def capture_kth(
+    bag: Path, solution: Path, out: Path, class_name: str = "Mapping", setup: str | None = None
+) -> None:
+    """Replay `bag` through `solution` and write what it produced into `out`; `setup` is a
+    `KthSetup` as JSON (None: the course's)."""
+    from occugrid.assignments.kth import COURSE, KthSetup, run_kth  # noqa: PLC0415
 
     recorder = KthRecorder()
-    run = run_kth(bag, solution, class_name, recorder=recorder)
+    chosen = COURSE if setup is None else KthSetup.from_json(setup)
+    run = run_kth(bag, solution, class_name, recorder=recorder, setup=chosen)
     diff_offsets, diff_cells = _ragged(recorder.diff_cells, np.int32)
     _, diff_values = _ragged(recorder.diff_values, np.int8)
     occ_offsets, occ_cells = _ragged(recorder.occupied_cells, np.int32)
@@ -259,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     kth.add_argument("--bag", type=Path, required=True)
     kth.add_argument("--out", type=Path, required=True)
     kth.add_argument("--class", dest="class_name", default="Mapping")
+    kth.add_argument("--setup", default=None)
     berkeley = labs.add_parser("berkeley")
     berkeley.add_argument("--solution", type=Path, required=True)
     berkeley.add_argument("--plan", type=Path, required=True)
@@ -268,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.lab == "kth":
-            capture_kth(args.bag, args.solution, args.out, args.class_name)
+            capture_kth(args.bag, args.solution, args.out, args.class_name, args.setup)
         else:
             files = dict(entry.split("=", 1) for entry in args.file)
             located = {name: Path(path) for name, path in files.items()}

@@ -5,6 +5,10 @@ For each `/scan` paired with the nearest `/odom` (none within 0.01 s: skipped), 
 inflates a copy of the final map with `inflate_map`, once: the course inflated a copy after every
 scan with update data, which gives the same final inflated map at a fraction of the time.
 
+A `KthSetup` runs the same node on a map of one's own: another map geometry, other topics, and
+optionally the laser's mounting from TF (the pose handed to `update_map` is then the laser's,
+the odometry pose composed with the robot-to-laser transform; the course hands the odometry pose).
+
 This module runs the solution in the current process; it never grades.
 """
 
@@ -13,26 +17,110 @@ from __future__ import annotations
 import copy
 import hashlib
 import importlib.util
+import json
+import math
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType
+from types import MappingProxyType, ModuleType
 from typing import Any, Protocol
 
 import numpy as np
 
 from occugrid import bags
-from occugrid.errors import SubmissionError
+from occugrid.errors import BagError, OccugridError, SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap, observing_writes
-from occugrid.msgs import PoseStamped
+from occugrid.msgs import Point, Pose, PoseStamped, Quaternion
 from occugrid.replay import nearest_within, progress, stamp_ns
 from occugrid.ros import SITE_DIR
+from occugrid.ros.tfbuffer import Transform as RigidTransform
+from occugrid.ros.tfbuffer import TransformBuffer, TransformException
 
 SCAN_TOPIC = "/scan"
 ODOM_TOPIC = "/odom"
 REQUIRED_TOPICS = {SCAN_TOPIC: "sensor_msgs/msg/LaserScan", ODOM_TOPIC: "nav_msgs/msg/Odometry"}
 PAIRING_TOLERANCE_NS = 10_000_000  # 0.01 s, as the course's exported data shows
+MAX_CELLS = 10_000 * 10_000  # a map larger than this is a typo, not a building
+_TF_TOPICS = {"/tf": False, "/tf_static": True}  # topic: static
+
+
+@dataclass(frozen=True)
+class KthSetup:
+    """What the course's runner maps into and listens to: the map's geometry (`GridMap`'s keyword
+    arguments), the scan and odometry topics, and the laser frame whose mounting on the robot
+    comes from TF (None: the odometry pose stands for the laser's, as in the course)."""
+
+    geometry: Mapping[str, Any] = field(default_factory=lambda: KTH_GEOMETRY)
+    scan_topic: str = SCAN_TOPIC
+    odom_topic: str = ODOM_TOPIC
+    laser_frame: str | None = None
+
+    def __post_init__(self) -> None:
+        g = MappingProxyType(dict(self.geometry))
+        object.__setattr__(self, "geometry", g)  # frozen: a copy nobody else can change
+        if set(g) != set(KTH_GEOMETRY):
+            msg = f"a map geometry has the fields {sorted(KTH_GEOMETRY)}, got {sorted(g)}"
+            raise OccugridError(msg)
+        if not (math.isfinite(g["resolution"]) and g["resolution"] > 0):
+            msg = f"the map resolution must be a positive number of metres, got {g['resolution']}"
+            raise OccugridError(msg)
+        width, height = g["width"], g["height"]
+        if not (width >= 1 and height >= 1 and width * height <= MAX_CELLS):
+            msg = f"the map must have 1 to {MAX_CELLS} cells, got {width} x {height}"
+            raise OccugridError(msg)
+        if not all(math.isfinite(g[k]) for k in ("map_origin_x", "map_origin_y")):
+            msg = "the map origin must be finite"
+            raise OccugridError(msg)
+        for name, topic in (("scan", self.scan_topic), ("odometry", self.odom_topic)):
+            if not topic.startswith("/") or topic == "/":
+                msg = f"the {name} topic must be a name starting with '/', got {topic!r}"
+                raise OccugridError(msg)
+        if self.scan_topic == self.odom_topic:
+            msg = f"the scan and odometry topics are both {self.scan_topic}"
+            raise OccugridError(msg)
+        if self.laser_frame is not None and not self.laser_frame.strip("/"):
+            msg = "the laser frame must be a frame name"
+            raise OccugridError(msg)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width) of the map's array."""
+        return int(self.geometry["height"]), int(self.geometry["width"])
+
+    @property
+    def required_topics(self) -> dict[str, str]:
+        return {
+            self.scan_topic: REQUIRED_TOPICS[SCAN_TOPIC],
+            self.odom_topic: REQUIRED_TOPICS[ODOM_TOPIC],
+        }
+
+    def to_json(self) -> str:
+        """The setup as JSON (how the grader hands it to the sandboxed run)."""
+        return json.dumps(
+            {
+                "geometry": dict(self.geometry),
+                "scan_topic": self.scan_topic,
+                "odom_topic": self.odom_topic,
+                "laser_frame": self.laser_frame,
+            },
+            sort_keys=True,
+        )
+
+    @staticmethod
+    def from_json(text: str) -> KthSetup:
+        data = json.loads(text)
+        return KthSetup(
+            geometry=data["geometry"],
+            scan_topic=data["scan_topic"],
+            odom_topic=data["odom_topic"],
+            laser_frame=data["laser_frame"],
+        )
+
+
+COURSE = KthSetup()
+"""The course's own setup: its map, /scan and /odom, the odometry pose as the laser's."""
 
 
 @dataclass
@@ -124,17 +212,18 @@ def make_mapping(module: ModuleType, class_name: str = "Mapping") -> Any:
     )
 
 
-def new_map() -> GridMap:
-    """An all-unknown map of the course's geometry."""
-    return GridMap(**KTH_GEOMETRY)
+def new_map(setup: KthSetup = COURSE) -> GridMap:
+    """An all-unknown map of the setup's geometry (the course's by default)."""
+    return GridMap(**setup.geometry)
 
 
-def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
+def read_pairs(bag: str | Path, setup: KthSetup = COURSE) -> tuple[list[tuple[Any, Any]], int]:
     """The bag's scans paired with the nearest odometry message, in time order, and how many
     scans were skipped for having no odometry within 0.01 s."""
     scans, odoms = [], []
-    for record in bags.read_messages(bag, REQUIRED_TOPICS, required=REQUIRED_TOPICS):
-        (scans if record.topic == SCAN_TOPIC else odoms).append(record.msg)
+    required = setup.required_topics
+    for record in bags.read_messages(bag, required, required=required):
+        (scans if record.topic == setup.scan_topic else odoms).append(record.msg)
     odoms.sort(key=stamp_ns)
     nearest = nearest_within(
         np.array([stamp_ns(o) for o in odoms], dtype=np.int64),
@@ -145,23 +234,68 @@ def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
     return pairs, len(scans) - len(pairs)
 
 
+def laser_mounting(bag: str | Path, base_frame: str, laser_frame: str) -> RigidTransform:
+    """base_frame_T_laser_frame from the bag's /tf_static and /tf (the latest, as the mounting
+    is fixed); a `BagError` naming both frames when the bag does not connect them."""
+    buffer = TransformBuffer(cache_time_ns=2**62)
+    for record in bags.read_messages(bag, _TF_TOPICS):
+        for t in record.msg.transforms:
+            tr, q = t.transform.translation, t.transform.rotation
+            buffer.set_transform(
+                t.header.frame_id,
+                t.child_frame_id,
+                stamp_ns(t),
+                (tr.x, tr.y, tr.z),
+                (q.x, q.y, q.z, q.w),
+                static=_TF_TOPICS[record.topic],
+            )
+    base, laser = base_frame.lstrip("/"), laser_frame.lstrip("/")
+    try:
+        return buffer.lookup(base, laser)
+    except TransformException as exc:
+        frames = ", ".join(buffer.frames()) or "none"
+        msg = (
+            f"{bag}: no transform from the odometry's frame {base} to the laser frame {laser} "
+            f"on /tf or /tf_static ({exc}); the frames there: {frames}"
+        )
+        raise BagError(msg) from exc
+
+
+def laser_pose(odom: Any, mounting: RigidTransform | None) -> PoseStamped:
+    """The pose `update_map` gets: the odometry pose (the course), or with a mounting the
+    laser's pose, odom_T_base composed with base_T_laser."""
+    if mounting is None:
+        return PoseStamped(header=odom.header, pose=odom.pose.pose)
+    p, q = odom.pose.pose.position, odom.pose.pose.orientation
+    base = RigidTransform(np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w]))
+    laser = base * mounting
+    (x, y, z), (qx, qy, qz, qw) = laser.translation.tolist(), laser.rotation.tolist()
+    pose = Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+    return PoseStamped(header=odom.header, pose=pose)
+
+
 def run_kth(
     bag: str | Path,
     solution: str | Path,
     class_name: str = "Mapping",
     recorder: ScanRecorder | None = None,
+    setup: KthSetup = COURSE,
 ) -> KthRun:
     """Replay `bag` through the solution's `update_map`, then `inflate_map` the final map.
 
-    A `recorder` sees the writes of each `update_map` call and the map after it."""
+    A `recorder` sees the writes of each `update_map` call and the map after it; `setup` says
+    which map, topics and laser mounting (the course's by default)."""
     started = time.perf_counter()
-    pairs, skipped = read_pairs(bag)
+    pairs, skipped = read_pairs(bag, setup)
+    mounting = None
+    if setup.laser_frame is not None and pairs:
+        mounting = laser_mounting(bag, pairs[0][1].child_frame_id, setup.laser_frame)
     mapping = make_mapping(load_solution(solution), class_name)
-    grid_map = new_map()
+    grid_map = new_map(setup)
     run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
     in_callbacks = 0.0
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
-        pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
+        pose = laser_pose(odom, mounting)
         run.stamps.append(stamp_ns(scan))
         t0 = time.perf_counter()
         if recorder is None:

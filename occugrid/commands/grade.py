@@ -13,6 +13,7 @@ from occugrid.errors import OccugridError
 
 if TYPE_CHECKING:
     from grader.sandbox import Limits
+    from occugrid.assignments.kth import KthSetup
 
 HIDDEN_ENV = "OCCUGRID_HIDDEN_BAGS"
 
@@ -29,6 +30,75 @@ def add_run_arguments(parser: argparse.ArgumentParser, run: str) -> None:
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+
+
+def add_kth_map_arguments(parser: argparse.ArgumentParser, *, topics: bool = True) -> None:
+    """The course runner's map geometry and (with `topics`) the topics it reads and the laser
+    frame, for a recording of one's own; `kth_setup` turns them into a `KthSetup`. The defaults
+    are the course's (KTH_GEOMETRY; the numbers are spelled out here to keep --help fast)."""
+    group = parser.add_argument_group(
+        "map of your own (default: the course's)",
+        "The map the runner fills and what it reads, for a recording of your own; when "
+        "grading, the reference and the submission both get them.",
+    )
+    group.add_argument(
+        "--map-frame", default=None, metavar="FRAME", help="the map's frame (default: odom)"
+    )
+    group.add_argument(
+        "--resolution", type=float, default=None, metavar="M", help="cell size (default: 0.025)"
+    )
+    group.add_argument(
+        "--width", type=int, default=None, metavar="CELLS", help="cells along x (default: 300)"
+    )
+    group.add_argument(
+        "--height", type=int, default=None, metavar="CELLS", help="cells along y (default: 300)"
+    )
+    group.add_argument(
+        "--origin",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("X", "Y"),
+        help="world position of cell (0, 0)'s corner (default: -3.75 -3.75)",
+    )
+    if not topics:
+        return
+    group.add_argument(
+        "--scan-topic", default=None, metavar="TOPIC", help="the LaserScan topic (default: /scan)"
+    )
+    group.add_argument(
+        "--odom-topic", default=None, metavar="TOPIC", help="the Odometry topic (default: /odom)"
+    )
+    group.add_argument(
+        "--laser-frame",
+        default=None,
+        metavar="FRAME",
+        help="hand update_map the laser's pose: the odometry pose composed with the robot's "
+        "transform to FRAME from /tf_static or /tf (default: off, the odometry pose, as in "
+        "the course)",
+    )
+
+
+def kth_setup(args: argparse.Namespace) -> KthSetup:
+    """The `KthSetup` of the options `add_kth_map_arguments` added (the course's by default)."""
+    from occugrid.assignments.kth import COURSE, KthSetup  # noqa: PLC0415  # keeps --help fast
+
+    geometry = dict(COURSE.geometry)
+    given = {
+        "frame_id": args.map_frame,
+        "resolution": args.resolution,
+        "width": args.width,
+        "height": args.height,
+    }
+    geometry.update({key: value for key, value in given.items() if value is not None})
+    if args.origin is not None:
+        geometry["map_origin_x"], geometry["map_origin_y"] = args.origin
+    return KthSetup(
+        geometry=geometry,
+        scan_topic=getattr(args, "scan_topic", None) or COURSE.scan_topic,
+        odom_topic=getattr(args, "odom_topic", None) or COURSE.odom_topic,
+        laser_frame=getattr(args, "laser_frame", None),
+    )
 
 
 def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,6 +123,7 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_kth_tolerance_argument(parser)
     add_run_arguments(parser, "one run per bag")
+    add_kth_map_arguments(parser)
 
 
 def add_kth_tolerance_argument(parser: argparse.ArgumentParser) -> None:
@@ -163,7 +234,7 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
-    references = ReferenceRuns(reference, args.cache, limits)
+    references = ReferenceRuns(reference, args.cache, limits, kth_setup(args))
     grade = grade_kth(
         args.submission, bags, references, tolerance=args.tolerance, hidden=hidden, limits=limits
     )

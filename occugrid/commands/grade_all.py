@@ -27,6 +27,7 @@ from occugrid.commands.grade import (
     berkeley_tolerances,
     kth_bags,
     kth_limits,
+    kth_setup,
 )
 from occugrid.errors import OccugridError
 
@@ -90,7 +91,8 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
-    references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
+    cache = args.cache or args.out / ".reference-cache"
+    references = ReferenceRuns(reference, cache, limits, kth_setup(args))
     for bag in bags:  # once, before the students share it
         references.capture(bag)
 

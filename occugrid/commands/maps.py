@@ -11,12 +11,17 @@ import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from occugrid import paths
+from occugrid.commands.grade import add_kth_map_arguments, kth_setup
 from occugrid.errors import OccugridError
 from occugrid.render import load_png, save_berkeley_map, save_kth_map
+
+if TYPE_CHECKING:
+    from occugrid.assignments.kth import KthSetup
 
 KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
 BERKELEY_RUNS = {
@@ -49,6 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument(
         "--check", action="store_true", help="compare with the maps in --out, write nothing"
     )
+    add_kth_map_arguments(kth)
     kth.set_defaults(func=kth_maps_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -78,12 +84,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     berkeley.set_defaults(func=berkeley_maps_command)
 
 
-def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
-    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`."""
-    from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
+def make_kth_maps(
+    bag: Path, reference: Path, out: Path, setup: KthSetup | None = None
+) -> list[Path]:
+    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out` (with `setup`'s
+    map, topics and laser mounting; None: the course's)."""
+    from occugrid.assignments.kth import COURSE, run_kth  # noqa: PLC0415  # keeps --help fast
 
-    e_run = run_kth(bag, reference, "MappingE")
-    c_run = run_kth(bag, reference, "Mapping")
+    setup = setup or COURSE
+    e_run = run_kth(bag, reference, "MappingE", setup=setup)
+    c_run = run_kth(bag, reference, "Mapping", setup=setup)
     if c_run.inflated is None:
         msg = f"{reference}: inflate_map returned no map"
         raise OccugridError(msg)
@@ -95,7 +105,7 @@ def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
 
 
 def kth_maps_command(args: argparse.Namespace) -> int:
-    return _maps_command(args, "kth", make_kth_maps)
+    return _maps_command(args, "kth", functools.partial(make_kth_maps, setup=kth_setup(args)))
 
 
 # makes the maps of one job (a bag, or the grader's scenarios) into a folder: (reference, out)

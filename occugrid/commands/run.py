@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from occugrid import paths
+from occugrid.commands.grade import add_kth_map_arguments, kth_setup
 from occugrid.errors import NodeError
 from occugrid.render import (
     cube_list_rgb,
@@ -52,6 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="Mapping",
         help="the class to use (default: Mapping; the reference's MappingE gives E-level maps)",
     )
+    add_kth_map_arguments(kth)
     kth.set_defaults(func=run_kth_command)
     _register_berkeley(labs)
 
@@ -60,7 +62,7 @@ def run_kth_command(args: argparse.Namespace) -> int:
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
 
     solution = args.solution or paths.template_solution("kth")
-    result = run_kth(args.bag, solution, args.class_name)
+    result = run_kth(args.bag, solution, args.class_name, setup=kth_setup(args))
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     written = _save(result.grid, out / "map")

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from occugrid.commands.grade import add_kth_map_arguments, kth_setup
 from occugrid.errors import SimError
 
 if TYPE_CHECKING:
@@ -98,6 +99,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument(
         "--preview", action="store_true", help="also write a PNG of the world and paths"
     )
+    # the recorder writes the course's topics; the map options shape --hidden's correct maps
+    add_kth_map_arguments(kth, topics=False)
     kth.set_defaults(func=sim_kth_command)
     _register_berkeley(labs)
 
@@ -224,6 +227,7 @@ def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
     from occugrid.sim import record, worlds  # noqa: PLC0415
 
     reference = args.reference or paths.reference_solution("kth")
+    setup = kth_setup(args)
     base = _hidden_folder(args, "stage")
     for k in range(1, args.hidden + 1):
         seed = base + k
@@ -232,7 +236,7 @@ def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
             worlds.random_world(seed), seed, duration, bag, progress=_progress(bag)
         )
         _report(summary)
-        for path in make_kth_maps(bag, reference, args.out / "correct_maps" / bag.stem):
+        for path in make_kth_maps(bag, reference, args.out / "correct_maps" / bag.stem, setup):
             print(f"wrote {path}")
     return 0
 
