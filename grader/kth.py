@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import occugrid
+from grader.berkeley_runs import tree_digest
 from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
 from grader.runs import pick_submission_file, run_kth_capture
@@ -146,7 +147,7 @@ class ReferenceRuns:
         key = (str(bag), class_name)
         if key in self._memo:
             return self._memo[key]
-        digest = hashlib.sha256(bag.read_bytes()).hexdigest()[:16]
+        digest = tree_digest(bag)[:16]  # a ROS2 bag is a folder
         out = self.cache_dir / f"{self._salt}-{digest}" / class_name
         if (out / "complete").exists():
             capture = load_kth_capture(out, self.setup.shape)

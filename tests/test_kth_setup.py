@@ -46,6 +46,7 @@ def _one_beam_bag(
     scan_topic: str = "/scan",
     odom_topic: str = "/odom",
     mount: tuple[float, float] | None = None,
+    fmt: str = "ros1",
 ) -> Path:
     """One scan whose first beam (angle 0) reads 1 m, the others nothing, the robot at the
     origin facing +x; with `mount` (x, yaw) a /tf_static base_footprint -> base_link ->
@@ -60,7 +61,7 @@ def _one_beam_bag(
         ]  # fmt: skip
         records.append(("/tf_static", T0, TFMessage(transforms=static)))
     records += [(odom_topic, T0, make_odom(T0)), (scan_topic, T0, make_scan(T0, ranges))]
-    return bags.write_bag(path, records, latched=["/tf_static"])
+    return bags.write_bag(path, records, fmt, latched=["/tf_static"])
 
 
 def _counts(grid: np.ndarray) -> dict[int, int]:
@@ -244,3 +245,28 @@ def test_sim_kth_hidden_makes_correct_maps_of_the_given_geometry(tmp_path: Path)
     assert main(argv) == 0
     for name in ("e_map", "c_map", "c_inflated_map"):
         assert load_kth_map(out / "correct_maps" / "hidden_1" / f"{name}.png").shape == (100, 120)
+
+
+@pytest.mark.slow
+def test_ros2_recordings_get_correct_maps_and_grades_like_ros1_bags(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    own = tmp_path / "own"
+    own.mkdir()
+    _one_beam_bag(own / "drive_ros1.bag", mount=(0.25, 0.0))
+    _one_beam_bag(own / "drive_ros2", mount=(0.25, 0.0), fmt="mcap")
+    options = [*OWN_OPTIONS, "--laser-frame", "base_scan"]
+    maps = tmp_path / "maps"
+    assert main(["maps", "kth", "--bags", str(own), "--out", str(maps), *options]) == 0
+    ros1, ros2 = (load_kth_map(maps / name / "c_map.png") for name in ("drive_ros1", "drive_ros2"))
+    assert np.array_equal(ros1, ros2)
+    assert np.argwhere(ros2 == OCC).tolist() == [[10, 30]]
+    out = tmp_path / "graded"
+    argv = ["grade", "kth", str(REFERENCE), "--bags", str(own / "drive_ros1.bag"), "--hidden",
+            str(own), "--out", str(out), *options]  # fmt: skip
+    assert main(argv) == 2  # drive_ros1 twice: once public, once hidden
+    assert "two bags share a name" in capsys.readouterr().err
+    argv = ["grade", "kth", str(REFERENCE), "--bags", str(own / "drive_ros2"), "--out", str(out),
+            *options]  # fmt: skip
+    assert main(argv) == 0
+    assert "grade C" in capsys.readouterr().out

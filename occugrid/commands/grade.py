@@ -183,13 +183,14 @@ def kth_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
     """The bags to grade on, and the names of the hidden ones."""
     bags = kth_bag_files(args.bags or [paths.bags_dir("kth")])
     hidden_dir = args.hidden or (Path(os.environ[HIDDEN_ENV]) if HIDDEN_ENV in os.environ else None)
-    hidden: list[Path] = _bag_files(hidden_dir) if hidden_dir else []
+    hidden: list[Path] = berkeley_bag_files(hidden_dir) if hidden_dir else []
     return unique_names(bags + hidden), frozenset(b.stem for b in hidden)
 
 
 def kth_bag_files(given: list[Path]) -> list[Path]:
-    """The bags named: files as they are, folders as their *.bag files."""
-    return [bag for path in given for bag in _bag_files(path)]
+    """The bags named: files and ROS2 bag folders as they are, other folders as the .bag files
+    and ROS2 bag folders in them."""
+    return [bag for path in given for bag in berkeley_bag_files(path)]
 
 
 def unique_names(bags: list[Path]) -> list[Path]:
@@ -199,19 +200,6 @@ def unique_names(bags: list[Path]) -> list[Path]:
         msg = f"two bags share a name: {sorted(names)}; rename one"
         raise OccugridError(msg)
     return bags
-
-
-def _bag_files(path: Path) -> list[Path]:
-    if path.is_dir():
-        found = sorted(path.glob("*.bag"))
-        if not found:
-            msg = f"{path}: no .bag files"
-            raise OccugridError(msg)
-        return found
-    if not path.exists():
-        msg = f"{path}: no such bag or folder"
-        raise OccugridError(msg)
-    return [path]
 
 
 def kth_limits(args: argparse.Namespace) -> Limits:
@@ -304,7 +292,7 @@ def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]
 
 
 def berkeley_bag_files(path: Path) -> list[Path]:
-    """A .bag file, a ROS2 bag folder, or a folder of them."""
+    """A .bag file, a ROS2 bag folder, or a folder of them (either lab's bags)."""
     if path.is_file() or (path / "metadata.yaml").is_file():
         return [path]
     if not path.is_dir():

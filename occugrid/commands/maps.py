@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from occugrid import paths
-from occugrid.commands.grade import add_kth_map_arguments, kth_setup
+from occugrid.commands.grade import add_kth_map_arguments, berkeley_bag_files, kth_setup
 from occugrid.errors import OccugridError
 from occugrid.render import load_png, save_berkeley_map, save_kth_map
 
@@ -44,7 +44,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
     kth = labs.add_parser("kth", help="DD2410 Mapping correct maps")
-    kth.add_argument("--bags", type=Path, default=None, help="folder of *.bag (default: bags/kth)")
+    kth.add_argument(
+        "--bags",
+        type=Path,
+        default=None,
+        help="a bag, a ROS2 bag folder, or a folder of them (default: bags/kth/*.bag)",
+    )
     kth.add_argument(
         "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
     )
@@ -70,7 +75,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     berkeley.add_argument(
-        "--bags", type=Path, default=None, help="folder of *.bag (default: bags/berkeley)"
+        "--bags",
+        type=Path,
+        default=None,
+        help="a bag, a ROS2 bag folder, or a folder of them (default: bags/berkeley/*.bag)",
     )
     berkeley.add_argument(
         "--reference", type=Path, default=None, help="reference package (default: the kit's)"
@@ -124,11 +132,14 @@ def _maps_command(
     bag_dir = args.bags or paths.bags_dir(lab)
     reference = args.reference or paths.reference_solution(lab)
     out = args.out or paths.correct_maps_dir(lab)
-    bag_files = sorted(bag_dir.glob("*.bag"))
+    # the kit's own maps are of its .bag files; given bags may be ROS2 bag folders too
+    bag_files = berkeley_bag_files(args.bags) if args.bags else sorted(bag_dir.glob("*.bag"))
     if not bag_files:
         msg = f"{bag_dir}: no .bag files"
         raise OccugridError(msg)
-    jobs: dict[str, Job] = {bag.stem: functools.partial(make, bag) for bag in bag_files}
+    jobs: dict[str, Job] = {
+        (bag.stem if bag.is_file() else bag.name): functools.partial(make, bag) for bag in bag_files
+    }
     for name in set(jobs) & set(extra or {}):
         msg = f"{bag_dir / name}.bag: its maps would share the folder {name}/ with the kit's own"
         raise OccugridError(msg)
