@@ -283,7 +283,7 @@ def max_range_code(log: CarmenLog) -> float | None:
     scans = [laser.ranges for laser in log.lasers if laser.max_range is None]
     if not scans:
         return None
-    largest = max(float(r.max()) for r in scans if r.size)
+    largest = max((float(r.max()) for r in scans if r.size), default=0.0)
     reading = sum(bool(np.any(r >= largest)) for r in scans)
     return largest if reading >= max(2, CODE_SHARE * len(scans)) else None
 
@@ -339,7 +339,7 @@ def convert(log: CarmenLog, max_range: float | None = None) -> Conversion:
     stamps, backwards = repair_stamps(raw)
     code = max_range if max_range is not None else max_range_code(log)
     # without a code every reading is a return, so range_max lies just above the largest
-    largest = max(float(line.ranges.max()) for line in lasers if line.ranges.size)
+    largest = max((float(line.ranges.max()) for line in lasers if line.ranges.size), default=0.0)
     offsets: dict[str, tuple[float, float, float]] = {}
     for frame in sorted({FRAMES[line.kind] for line in lasers}):
         offset, spread = mounting([line for line in lasers if FRAMES[line.kind] == frame])

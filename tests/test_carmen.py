@@ -7,6 +7,7 @@ import bz2
 import gzip
 import math
 import shutil
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -303,6 +304,8 @@ def test_real_logs_convert_with_their_known_sizes(name: str) -> None:
     log = carmen.read_log(real_data("carmen", f"{name}.clf.bz2"))
     conversion = carmen.convert(log)
     assert conversion.scans == {"/scan": scans}
+    written = Counter(topic for topic, _, _ in conversion.records)
+    assert written == {"/tf_static": 1, "/tf": scans, "/odom": scans, "/scan": scans}
     assert round(conversion.duration, 1) == seconds
     assert round(conversion.path_length, 1) == metres
     assert conversion.backwards == backwards
