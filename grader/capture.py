@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 from occugrid.errors import OccugridError
 
@@ -53,6 +54,10 @@ class KthCapture:
     diff_values: Ragged  # int8 their new values
     occupied_writes: Ragged  # int32 cells scan k wrote the occupied value to
     stats: dict[str, Any]
+    # attributes the solution set on its updates beyond the fields (`w`, `h`: a typo the
+    # course's classes accept), and how a data that was not flat came
+    update_attributes: tuple[str, ...] = ()
+    update_data_form: DataForm | None = None
 
     @property
     def scans(self) -> int:
@@ -151,7 +156,28 @@ def load_kth_capture(out: Path, shape: tuple[int, int]) -> KthCapture:
         diff_values=diff_values,
         occupied_writes=occupied,
         stats={k: v for k, v in stats.items() if isinstance(v, int | float)},
+        update_attributes=_update_attributes(stats.get("update_attributes")),
+        update_data_form=_data_form(stats.get("update_data_form"), n),
     )
+
+
+def _update_attributes(value: Any) -> tuple[str, ...]:
+    """The attribute names a run reported, kept only when they are short identifiers."""
+    if not isinstance(value, list):
+        return ()
+    names = [v for v in value[:NAMES_KEPT] if isinstance(v, str)]
+    return tuple(v for v in names if v.isidentifier() and len(v) <= 40)
+
+
+def _data_form(value: Any, scans: int) -> DataForm | None:
+    """The first update whose data was 2-D, as the run reported it, when it makes sense."""
+    if not isinstance(value, dict):
+        return None
+    scan, kind, rows, cols = (value.get(k) for k in ("scan_index", "kind", "rows", "cols"))
+    numbers = all(isinstance(v, int) and not isinstance(v, bool) for v in (scan, rows, cols))
+    if not (numbers and isinstance(kind, str) and 0 <= scan < scans and rows > 0 and cols > 0):
+        return None
+    return DataForm(scan, kind[:40], rows, cols)
 
 
 def _ragged(

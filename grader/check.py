@@ -21,9 +21,9 @@ from grader.kth import SHAPE, BagGrade, KthGrade, find_submission, hints
 from grader.kth_compare import (
     BagComparison,
     Criterion,
-    check_updates,
     compare_maps,
     compare_occupied,
+    compare_updates,
     occupied_mask,
 )
 from grader.report import kth_report_html
@@ -105,7 +105,7 @@ def first_wrong_occupied_scan(mine: KthCapture, expected: np.ndarray) -> int | N
 
 
 def compare_with_correct_maps(
-    mine: KthCapture, right: KthCapture, tolerance: int = 0
+    mine: KthCapture, right: KthCapture, tolerance: int = 0, update_rule: str = "full"
 ) -> BagComparison:
     """The grader's four criteria of one bag, with `right` made by `correct_capture`."""
     occupied, missing, extra = compare_occupied(mine, right, tolerance)
@@ -113,15 +113,18 @@ def compare_with_correct_maps(
     occupied = dataclasses.replace(
         occupied, first_scan=first_wrong_occupied_scan(mine, occupied_mask(right))
     )
+    updates, other = compare_updates(mine, update_rule)
     return BagComparison(
         occupied=occupied,
         c_map=compare_maps(mine.final, right.final, tolerance, "cells of the final map"),
-        updates=check_updates(mine),
+        updates=updates,
         inflated=compare_maps(
             mine.inflated, right.inflated, tolerance, "cells of the inflated map"
         ),
         missing_occupied=missing,
         extra_occupied=extra,
+        update_rule=update_rule,
+        updates_other_rule=other,
     )
 
 
@@ -141,6 +144,7 @@ def check_kth(
     *,
     tolerance: int = 0,
     limits: Limits | None = None,
+    update_rule: str = "full",
 ) -> KthGrade:
     """Run `solution` (a mapping.py or its folder) on every bag in the sandbox and grade it
     against the correct maps in `maps_dir/<bag name>/`."""
@@ -166,10 +170,12 @@ def check_kth(
                 )
             else:
                 result.mine = outcome.capture
-                result.comparison = compare_with_correct_maps(outcome.capture, right, tolerance)
+                result.comparison = compare_with_correct_maps(
+                    outcome.capture, right, tolerance, update_rule
+                )
                 result.hints = hints(result, bag, _NoReference(), tolerance, 0)  # type: ignore[arg-type]
             graded.append(result)
-    return KthGrade(entry, graded, tolerance, isolation, note)
+    return KthGrade(entry, graded, tolerance, isolation, note, update_rule)
 
 
 def bag_verdict(bag: BagGrade) -> str:
@@ -190,7 +196,7 @@ def check_summary(grade: KthGrade) -> str:
     """What `occugrid check` prints: a verdict per bag, its criteria and hints, the grade."""
     lines = [
         f"DD2410 self-check of {grade.submission} on {len(grade.bags)} public bag(s), "
-        f"tolerance {grade.tolerance} pixels"
+        f"tolerance {grade.tolerance} pixels, updates checked by the {grade.update_rule} rule"
     ]
     for bag in grade.bags:
         lines.append(f"{bag.bag}: {bag_verdict(bag)}")

@@ -19,7 +19,15 @@ import numpy as np
 
 import occugrid
 from grader.capture import KthCapture, load_kth_capture
-from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
+from grader.kth_compare import (
+    UPDATE_RULES,
+    BagComparison,
+    Criterion,
+    compare_kth,
+    compare_maps,
+    occupied_mask,
+)
+from grader.kth_update_hints import update_hint
 from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.errors import SubmissionError
@@ -55,6 +63,27 @@ MISTAKES = {
         "Your inflated map matches one made with a strict disc: a cell at distance exactly "
         "radius from an occupied cell is c-space too (distance <= radius).",
     ),
+    "SquareInflation": (
+        "inflated",
+        "Your inflated map matches one made with a square (every cell with |dx| <= radius and "
+        "|dy| <= radius): c-space is a disc, the cells with dx * dx + dy * dy <= radius * radius.",
+    ),
+    "DiscTooSmall": (
+        "inflated",
+        "Your inflated map matches a disc one cell too small (radius - 1): c-space reaches every "
+        "cell with dx * dx + dy * dy <= radius * radius; check the loop bounds and the radius.",
+    ),
+    "DiscTooLarge": (
+        "inflated",
+        "Your inflated map matches a disc one cell too large (radius + 1): c-space reaches only "
+        "the cells with dx * dx + dy * dy <= radius * radius; check the loop bounds and the "
+        "radius.",
+    ),
+    "CSpaceOverOccupied": (
+        "inflated",
+        "Your inflated map writes c-space over occupied cells: an occupied cell stays occupied; "
+        "only the other cells within the radius become c-space.",
+    ),
 }
 
 
@@ -88,6 +117,7 @@ class KthGrade:
     tolerance: int
     isolation: str
     isolation_note: str
+    update_rule: str = "full"  # how the updates were checked (a key of UPDATE_RULES)
 
     @property
     def grade(self) -> str:
@@ -174,8 +204,10 @@ def grade_kth(
     limits: Limits | None = None,
     slot: int = 0,
     workdir: Path | None = None,
+    update_rule: str = "full",
 ) -> KthGrade:
-    """Run the submission on every bag in the sandbox and grade it against the reference."""
+    """Run the submission on every bag in the sandbox and grade it against the reference, the
+    updates by `update_rule`."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
@@ -202,10 +234,10 @@ def grade_kth(
                 )
             else:
                 result.mine = outcome.capture
-                result.comparison = compare_kth(outcome.capture, right, tolerance)
+                result.comparison = compare_kth(outcome.capture, right, tolerance, update_rule)
                 result.hints = hints(result, bag, references, tolerance, slot)
             results.append(result)
-    return KthGrade(solution, results, tolerance, isolation, note)
+    return KthGrade(solution, results, tolerance, isolation, note, update_rule)
 
 
 def hints(
@@ -235,7 +267,29 @@ def hints(
             "raytrace(robot cell, endpoint cell) free for every beam of a scan, then the "
             "endpoints occupied."
         )
+    failing = next(
+        (u for u in (comparison.updates, comparison.updates_other_rule) if u and not u.passed),
+        None,
+    )
+    if failing is not None and failing.first_scan is not None:
+        found.extend(filter(None, [update_hint(mine, failing.first_scan)]))
+    found.extend(filter(None, [rule_contrast(comparison)]))
     return found
+
+
+def rule_contrast(comparison: BagComparison) -> str | None:
+    """What a student is told when the updates pass one rule and not the other."""
+    graded, other = comparison.updates, comparison.updates_other_rule
+    if other is None or graded.passed == other.passed:
+        return None
+    rule = comparison.update_rule
+    other_rule = next(r for r in UPDATE_RULES if r != rule)
+    passing, failing = (rule, other_rule) if graded.passed else (other_rule, rule)
+    failed: Criterion = other if graded.passed else graded
+    return (
+        f"Your updates pass the {passing} rule ({UPDATE_RULES[passing]}) but not the {failing} "
+        f"rule ({UPDATE_RULES[failing]}): {failed.detail}. This grading used the {rule} rule."
+    )
 
 
 def _explains(

@@ -4,12 +4,18 @@ The rules (design.md, facts/kth-dd2410.md):
 - E: the cells the submission set occupied (over all scans) are the reference's;
 - C: the final map with free space, every update (inside the map, covering every cell its scan
   changed, carrying the map's values after the scan) and the inflated map are right.
+  Updates are checked by one of two rules (`UPDATE_RULES`): "full" (the default, what the
+  template asks: the data is the map inside the rectangle, row-major) or "geometry" (only x, y,
+  width, height, the data's length and covering every changed cell, for a course whose judge
+  checks no more, as its hint "check if the x, y, width, height and array length seem
+  reasonable" reads).
 Each criterion counts differing pixels against a tolerance (default 0, as the course graded) and,
 where it helps, names the first scan where the submission goes wrong.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +44,8 @@ class BagComparison:
     inflated: Criterion
     missing_occupied: np.ndarray = field(repr=False)  # (height, width) bool
     extra_occupied: np.ndarray = field(repr=False)
+    update_rule: str = "full"  # the rule `updates` was graded by
+    updates_other_rule: Criterion | None = None  # the same updates by the other rule
 
     @property
     def e_passed(self) -> bool:
@@ -123,23 +131,46 @@ def compare_maps(mine: np.ndarray, right: np.ndarray, tolerance: int, what: str)
     )
 
 
-def check_updates(capture: KthCapture) -> Criterion:
-    """C: after every scan, the update is a correct update of the map as it then is."""
+UPDATE_RULES = {
+    "full": "the data is the map inside the rectangle, row-major, after all of the scan's writes",
+    "geometry": "only x, y, width, height and the data's length are checked, and that the "
+    "rectangle covers every cell the scan changed",
+}
+
+
+def map_states(capture: KthCapture) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """Scan by scan: the index, the cells the scan changed (flat) and the map after it, shape
+    (height, width) (one array, updated in place: copy what you keep)."""
     height, width = capture.shape
     state = np.full(height * width, KTH_CELLS.unknown, dtype=np.int8)
     for k in range(capture.scans):
         cells = capture.diffs.part(k)
         state[cells] = capture.diff_values.part(k)
-        problem = _update_problem(capture, k, cells, state.reshape(height, width))
+        yield k, cells, state.reshape(height, width)
+
+
+def check_updates(capture: KthCapture, rule: str = "full") -> Criterion:
+    """C: after every scan, the update is a correct update of the map as it then is, by `rule`
+    (a key of UPDATE_RULES)."""
+    for k, cells, state in map_states(capture):
+        problem = _update_problem(capture, k, cells, state, rule)
         if problem:
             return Criterion(False, 1, f"scan {k}: {problem}", k)
     return Criterion(True, 0, f"all {capture.scans} updates correct")
 
 
-def _update_problem(capture: KthCapture, k: int, cells: np.ndarray, state: np.ndarray) -> str:
+def _update_problem(
+    capture: KthCapture, k: int, cells: np.ndarray, state: np.ndarray, rule: str
+) -> str:
     height, width = state.shape
     x, y, w, h = (int(v) for v in capture.update_rects[k])
     data = capture.update_data.part(k)
+    form = capture.update_data_form
+    if form is not None and form.scan_index == k:
+        return (
+            f"the update's data is a 2-D {form.kind} of {form.rows} rows of {form.cols} values "
+            "(an OccupancyGridUpdate's data is one flat list of cell values)"
+        )
     if data.size == 0:
         return (
             f"the update has no data though the scan changed {cells.size} cells"
@@ -161,6 +192,8 @@ def _update_problem(capture: KthCapture, k: int, cells: np.ndarray, state: np.nd
             f"the update rectangle (x={x}, y={y}, width={w}, height={h}) misses cell "
             f"({cx[i]}, {cy[i]}), which the scan changed ({outside.size} such cells)"
         )
+    if rule == "geometry":
+        return ""
     block = state[y : y + h, x : x + w].reshape(-1)
     wrong = np.flatnonzero(block != data)
     if wrong.size:
@@ -173,19 +206,31 @@ def _update_problem(capture: KthCapture, k: int, cells: np.ndarray, state: np.nd
     return ""
 
 
-def compare_kth(sub: KthCapture, ref: KthCapture, tolerance: int = 0) -> BagComparison:
-    """Every criterion of one bag."""
+def compare_updates(capture: KthCapture, rule: str) -> tuple[Criterion, Criterion]:
+    """The updates by `rule`, and by the other rule (what a student is told when the two
+    verdicts differ)."""
+    other = next(r for r in UPDATE_RULES if r != rule)
+    return check_updates(capture, rule), check_updates(capture, other)
+
+
+def compare_kth(
+    sub: KthCapture, ref: KthCapture, tolerance: int = 0, update_rule: str = "full"
+) -> BagComparison:
+    """Every criterion of one bag, the updates by `update_rule`."""
     occupied, missing, extra = compare_occupied(sub, ref, tolerance)
     c_map = compare_maps(sub.final, ref.final, tolerance, "cells of the final map")
     if c_map.differing:
         c_map = Criterion(
             c_map.passed, c_map.differing, c_map.detail, _first_state_divergence(sub, ref)
         )
+    updates, other = compare_updates(sub, update_rule)
     return BagComparison(
         occupied=occupied,
         c_map=c_map,
-        updates=check_updates(sub),
+        updates=updates,
         inflated=compare_maps(sub.inflated, ref.inflated, tolerance, "cells of the inflated map"),
         missing_occupied=missing,
         extra_occupied=extra,
+        update_rule=update_rule,
+        updates_other_rule=other,
     )

@@ -60,22 +60,50 @@ class Interleaved(Mapping):
         return grid_map, _whole_map_update(full)
 
 
+def _inflated(mapping, grid_map, within, over_occupied=False):
+    """`grid_map` inflated with the disc of offsets `within(dx, dy, r)` says, c-space written
+    over the occupied cells too when `over_occupied`."""
+    inflated = copy.deepcopy(grid_map)
+    width, height = inflated.get_width(), inflated.get_height()
+    cells = inflated[0:width, 0:height]
+    occupied = cells == mapping.occupied_space
+    r = int(mapping.radius) + 1  # room for the one-cell-too-large disc
+    padded = np.pad(occupied, r)
+    near = np.zeros_like(occupied)
+    for dy in range(-r, r + 1):
+        for dx in range(-r, r + 1):
+            if within(dx, dy, int(mapping.radius)):
+                near |= padded[r + dy : r + dy + height, r + dx : r + dx + width]
+    cells[near if over_occupied else near & ~occupied] = mapping.c_space
+    inflated[0:width, 0:height] = cells
+    return inflated
+
+
 class StrictInflation(Mapping):
     def inflate_map(self, grid_map):
-        inflated = copy.deepcopy(grid_map)
-        width, height = inflated.get_width(), inflated.get_height()
-        cells = inflated[0:width, 0:height]
-        occupied = cells == self.occupied_space
-        r = int(self.radius)
-        padded = np.pad(occupied, r)
-        near = np.zeros_like(occupied)
-        for dy in range(-r, r + 1):
-            for dx in range(-r, r + 1):
-                if dx * dx + dy * dy < r * r:  # the mistake: < where the course has <=
-                    near |= padded[r + dy : r + dy + height, r + dx : r + dx + width]
-        cells[near & ~occupied] = self.c_space
-        inflated[0:width, 0:height] = cells
-        return inflated
+        # the mistake: < where the course has <=
+        return _inflated(self, grid_map, lambda dx, dy, r: dx * dx + dy * dy < r * r)
+
+
+class SquareInflation(Mapping):
+    def inflate_map(self, grid_map):
+        return _inflated(self, grid_map, lambda dx, dy, r: abs(dx) <= r and abs(dy) <= r)
+
+
+class DiscTooSmall(Mapping):
+    def inflate_map(self, grid_map):
+        return _inflated(self, grid_map, lambda dx, dy, r: dx * dx + dy * dy <= (r - 1) ** 2)
+
+
+class DiscTooLarge(Mapping):
+    def inflate_map(self, grid_map):
+        return _inflated(self, grid_map, lambda dx, dy, r: dx * dx + dy * dy <= (r + 1) ** 2)
+
+
+class CSpaceOverOccupied(Mapping):
+    def inflate_map(self, grid_map):
+        disc = lambda dx, dy, r: dx * dx + dy * dy <= r * r  # noqa: E731
+        return _inflated(self, grid_map, disc, over_occupied=True)
 
 
 def _whole_map_update(cells):

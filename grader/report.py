@@ -22,7 +22,7 @@ from grader.berkeley import (
     logit,
 )
 from grader.kth import BagGrade, KthGrade
-from grader.kth_compare import Criterion, occupied_mask
+from grader.kth_compare import UPDATE_RULES, Criterion, occupied_mask
 from grader.results import kth_tests
 from occugrid.grid import KTH_CELLS
 from occugrid.render import (
@@ -137,6 +137,8 @@ def kth_report_html(grade: KthGrade) -> str:
         f"<p>{total:g} of {out_of:g} tests passed; tolerance {grade.tolerance} pixels. "
         "E: the occupied cells are right on every bag. C: the map with free space, every "
         "update and the inflated map are right as well.</p>",
+        f"<p>Updates checked by the {grade.update_rule} rule: "
+        f"{html.escape(UPDATE_RULES[grade.update_rule])}.</p>",
         f"<p>Difference images: {legend}. Images have +y up, one cell per 2x2 pixels.</p>",
         f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>",
     ]

@@ -15,6 +15,7 @@ from typing import Any
 
 from grader.berkeley import BagResult, BerkeleyGrade
 from grader.kth import BagGrade, KthGrade
+from grader.kth_compare import UPDATE_RULES
 
 
 def _test(name: str, passed: bool, output: str, hidden: bool) -> dict[str, Any]:
@@ -46,6 +47,8 @@ def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
         output = criterion.detail
         if criterion.first_scan is not None and not criterion.passed:
             output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
+        if criterion is c.updates:
+            output += f"\nChecked by the {c.update_rule} rule: {UPDATE_RULES[c.update_rule]}."
         if hint and not criterion.passed:
             output += "\n" + hint
         tests.append(_test(name, criterion.passed, output, bag.hidden))
@@ -80,6 +83,7 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "lab": "kth",
             "grade": grade.grade,
             "tolerance": grade.tolerance,
+            "update_check": grade.update_rule,
             "isolation": grade.isolation,
             # time the submission spent in its own update_map and inflate_map, all bags
             "callback_seconds": round(

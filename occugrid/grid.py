@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from occugrid.msgs import OccupancyGrid, Point, Pose, Quaternion
+from occugrid.kth_msgs import Header, MapMetaData, OccupancyGrid, Point, Pose, Quaternion
 
 
 class CellValues(NamedTuple):
@@ -81,8 +81,8 @@ class GridMap:
         self.__width = int(width)
         self.__height = int(height)
         self.__origin = Pose(
-            position=Point(x=float(map_origin_x), y=float(map_origin_y), z=0.0),
-            orientation=Quaternion(
+            point=Point(x=float(map_origin_x), y=float(map_origin_y), z=0.0),
+            quaternion=Quaternion(
                 x=0.0, y=0.0, z=math.sin(map_origin_yaw * 0.5), w=math.cos(map_origin_yaw * 0.5)
             ),
         )
@@ -109,7 +109,8 @@ class GridMap:
         return self.__height
 
     def get_origin(self) -> Pose:
-        """The world pose of cell (0, 0)'s corner (the course returned its own object too)."""
+        """The world pose of cell (0, 0)'s corner, a course `local.geometry_msgs.Pose` (the
+        course returned its own object too)."""
         return self.__origin
 
     def get_frame_id(self) -> str:
@@ -127,25 +128,28 @@ class GridMap:
         return self.__map.copy()
 
     def to_message(self) -> Any:
-        """The map as a nav_msgs/OccupancyGrid with row-major data (index y * width + x)."""
-        msg = OccupancyGrid()
-        msg.header.frame_id = self.__frame_id
-        msg.info.resolution = self.__resolution
-        msg.info.width = self.__width
-        msg.info.height = self.__height
-        msg.info.origin = Pose(
-            position=Point(
-                x=self.__origin.position.x, y=self.__origin.position.y, z=self.__origin.position.z
+        """The map as the course's local OccupancyGrid with row-major data (index y * width + x).
+
+        Every part is a new object: the course's classes share their defaults."""
+        origin = self.__origin
+        return OccupancyGrid(
+            header=Header(frame_id=self.__frame_id),
+            info=MapMetaData(
+                resolution=self.__resolution,
+                width=self.__width,
+                height=self.__height,
+                origin=Pose(
+                    point=Point(x=origin.position.x, y=origin.position.y, z=origin.position.z),
+                    quaternion=Quaternion(
+                        x=origin.orientation.x,
+                        y=origin.orientation.y,
+                        z=origin.orientation.z,
+                        w=origin.orientation.w,
+                    ),
+                ),
             ),
-            orientation=Quaternion(
-                x=self.__origin.orientation.x,
-                y=self.__origin.orientation.y,
-                z=self.__origin.orientation.z,
-                w=self.__origin.orientation.w,
-            ),
+            data=self.__map.reshape(-1).tolist(),
         )
-        msg.data = self.__map.reshape(-1).tolist()
-        return msg
 
     def __repr__(self) -> str:
         return (

@@ -76,7 +76,7 @@ class LabSpec:
     # folders of the kit's checkout its grader reads besides the packages, under kit/
     kit_folders: tuple[str, ...]
     # the grading settings and their defaults, written to the config
-    settings: Mapping[str, float]
+    settings: Mapping[str, float | str]
     # sandboxed runs of the submission per grading, from the number of bags
     runs: Callable[[int], int]
     cache_reference: Callable[[Path, Path, list[Path], Limits], None]
@@ -88,7 +88,7 @@ LABS = {
         reference_file="reference_solution/kth/mapping.py",
         reference_package=None,
         kit_folders=(),
-        settings={"tolerance": 0},
+        settings={"tolerance": 0, "update_check": "full"},
         runs=lambda bags: bags,  # one per bag
         cache_reference=_cache_kth_reference,
     ),
@@ -154,7 +154,7 @@ def time_budget(runs: int, limits: Limits) -> int:
     return int(runs * limits.wall_seconds + OVERHEAD_SECONDS)
 
 
-def _settings(spec: LabSpec, given: Mapping[str, float] | None) -> dict[str, float]:
+def _settings(spec: LabSpec, given: Mapping[str, float | str] | None) -> dict[str, float | str]:
     unknown = sorted(set(given or {}) - set(spec.settings))
     if unknown:
         msg = f"{spec.lab} grading has no setting {', '.join(unknown)}"
@@ -170,12 +170,13 @@ def build_autograder(
     bags: list[Path],
     hidden: frozenset[str],
     reference: Path,
-    settings: Mapping[str, float] | None = None,
+    settings: Mapping[str, float | str] | None = None,
     limits: Limits | None = None,
 ) -> Autograder:
     """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
     those whose names are in `hidden` are hidden bags: their tests show once grades are
-    published) with `settings` (kth: tolerance; berkeley: tolerance, sign_tolerance)."""
+    published) with `settings` (kth: tolerance, update_check; berkeley: tolerance,
+    sign_tolerance)."""
     spec = LABS[lab]
     limits = limits or Limits()
     if not bags:

@@ -56,7 +56,13 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
     bags, hidden = _bags(config, source)
     references = ReferenceRuns(source / config["reference"], source / config["cache"], limits)
     grade = grade_kth(
-        submission, bags, references, tolerance=config["tolerance"], hidden=hidden, limits=limits
+        submission,
+        bags,
+        references,
+        tolerance=config["tolerance"],
+        hidden=hidden,
+        limits=limits,
+        update_rule=config["update_check"],
     )
     return kth_results(grade)
 

@@ -33,6 +33,19 @@ SCAN_TOPIC = "/scan"
 ODOM_TOPIC = "/odom"
 REQUIRED_TOPICS = {SCAN_TOPIC: "sensor_msgs/msg/LaserScan", ODOM_TOPIC: "nav_msgs/msg/Odometry"}
 PAIRING_TOLERANCE_NS = 10_000_000  # 0.01 s, as the course's exported data shows
+UPDATE_FIELDS = frozenset({"header", "x", "y", "width", "height", "data"})
+NAMES_KEPT = 10  # of the attributes an update sets beyond its fields
+
+
+@dataclass(frozen=True)
+class DataForm:
+    """How an update's data came when it was not flat: a 2-D list or array of `rows` x `cols`
+    (the runner hands the grader its values flattened row by row, as numpy reads them)."""
+
+    scan_index: int
+    kind: str  # "list", "numpy array", or the Python type's name
+    rows: int
+    cols: int
 
 
 @dataclass
@@ -45,6 +58,10 @@ class Update:
     width: int
     height: int
     data: np.ndarray
+    # attributes the solution set on the update beyond its fields (the course's class takes
+    # any, so `update.w = 3` runs and leaves width 0), and the form of a data that was not flat
+    extra_attributes: tuple[str, ...] = ()
+    data_form: DataForm | None = None
 
 
 @dataclass
@@ -69,6 +86,12 @@ class KthRun:
             "scans": self.scans,
             "skipped_scans": self.skipped_scans,
             "updates_with_data": sum(1 for u in self.updates if u.data.size),
+            "update_attributes": sorted({a for u in self.updates for a in u.extra_attributes})[
+                :NAMES_KEPT
+            ],
+            "update_data_form": next(
+                (vars(u.data_form) for u in self.updates if u.data_form is not None), None
+            ),
             "callback_seconds": round(self.callback_seconds, 6),
             "replay_seconds": round(self.replay_seconds, 6),
         }
@@ -205,15 +228,21 @@ def _record_update(update: Any, index: int) -> Update:
     except (AttributeError, TypeError, ValueError) as exc:
         msg = f"update_map's update on scan {index} is not an OccupancyGridUpdate ({exc})"
         raise SubmissionError(msg) from exc
+    extra = tuple(sorted(str(a)[:40] for a in set(getattr(update, "__dict__", {})) - UPDATE_FIELDS))
+    form = None
+    if data.ndim == 2 and data.size:  # a 2-D list or array: the grader says so
+        kind = {list: "list", np.ndarray: "numpy array"}.get(type(update.data))
+        form = DataForm(index, kind or type(update.data).__name__, *data.shape)
+        data = data.reshape(-1)
     if data.size == 0:
-        return Update(index, *fields, data=np.zeros(0, dtype=np.int8))
+        return Update(index, *fields, data=np.zeros(0, dtype=np.int8), extra_attributes=extra)
     if data.dtype.kind not in "iu" or data.ndim != 1 or data.min() < -128 or data.max() > 127:
         msg = (
             f"update_map's update on scan {index}: data must be a flat sequence of int8 cell "
             f"values, got {data.dtype} of shape {data.shape}"
         )
         raise SubmissionError(msg)
-    return Update(index, *fields, data=data.astype(np.int8))
+    return Update(index, *fields, data=data.astype(np.int8), extra_attributes=extra, data_form=form)
 
 
 def _map_array(grid_map: Any, where: str) -> np.ndarray:

@@ -10,7 +10,13 @@ import argparse
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import berkeley_bags, kth_bag_files, kth_limits, unique_names
+from occugrid.commands.grade import (
+    add_update_check_argument,
+    berkeley_bags,
+    kth_bag_files,
+    kth_limits,
+    unique_names,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -51,6 +57,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=0,
         help="differing pixels allowed per map (default 0, as the course grades)",
     )
+    add_update_check_argument(kth)
     kth.set_defaults(func=check_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -108,7 +115,14 @@ def check_kth_command(args: argparse.Namespace) -> int:
     # public bags only: never the grading commands' $OCCUGRID_HIDDEN_BAGS
     bags = unique_names(kth_bag_files(args.bags or [paths.bags_dir("kth")]))
     maps = args.maps or paths.correct_maps_dir("kth")
-    grade = check_kth(solution, bags, maps, tolerance=args.tolerance, limits=kth_limits(args))
+    grade = check_kth(
+        solution,
+        bags,
+        maps,
+        tolerance=args.tolerance,
+        limits=kth_limits(args),
+        update_rule=args.update_check,
+    )
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")

@@ -56,12 +56,26 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_kth_tolerance_argument(parser: argparse.ArgumentParser) -> None:
-    """--tolerance of the DD2410 grading commands (grade, grade-all, gradescope)."""
+    """--tolerance and --update-check of the DD2410 grading commands (grade, grade-all,
+    gradescope)."""
     parser.add_argument(
         "--tolerance",
         type=int,
         default=0,
         help="differing pixels allowed per map (default 0, as the course graded)",
+    )
+    add_update_check_argument(parser)
+
+
+def add_update_check_argument(parser: argparse.ArgumentParser) -> None:
+    """--update-check: how a DD2410 update is checked (grader.kth_compare.UPDATE_RULES)."""
+    parser.add_argument(
+        "--update-check",
+        choices=("full", "geometry"),
+        default="full",
+        help="full (default, as the template asks): an update's data must equal the map inside "
+        "its rectangle, row-major; geometry: only x, y, width, height, the data's length and "
+        "covering every changed cell are checked, for a course whose judge checks no more",
     )
 
 
@@ -165,7 +179,13 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     reference = args.reference or paths.reference_solution("kth")
     references = ReferenceRuns(reference, args.cache, limits)
     grade = grade_kth(
-        args.submission, bags, references, tolerance=args.tolerance, hidden=hidden, limits=limits
+        args.submission,
+        bags,
+        references,
+        tolerance=args.tolerance,
+        hidden=hidden,
+        limits=limits,
+        update_rule=args.update_check,
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_kth_report(grade, args.out / "report.html")

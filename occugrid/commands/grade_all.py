@@ -104,6 +104,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
                 hidden=hidden,
                 limits=limits,
                 slot=slot,
+                update_rule=args.update_check,
             )
         except OccugridError as exc:
             write_json_atomically(_failed_results(str(exc)), out / "results.json")

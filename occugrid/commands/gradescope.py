@@ -37,10 +37,10 @@ class LabCommand:
     make_hidden: str  # how to make hidden bags
     add_settings: Callable[[argparse.ArgumentParser], None]
     bags: Callable[[argparse.Namespace], tuple[list[Path], frozenset[str]]]
-    settings: Callable[[argparse.Namespace], dict[str, float]]
+    settings: Callable[[argparse.Namespace], dict[str, float | str]]
 
 
-def _berkeley_settings(args: argparse.Namespace) -> dict[str, float]:
+def _berkeley_settings(args: argparse.Namespace) -> dict[str, float | str]:
     tolerance, sign = berkeley_tolerances(args)
     return {"tolerance": tolerance, "sign_tolerance": sign}
 
@@ -59,7 +59,7 @@ LABS = {
         make_hidden="occugrid sim kth --hidden N --out DIR",
         add_settings=add_kth_tolerance_argument,
         bags=kth_bags,
-        settings=lambda args: {"tolerance": args.tolerance},
+        settings=lambda args: {"tolerance": args.tolerance, "update_check": args.update_check},
     ),
     "berkeley": LabCommand(
         help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map)",

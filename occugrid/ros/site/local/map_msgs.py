@@ -1,9 +1,8 @@
-"""The course's `local.map_msgs`: every map_msgs message class, rospy-style."""
+"""The course's `local.map_msgs`: its plain message classes (see `occugrid.kth_msgs`)."""
 
 from __future__ import annotations
 
-from occugrid.msgs import package
+from occugrid.kth_msgs import classes
 
-_classes = vars(package("map_msgs"))
-globals().update(_classes)
-__all__ = list(_classes)
+globals().update(classes("map_msgs"))
+__all__ = list(classes("map_msgs"))

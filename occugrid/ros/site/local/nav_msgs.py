@@ -1,9 +1,8 @@
-"""The course's `local.nav_msgs`: every nav_msgs message class, rospy-style."""
+"""The course's `local.nav_msgs`: its plain message classes (see `occugrid.kth_msgs`)."""
 
 from __future__ import annotations
 
-from occugrid.msgs import package
+from occugrid.kth_msgs import classes
 
-_classes = vars(package("nav_msgs"))
-globals().update(_classes)
-__all__ = list(_classes)
+globals().update(classes("nav_msgs"))
+__all__ = list(classes("nav_msgs"))

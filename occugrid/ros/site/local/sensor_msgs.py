@@ -1,9 +1,8 @@
-"""The course's `local.sensor_msgs`: every sensor_msgs message class, rospy-style."""
+"""The course's `local.sensor_msgs`: its plain message classes (see `occugrid.kth_msgs`)."""
 
 from __future__ import annotations
 
-from occugrid.msgs import package
+from occugrid.kth_msgs import classes
 
-_classes = vars(package("sensor_msgs"))
-globals().update(_classes)
-__all__ = list(_classes)
+globals().update(classes("sensor_msgs"))
+__all__ = list(classes("sensor_msgs"))
