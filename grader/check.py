@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from grader.capture import KthCapture, Ragged
-from grader.kth import SHAPE, BagGrade, KthGrade, find_submission, hints
+from grader.kth import SHAPE, BagGrade, KthGrade, find_submission, hints, rule_contrast
 from grader.kth_compare import (
     BagComparison,
     Criterion,
@@ -208,7 +208,7 @@ def check_summary(grade: KthGrade) -> str:
             _CRITERIA, (c.occupied, c.c_map, c.updates, c.inflated), strict=True
         ):
             lines.append(_criterion_line(name, criterion))
-        lines.extend(f"  hint: {hint}" for hint in bag.hints)
+        lines.extend(f"  hint: {hint}" for hint in [*bag.hints, *filter(None, [rule_contrast(c)])])
     lines.append(
         f"Grade on these bags: {grade.grade} (the course's grade also counts its hidden bags)"
     )

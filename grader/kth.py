@@ -273,12 +273,12 @@ def hints(
     )
     if failing is not None and failing.first_scan is not None:
         found.extend(filter(None, [update_hint(mine, failing.first_scan)]))
-    found.extend(filter(None, [rule_contrast(comparison)]))
     return found
 
 
 def rule_contrast(comparison: BagComparison) -> str | None:
-    """What a student is told when the updates pass one rule and not the other."""
+    """What a student is told when the updates pass one rule and not the other (shown with
+    the updates' verdict even when it passed)."""
     graded, other = comparison.updates, comparison.updates_other_rule
     if other is None or graded.passed == other.passed:
         return None

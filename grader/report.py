@@ -21,7 +21,7 @@ from grader.berkeley import (
     ScenarioResult,
     logit,
 )
-from grader.kth import BagGrade, KthGrade
+from grader.kth import BagGrade, KthGrade, rule_contrast
 from grader.kth_compare import UPDATE_RULES, Criterion, occupied_mask
 from grader.results import kth_tests
 from occugrid.grid import KTH_CELLS
@@ -99,7 +99,8 @@ def _bag_section(bag: BagGrade) -> str:
     parts.append("<table><tr><th>criterion</th><th></th><th>detail</th></tr>")
     parts.extend(rows)
     parts.append("</table>")
-    parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in bag.hints)
+    notes = [*bag.hints, *filter(None, [rule_contrast(c)])]
+    parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in notes)
     mine_occ, right_occ = _occupied_grid(occupied_mask(mine)), _occupied_grid(occupied_mask(right))
     parts.append("<h3>Occupied cells (every cell some scan set occupied)</h3>")
     parts.append(_img(kth_rgb(mine_occ), "yours"))

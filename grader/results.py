@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from grader.berkeley import BagResult, BerkeleyGrade
-from grader.kth import BagGrade, KthGrade
+from grader.kth import BagGrade, KthGrade, rule_contrast
 from grader.kth_compare import UPDATE_RULES
 
 
@@ -49,6 +49,7 @@ def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
             output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
         if criterion is c.updates:
             output += f"\nChecked by the {c.update_rule} rule: {UPDATE_RULES[c.update_rule]}."
+            output += "".join(f"\n{note}" for note in filter(None, [rule_contrast(c)]))
         if hint and not criterion.passed:
             output += "\n" + hint
         tests.append(_test(name, criterion.passed, output, bag.hidden))
