@@ -19,6 +19,7 @@ import numpy as np
 from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 from occugrid.errors import OccugridError
+from occugrid.numpy_compat import FAITHFUL
 
 MAX_JSON_BYTES = 64 * 1024
 
@@ -58,6 +59,7 @@ class KthCapture:
     # course's classes accept), and how a data that was not flat came
     update_attributes: tuple[str, ...] = ()
     update_data_form: DataForm | None = None
+    numpy_names: tuple[str, ...] = ()  # names numpy 2 removed that the run resolved as 1.x did
 
     @property
     def scans(self) -> int:
@@ -158,7 +160,15 @@ def load_kth_capture(out: Path, shape: tuple[int, int]) -> KthCapture:
         stats={k: v for k, v in stats.items() if isinstance(v, int | float)},
         update_attributes=_update_attributes(stats.get("update_attributes")),
         update_data_form=_data_form(stats.get("update_data_form"), n),
+        numpy_names=_numpy_names(stats.get("numpy_names")),
     )
+
+
+def _numpy_names(value: Any) -> tuple[str, ...]:
+    """The removed numpy names a run reported resolving, those the kit resolves only."""
+    if not isinstance(value, list):
+        return ()
+    return tuple(dict.fromkeys(v for v in value if isinstance(v, str) and v in FAITHFUL))
 
 
 def _update_attributes(value: Any) -> tuple[str, ...]:

@@ -2,9 +2,11 @@
 with the shipped correct maps (PNG) by the grader's own criteria, with the hints that need no
 reference.
 
-It must never need the reference solution: a student's copy of the kit has none. What only the
-reference's per-scan run could tell (the first scan where the maps part, the hints of the
-known-mistake variants) is left out; the first scan that wrote a wrong occupied cell is not.
+It must never need the reference solution: a student's copy of the kit has none. The known
+mistakes are named from the maps their variants make of each public bag, which `occugrid maps
+kth` ships beside the correct maps (`<bag>/mistakes/<mistake>.png`: maps, never code). What
+only the reference's per-scan run could tell (the first scan where the maps part) is left out;
+the first scan that wrote a wrong occupied cell is not.
 """
 
 from __future__ import annotations
@@ -17,7 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from grader.capture import KthCapture, Ragged
-from grader.kth import SHAPE, BagGrade, KthGrade, find_submission, hints, rule_contrast
+from grader.kth import (
+    MISTAKES_DIR,
+    SHAPE,
+    BagGrade,
+    KthGrade,
+    find_submission,
+    hints,
+    rule_contrast,
+)
 from grader.kth_compare import (
     BagComparison,
     Criterion,
@@ -32,6 +42,7 @@ from grader.sandbox import Limits
 from occugrid.assignments.kth import read_pairs
 from occugrid.errors import OccugridError, SubmissionError
 from occugrid.grid import KTH_CELLS
+from occugrid.numpy_compat import describe
 from occugrid.render import kth_diff_rgb, load_kth_map, save_kth_map, save_png
 
 CORRECT_MAP_FILES = ("e_map.png", "c_map.png", "c_inflated_map.png")
@@ -63,15 +74,20 @@ def load_correct_maps(folder: Path) -> CorrectMaps:
                 "in a folder named after the bag (instructors make them with `occugrid maps kth`)"
             )
             raise CorrectMapsError(msg)
-        grid = load_kth_map(path)
-        if grid.shape != SHAPE:
-            msg = f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {SHAPE[1]}x{SHAPE[0]}"
-            raise CorrectMapsError(msg)
-        if not np.isin(grid, list(KTH_CELLS)).all():
-            msg = f"{path}: has colours that are not the course's cell colours"
-            raise CorrectMapsError(msg)
-        maps[name.removesuffix(".png")] = grid
+        maps[name.removesuffix(".png")] = _load_map(path)
     return CorrectMaps(**maps)
+
+
+def _load_map(path: Path) -> np.ndarray:
+    """A shipped map, checked to be a map of the course's size and cell colours."""
+    grid = load_kth_map(path)
+    if grid.shape != SHAPE:
+        msg = f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {SHAPE[1]}x{SHAPE[0]}"
+        raise CorrectMapsError(msg)
+    if not np.isin(grid, list(KTH_CELLS)).all():
+        msg = f"{path}: has colours that are not the course's cell colours"
+        raise CorrectMapsError(msg)
+    return grid
 
 
 def correct_capture(maps: CorrectMaps, scans: int) -> KthCapture:
@@ -128,13 +144,23 @@ def compare_with_correct_maps(
     )
 
 
-class _NoReference:
-    """Stands in for the grader's ReferenceRuns when it asks for a known-mistake variant: there
-    is none in a student's kit, so only the hints that need no reference are given."""
+class ShippedMistakes:
+    """Stands in for the grader's ReferenceRuns when it asks for a known-mistake variant: the
+    map the variant makes of the bag, as shipped in `maps_dir/<bag>/mistakes/`, as a capture
+    whose maps are all that one map (the hints compare only the map of the mistake's
+    criterion). A bag without it gives no such hints."""
+
+    def __init__(self, maps_dir: Path, scans: int) -> None:
+        self.maps_dir = maps_dir
+        self.scans = scans
 
     def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
-        msg = f"no reference solution to run {class_name} on {bag.name}"
-        raise SubmissionError(msg)
+        path = self.maps_dir / bag.stem / MISTAKES_DIR / f"{class_name}.png"
+        if not path.is_file():
+            msg = f"{path}: missing (instructors make it with `occugrid maps kth`)"
+            raise SubmissionError(msg)
+        grid = _load_map(path)
+        return correct_capture(CorrectMaps(grid, grid, grid), self.scans)
 
 
 def check_kth(
@@ -173,7 +199,8 @@ def check_kth(
                 result.comparison = compare_with_correct_maps(
                     outcome.capture, right, tolerance, update_rule
                 )
-                result.hints = hints(result, bag, _NoReference(), tolerance, 0)  # type: ignore[arg-type]
+                shipped = ShippedMistakes(maps_dir, scans)
+                result.hints = hints(result, bag, shipped, tolerance, 0)  # type: ignore[arg-type]
             graded.append(result)
     return KthGrade(entry, graded, tolerance, isolation, note, update_rule)
 
@@ -212,6 +239,8 @@ def check_summary(grade: KthGrade) -> str:
     lines.append(
         f"Grade on these bags: {grade.grade} (the course's grade also counts its hidden bags)"
     )
+    if grade.numpy_names:
+        lines.append(describe(grade.numpy_names))
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
     return "\n".join(lines)

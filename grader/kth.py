@@ -35,6 +35,7 @@ from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
 
 SHAPE = (int(KTH_GEOMETRY["height"]), int(KTH_GEOMETRY["width"]))
 MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
+MISTAKES_DIR = "mistakes"  # beside a bag's correct maps: `<class>.png`, the map each mistake makes
 
 # Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
 MISTAKES = {
@@ -120,6 +121,12 @@ class KthGrade:
     update_rule: str = "full"  # how the updates were checked (a key of UPDATE_RULES)
 
     @property
+    def numpy_names(self) -> list[str]:
+        """The names numpy 2 removed that the submission used, resolved as numpy 1.x did."""
+        names = (n for b in self.bags if b.mine is not None for n in b.mine.numpy_names)
+        return list(dict.fromkeys(names))
+
+    @property
     def grade(self) -> str:
         if self.bags and all(b.c_passed for b in self.bags):
             return "C"
@@ -192,6 +199,24 @@ class ReferenceRuns:
         shutil.rmtree(out, ignore_errors=True)
         partial.rename(out)
         return outcome.capture
+
+
+def mistake_map(capture: KthCapture, criterion: str) -> np.ndarray:
+    """The map a known mistake is recognized by, for the criterion it shows on: every cell it
+    set occupied (occupied), its final map (c_map) or its inflated map (inflated)."""
+    if criterion == "occupied":
+        occupied = occupied_mask(capture)
+        return np.where(occupied, KTH_CELLS.occupied, KTH_CELLS.unknown).astype(np.int8)
+    return capture.final if criterion == "c_map" else capture.inflated
+
+
+def mistake_maps(bag: Path, references: ReferenceRuns) -> dict[str, np.ndarray]:
+    """Per known mistake (MISTAKES), its map of `bag`: what `occugrid maps kth` ships beside the
+    correct maps so that `occugrid check` names the mistakes without the reference."""
+    return {
+        name: mistake_map(references.capture(bag, name), criterion)
+        for name, (criterion, _) in MISTAKES.items()
+    }
 
 
 def grade_kth(

@@ -25,6 +25,7 @@ from grader.kth import BagGrade, KthGrade, rule_contrast
 from grader.kth_compare import UPDATE_RULES, Criterion, occupied_mask
 from grader.results import kth_tests
 from occugrid.grid import KTH_CELLS
+from occugrid.numpy_compat import describe
 from occugrid.render import (
     DIFF_EXTRA,
     DIFF_MISSING,
@@ -143,6 +144,8 @@ def kth_report_html(grade: KthGrade) -> str:
         f"<p>Difference images: {legend}. Images have +y up, one cell per 2x2 pixels.</p>",
         f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>",
     ]
+    if grade.numpy_names:
+        body.append(f"<div class='hint'>{html.escape(describe(grade.numpy_names))}</div>")
     body.extend(_bag_section(bag) for bag in grade.bags)
     body.append("</body></html>")
     return "\n".join(body)

@@ -16,6 +16,7 @@ from typing import Any
 from grader.berkeley import BagResult, BerkeleyGrade
 from grader.kth import BagGrade, KthGrade, rule_contrast
 from grader.kth_compare import UPDATE_RULES
+from occugrid.numpy_compat import describe
 
 
 def _test(name: str, passed: bool, output: str, hidden: bool) -> dict[str, Any]:
@@ -67,6 +68,8 @@ def summary(grade: KthGrade) -> str:
         else:
             state = "C" if bag.c_passed else "E" if bag.e_passed else "F"
         lines.append(f"  {bag.bag}: {state}")
+    if grade.numpy_names:
+        lines.append(describe(grade.numpy_names))
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
     return "\n".join(lines)
@@ -85,6 +88,7 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "grade": grade.grade,
             "tolerance": grade.tolerance,
             "update_check": grade.update_rule,
+            "numpy_1x_names": grade.numpy_names,
             "isolation": grade.isolation,
             # time the submission spent in its own update_map and inflate_map, all bags
             "callback_seconds": round(

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from occugrid import numpy_compat
 from occugrid.errors import OccugridError
 from occugrid.grid import KTH_CELLS, GridMap, written_cells
 
@@ -124,7 +125,8 @@ def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping
         "occupied_cells": occ_cells,
     }
     np.savez(out / CAPTURE_FILE, allow_pickle=False, **arrays)
-    (out / STATS_FILE).write_text(json.dumps(run.stats()))
+    stats = run.stats() | {"numpy_names": numpy_compat.used()}
+    (out / STATS_FILE).write_text(json.dumps(stats))
 
 
 def describe_value(value: Any) -> dict[str, Any]:
@@ -209,8 +211,8 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         )
     except OccugridError as exc:
         record.update(failure="error", message=str(exc)[:TEXT_LIMIT], exit_status=None)
-    except BaseException:  # the solution's own failure, even a SystemExit at import
-        record.update(failure="error", message=traceback.format_exc()[-TEXT_LIMIT:])
+    except BaseException as exc:  # the solution's own failure, even a SystemExit at import
+        record.update(failure="error", message=_failure_text(exc)[-TEXT_LIMIT:])
         record["exit_status"] = None
     grid = None if run is None else run.grid
     if grid is not None:
@@ -224,7 +226,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         callback_errors=len(errors),
         first_callback_error=errors[0][-TEXT_LIMIT:] if errors else "",
         marker_topic=None if run is None or run.marker is None else run.marker.topic[:200],
-        notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
+        notes=([] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:9]])
+        + ([numpy_compat.describe(numpy_compat.used())] if numpy_compat.used() else []),
+        numpy_names=numpy_compat.used(),
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
@@ -247,6 +251,12 @@ def capture_berkeley(
         _berkeley_run(located, solution, folder)
 
 
+def _failure_text(exc: BaseException) -> str:
+    """The traceback of the solution's failure, with a line naming a numpy name it lacks."""
+    note = numpy_compat.explain(exc)
+    return traceback.format_exc() + (f"{note}\n" if note else "")
+
+
 def _write_error(out: Path, kind: str, message: str) -> None:
     (out / ERROR_FILE).write_text(json.dumps({"kind": kind, "message": message[-4000:]}))
 
@@ -266,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     berkeley.add_argument("--out", type=Path, required=True)
     berkeley.add_argument("--file", action="append", default=[], metavar="NAME=PATH")
     args = parser.parse_args(argv)
+    numpy_compat.install()  # here only: this process runs the solution, in the sandbox
     try:
         if args.lab == "kth":
             capture_kth(args.bag, args.solution, args.out, args.class_name)
@@ -276,8 +287,8 @@ def main(argv: list[str] | None = None) -> int:
     except OccugridError as exc:
         _write_error(args.out, type(exc).__name__, str(exc))
         return 3
-    except Exception:  # the solution's own failure: its traceback is the student's feedback
-        _write_error(args.out, "exception", traceback.format_exc())
+    except Exception as exc:  # the solution's own failure: its traceback is the student's feedback
+        _write_error(args.out, "exception", _failure_text(exc))
         return 4
     return 0
 

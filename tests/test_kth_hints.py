@@ -11,6 +11,7 @@ import shutil
 from contextlib import redirect_stdout
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from occugrid.cli import main
@@ -52,6 +53,8 @@ EXPECTED = {
     "inflation_disc_small": ("E", "E", "Your inflated map matches a disc one cell too small"),
     "inflation_disc_large": ("E", "E", "Your inflated map matches a disc one cell too large"),
     "inflation_over_occupied": ("E", "E", "Your inflated map writes c-space over occupied cells"),
+    "numpy1_names": ("C", "C", None),
+    "numpy_testing_removed": ("F", "F", None),
 }
 DATA_ORDER = {"update_rows_bottom_to_top", "update_rows_shifted", "update_xy_swapped"}
 DATA_ORDER |= {"update_column_major"}
@@ -96,7 +99,7 @@ def test_each_mistake_gets_its_grade_by_each_update_rule(graded: dict[str, Path]
     assert _grades(graded[rule]) == {name: v[column] for name, v in EXPECTED.items()}
 
 
-@pytest.mark.parametrize("name", sorted(set(EXPECTED) - {"percell_c"}))
+@pytest.mark.parametrize("name", sorted(n for n, (_, _, hint) in EXPECTED.items() if hint))
 def test_each_mistake_is_named_in_results_and_report(graded: dict[str, Path], name: str):
     results = json.loads((graded["full"] / name / "results.json").read_text())
     hint = EXPECTED[name][2]
@@ -168,3 +171,27 @@ def test_check_gives_the_update_hints_without_a_reference(short_bag: Path, tmp_p
         text = printed.getvalue()
         assert "updates checked by the full rule" in text.splitlines()[0]
         assert f"  hint: {EXPECTED[name][2]}" in text, text
+
+
+def test_numpy_1x_names_resolve_as_numpy_1x_meant_and_are_reported(graded: dict[str, Path]):
+    results = json.loads((graded["full"] / "numpy1_names" / "results.json").read_text())
+    assert results["extra_data"]["grade"] == "C"
+    assert results["extra_data"]["numpy_1x_names"] == ["float_", "PINF", "int"]
+    told = (
+        "Your code uses names numpy 2 removed: np.float_ (as np.float64), np.PINF (as np.inf), "
+        f"np.int (as int). The kit (numpy {np.__version__}) resolved them as numpy 1.x meant "
+        "them; write the numpy 2 spelling to run anywhere."
+    )
+    assert told in results["output"].splitlines()
+    assert told in (graded["full"] / "numpy1_names" / "report.html").read_text()
+    plain = json.loads((graded["full"] / "percell_c" / "results.json").read_text())
+    assert plain["extra_data"]["numpy_1x_names"] == []
+
+
+def test_a_removed_numpy_testing_helper_is_named_with_the_kits_numpy(graded: dict[str, Path]):
+    results = json.loads((graded["full"] / "numpy_testing_removed" / "results.json").read_text())
+    assert (
+        f"(numpy.testing.run_module_suite does not exist in numpy {np.__version__}, which the "
+        "kit runs (code written for numpy 1.x may use names numpy 2 removed): use its numpy 2 "
+        "replacement)"
+    ) in _outputs(results)

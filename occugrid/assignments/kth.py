@@ -22,7 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from occugrid import bags
+from occugrid import bags, numpy_compat
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap, observing_writes
 from occugrid.msgs import PoseStamped
@@ -127,7 +127,8 @@ def load_solution(path: str | Path) -> ModuleType:
         msg = f"{path}:{exc.lineno}: syntax error: {exc.msg}"
         raise SubmissionError(msg) from exc
     except ImportError as exc:
-        msg = f"{path}: import failed: {exc}"
+        note = numpy_compat.explain(exc)
+        msg = f"{path}: import failed: {exc}" + (f" ({note})" if note else "")
         raise SubmissionError(msg) from exc
     return module
 

@@ -1,0 +1,90 @@
+"""numpy 2's removed names in the student's process: the faithful ones resolve as numpy 1.x
+meant them, once logged each; library code still gets numpy 2's answer; the others fail with a
+line naming them and the numpy version the kit runs. Each case runs in a fresh interpreter,
+since `install()` changes the numpy module of the process."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import occugrid
+from occugrid.numpy_compat import FAITHFUL, explain
+
+KIT_FILE = str(Path(occugrid.__file__).with_name("library_code.py"))  # never written
+
+
+def _run(code: str) -> subprocess.CompletedProcess[str]:
+    prelude = "import numpy as np\nfrom occugrid import numpy_compat\nnumpy_compat.install()\n"
+    return subprocess.run(
+        [sys.executable, "-c", prelude + code], capture_output=True, text=True, check=True
+    )
+
+
+def test_faithful_names_resolve_as_numpy_1x_meant_them():
+    done = _run(
+        "import builtins\n"
+        "assert np.PINF == np.inf and np.NINF == -np.inf and np.Inf == np.inf\n"
+        "assert np.isnan(np.NaN) and np.float_ is np.float64 and np.complex_ is np.complex128\n"
+        "assert np.int is builtins.int and np.float is builtins.float and np.str is builtins.str\n"
+        "assert np.product([2, 3]) == 6 and np.alltrue([True]) and np.asfarray([1]).dtype == "
+        "np.float64\n"
+        "assert np.in1d([[1, 2], [3, 4]], [2, 3]).tolist() == [False, True, True, False]\n"
+        "from numpy import PINF\n"
+        "print(numpy_compat.used())\n"
+    )
+    names = ["PINF", "NINF", "Inf", "NaN", "float_", "complex_", "int", "float", "str"]
+    names += ["product", "alltrue", "asfarray", "in1d"]
+    assert done.stdout == f"{names}\n"
+
+
+def test_each_name_is_logged_once_however_often_it_is_used():
+    done = _run("for _ in range(1000):\n    x = np.PINF\n")
+    assert done.stderr == (
+        f"occugrid: np.PINF is not in numpy {np.__version__}; resolved as numpy 1.x meant it "
+        "(np.inf)\n"
+    )
+
+
+def test_library_code_still_gets_numpy_2s_answer():
+    done = _run(
+        f"code = compile('found = hasattr(np, \"float_\")', {KIT_FILE!r}, 'exec')\n"
+        "scope = {'np': np}\n"
+        "exec(code, scope)\n"
+        "print(scope['found'], numpy_compat.used())\n"
+    )
+    assert done.stdout == "False []\n"
+    assert done.stderr == ""
+
+
+def test_names_numpy_2_still_has_are_left_alone():
+    done = _run("print(np.bool is np.bool_, np.inf, numpy_compat.used())\n")
+    assert done.stdout == "True inf []\n"
+
+
+def test_a_name_without_faithful_meaning_still_fails_and_is_explained():
+    done = _run(
+        "try:\n"
+        "    from numpy.testing import run_module_suite\n"
+        "except ImportError as exc:\n"
+        "    print(numpy_compat.explain(exc))\n"
+    )
+    assert done.stdout == (
+        f"numpy.testing.run_module_suite does not exist in numpy {np.__version__}, which the kit "
+        "runs (code written for numpy 1.x may use names numpy 2 removed): use its numpy 2 "
+        "replacement\n"
+    )
+
+
+def test_explain_names_numpy_2s_own_removal_message():
+    removed = AttributeError("`np.mat` was removed in the NumPy 2.0 release. Use `np.asmatrix`.")
+    assert explain(removed).startswith(f"numpy.mat does not exist in numpy {np.__version__}")
+    assert explain(KeyError("x")) is None
+    assert explain(AttributeError("'Mapping' object has no attribute 'radius'")) is None
+
+
+def test_every_faithful_name_is_one_numpy_2_lacks():
+    assert not [name for name in FAITHFUL if name in vars(np)]
