@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from grader.check import correct_capture, load_correct_maps
+from grader.kth import MISTAKES
 from grader.kth_compare import occupied_mask
 from occugrid.cli import main
 from occugrid.grid import KTH_CELLS
@@ -28,6 +29,11 @@ EXPECTED = {
     "e_only": ("E", "hint: Your map has no free space."),
     "stale_update": ("E", "map updates (C)          failed  scan 0: the update says -1 at cell ("),
     "round_instead_of_int": ("F", "occupied cells (E)       failed"),
+    # named from the maps `occugrid maps kth` ships beside the correct ones
+    "yaw_ignored": ("F", "hint: Your map matches a solution that leaves out the robot's yaw"),
+    "strict_inflation": ("E", "hint: Your inflated map matches one made with a strict disc"),
+    "inflation_square": ("E", "hint: Your inflated map matches one made with a square"),
+    "update_rows_bottom_to_top": ("E", "hint: Your update's rows are the map's rows y+height-1"),
 }
 
 
@@ -127,3 +133,29 @@ def test_missing_correct_maps_is_a_one_line_error(kit: Path, tmp_path: Path, cap
     assert err.startswith("occugrid: error: ")
     assert "e_map.png: missing" in err
     assert err.count("\n") == 1
+
+
+def test_maps_ship_the_map_of_each_known_mistake_and_no_code(kit: Path) -> None:
+    folder = kit / "correct_maps" / "kth" / BAG
+    assert sorted(p.name for p in (folder / "mistakes").iterdir()) == sorted(
+        f"{name}.png" for name in MISTAKES
+    )
+    yaw = load_kth_map(folder / "mistakes" / "YawIgnored.png")
+    assert set(np.unique(yaw).tolist()) == {KTH_CELLS.occupied, KTH_CELLS.unknown}
+    strict = load_kth_map(folder / "mistakes" / "StrictInflation.png")
+    inflated = load_kth_map(folder / "c_inflated_map.png")
+    assert 0 < np.count_nonzero(strict != inflated) < np.count_nonzero(inflated == -128)
+
+
+def test_check_without_shipped_mistake_maps_gives_the_verdict_without_their_hints(
+    kit: Path, tmp_path: Path
+) -> None:
+    maps = tmp_path / "maps"
+    shutil.copytree(kit / "correct_maps" / "kth", maps)
+    shutil.rmtree(maps / BAG / "mistakes")
+    args = ["check", "kth", "--solution", str(KNOWN / "strict_inflation.py")]
+    args += ["--bags", str(kit / "bags" / "kth"), "--maps", str(maps), "--out", str(tmp_path)]
+    with redirect_stdout(io.StringIO()) as printed:
+        assert main(args) == 0
+    assert f"\n{BAG}: E\n" in printed.getvalue()
+    assert "strict disc" not in printed.getvalue()

@@ -79,7 +79,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
-    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`."""
+    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`, and the map of
+    each known mistake (grader.kth.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what
+    lets `occugrid check` name a student's mistake without the reference)."""
+    from grader.kth import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
+    from grader.sandbox import Limits  # noqa: PLC0415
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
 
     e_run = run_kth(bag, reference, "MappingE")
@@ -91,6 +95,10 @@ def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
         save_kth_map(e_run.grid, out / "e_map.png"),
         save_kth_map(c_run.grid, out / "c_map.png"),
         save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
+        *(
+            save_kth_map(grid, out / MISTAKES_DIR / f"{name}.png")
+            for name, grid in mistake_maps(bag, ReferenceRuns(reference, None, Limits())).items()
+        ),
     ]
 
 
@@ -132,7 +140,7 @@ def _maps_command(
     with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
         for name, job in jobs.items():
             for fresh in job(reference, Path(tmp) / name):
-                committed = out / name / fresh.name
+                committed = out / name / fresh.relative_to(Path(tmp) / name)
                 if fresh.suffix == ".npy":
                     diff, unit = _differing_values(fresh, committed), "values"
                 else:
