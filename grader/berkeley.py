@@ -44,7 +44,7 @@ import hashlib
 import math
 import tempfile
 import threading
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -70,6 +70,7 @@ from occugrid import capture as child
 from occugrid import paths
 from occugrid.capture import BERKELEY_ATTRIBUTES
 from occugrid.errors import SubmissionError
+from occugrid.numpy_compat import describe
 from occugrid.ros import node
 from occugrid.ros.launch import load_launch
 
@@ -731,6 +732,13 @@ def check_bag(
 
 # -- hints --------------------------------------------------------------------------------------
 
+
+def numpy_lines(runs: Iterable[BerkeleyRunCapture]) -> list[str]:
+    """The line saying which names numpy 2 removed the node used (resolved as numpy 1.x did)."""
+    names = list(dict.fromkeys(n for run in runs for n in run.numpy_names))
+    return [describe(names)] if names else []
+
+
 HINT_RESOLUTION = (
     "Your resolution is (max - min) / (num - 1): the num voxels span [min, max], so each is "
     "(max - min) / num wide (self._x_res = (self._x_max - self._x_min) / self._x_num)."
@@ -952,7 +960,7 @@ def grade_berkeley(
     return BerkeleyGrade(
         submission=solution,
         results=results,
-        hints=[h for _, h in hints],
+        hints=[h for _, h in hints] + numpy_lines(runs.values()),
         tolerance=tolerance,
         sign_tolerance=sign_tolerance,
         isolation=second.sandbox.isolation,

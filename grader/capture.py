@@ -263,6 +263,7 @@ class BerkeleyRunCapture:
     marker_topic: str | None
     notes: list[str]
     callback_seconds: float
+    numpy_names: tuple[str, ...] = ()  # names numpy 2 removed that the run resolved as 1.x did
 
 
 def _value(data: Any, where: str) -> ReportedValue:
@@ -363,6 +364,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         first_callback_error=_typed(data, "first_callback_error", (str,))[-2000:],
         marker_topic=None if marker is None else marker[:200],
         notes=[str(n)[:2000] for n in notes[:10]],
+        numpy_names=_numpy_names(data.get("numpy_names")),
         callback_seconds=float(_typed(data, "callback_seconds", (int, float))),
     )
 

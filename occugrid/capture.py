@@ -226,8 +226,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         callback_errors=len(errors),
         first_callback_error=errors[0][-TEXT_LIMIT:] if errors else "",
         marker_topic=None if run is None or run.marker is None else run.marker.topic[:200],
-        notes=([] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:9]])
-        + ([numpy_compat.describe(numpy_compat.used())] if numpy_compat.used() else []),
+        notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
         numpy_names=numpy_compat.used(),
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )

@@ -88,3 +88,25 @@ def test_explain_names_numpy_2s_own_removal_message():
 
 def test_every_faithful_name_is_one_numpy_2_lacks():
     assert not [name for name in FAITHFUL if name in vars(np)]
+
+
+def test_the_berkeley_node_runs_with_numpy_1x_names_and_the_grade_says_so(tmp_path: Path):
+    from grader.berkeley import numpy_lines  # noqa: PLC0415
+    from grader.berkeley_runs import RunSpec, run_berkeley_plan  # noqa: PLC0415
+    from occugrid import paths  # noqa: PLC0415
+    from occugrid.cli import main  # noqa: PLC0415
+
+    bag = tmp_path / "lab.bag"
+    assert main(["sim", "berkeley", "--duration", "2", "--out", str(bag)]) == 0
+    launch = paths.template_solution("berkeley") / "launch" / "demo.launch"
+    solution = Path(__file__).parent / "submissions" / "berkeley" / "numpy1_names.py"
+    outcome = run_berkeley_plan(solution, [RunSpec("drive", bag, launch)], tmp_path / "out")
+    assert outcome.problems == {}
+    run = outcome.runs["drive"]
+    assert (run.failure, run.numpy_names) == ("", ("float_",))
+    assert run.grid is not None and run.grid.dtype == np.float64
+    assert numpy_lines([run]) == [
+        "Your code uses names numpy 2 removed: np.float_ (as np.float64). The kit (numpy "
+        f"{np.__version__}) resolved them as numpy 1.x meant them; write the numpy 2 spelling "
+        "to run anywhere."
+    ]
