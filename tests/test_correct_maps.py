@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grader.kth import MISTAKES
 from occugrid.cli import main
 from occugrid.render import load_kth_map, save_kth_map
 
@@ -18,8 +19,10 @@ STAGES = [f"stage_{n}" for n in (1, 2, 3, 4)]
 def test_regenerating_reproduces_the_committed_maps(capsys) -> None:
     assert main(["maps", "kth", "--check"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == 12
+    # per bag: the three correct maps and the map of each known mistake (what check compares)
+    assert len(lines) == 4 * (3 + len(MISTAKES))
     assert all(line.endswith(": same") for line in lines)
+    assert f"{MAPS / 'stage_3' / 'mistakes' / 'SquareInflation.png'}: same" in lines
 
 
 def test_check_reports_a_changed_map(tmp_path: Path, capsys) -> None:
