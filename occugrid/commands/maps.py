@@ -78,10 +78,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     berkeley.set_defaults(func=berkeley_maps_command)
 
 
-def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
-    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`, and the map of
-    each known mistake (grader.kth.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what
-    lets `occugrid check` name a student's mistake without the reference)."""
+def make_kth_maps(bag: Path, reference: Path, out: Path, *, mistakes: bool = True) -> list[Path]:
+    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out` and, with
+    `mistakes`, the map of each known mistake (grader.kth.MISTAKES) into
+    `out/mistakes/<mistake>.png` (maps only: what lets `occugrid check` name a student's mistake
+    without the reference; a hidden stage, which no student checks on, needs none)."""
     from grader.kth import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
     from grader.sandbox import Limits  # noqa: PLC0415
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
@@ -91,15 +92,15 @@ def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
     if c_run.inflated is None:
         msg = f"{reference}: inflate_map returned no map"
         raise OccugridError(msg)
-    return [
+    written = [
         save_kth_map(e_run.grid, out / "e_map.png"),
         save_kth_map(c_run.grid, out / "c_map.png"),
         save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
-        *(
-            save_kth_map(grid, out / MISTAKES_DIR / f"{name}.png")
-            for name, grid in mistake_maps(bag, ReferenceRuns(reference, None, Limits())).items()
-        ),
     ]
+    if mistakes:
+        for name, grid in mistake_maps(bag, ReferenceRuns(reference, None, Limits())).items():
+            written.append(save_kth_map(grid, out / MISTAKES_DIR / f"{name}.png"))
+    return written
 
 
 def kth_maps_command(args: argparse.Namespace) -> int:

@@ -232,7 +232,8 @@ def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
             worlds.random_world(seed), seed, duration, bag, progress=_progress(bag)
         )
         _report(summary)
-        for path in make_kth_maps(bag, reference, args.out / "correct_maps" / bag.stem):
+        maps = args.out / "correct_maps" / bag.stem
+        for path in make_kth_maps(bag, reference, maps, mistakes=False):
             print(f"wrote {path}")
     return 0
 
