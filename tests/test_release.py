@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from bundles import bodies_found, body_dump, bundle_files, install
 
+from grader.kth import MISTAKES
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
 
@@ -57,10 +58,11 @@ def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> Non
     assert [f for f in files if f.endswith(".bag")] == [
         f"bags/kth/stage_{n}.bag" for n in range(1, 5)
     ]
+    # the correct maps, and the map each known mistake makes (maps only: check names them)
     assert [f for f in files if f.startswith("correct_maps/")] == [
         f"correct_maps/kth/stage_{n}/{m}.png"
         for n in range(1, 5)
-        for m in ("c_inflated_map", "c_map", "e_map")
+        for m in ("c_inflated_map", "c_map", "e_map", *(f"mistakes/{k}" for k in sorted(MISTAKES)))
     ]
     assert (bundle / "README.md").read_text() == (ROOT / "docs" / "students.md").read_text()
     assert (bundle / "student_template/kth/mapping.py").read_bytes() == (
@@ -84,6 +86,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "check",
             "kth",
             "kth_compare",
+            "kth_update_hints",
             "limits",
             "report",
             "results",
