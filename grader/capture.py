@@ -16,8 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 from occugrid.errors import OccugridError
+from occugrid.numpy_compat import FAITHFUL
 
 MAX_JSON_BYTES = 64 * 1024
 
@@ -53,6 +55,11 @@ class KthCapture:
     diff_values: Ragged  # int8 their new values
     occupied_writes: Ragged  # int32 cells scan k wrote the occupied value to
     stats: dict[str, Any]
+    # attributes the solution set on its updates beyond the fields (`w`, `h`: a typo the
+    # course's classes accept), and how a data that was not flat came
+    update_attributes: tuple[str, ...] = ()
+    update_data_form: DataForm | None = None
+    numpy_names: tuple[str, ...] = ()  # names numpy 2 removed that the run resolved as 1.x did
 
     @property
     def scans(self) -> int:
@@ -151,7 +158,36 @@ def load_kth_capture(out: Path, shape: tuple[int, int]) -> KthCapture:
         diff_values=diff_values,
         occupied_writes=occupied,
         stats={k: v for k, v in stats.items() if isinstance(v, int | float)},
+        update_attributes=_update_attributes(stats.get("update_attributes")),
+        update_data_form=_data_form(stats.get("update_data_form"), n),
+        numpy_names=_numpy_names(stats.get("numpy_names")),
     )
+
+
+def _numpy_names(value: Any) -> tuple[str, ...]:
+    """The removed numpy names a run reported resolving, those the kit resolves only."""
+    if not isinstance(value, list):
+        return ()
+    return tuple(dict.fromkeys(v for v in value if isinstance(v, str) and v in FAITHFUL))
+
+
+def _update_attributes(value: Any) -> tuple[str, ...]:
+    """The attribute names a run reported, kept only when they are short identifiers."""
+    if not isinstance(value, list):
+        return ()
+    names = [v for v in value[:NAMES_KEPT] if isinstance(v, str)]
+    return tuple(v for v in names if v.isidentifier() and len(v) <= 40)
+
+
+def _data_form(value: Any, scans: int) -> DataForm | None:
+    """The first update whose data was 2-D, as the run reported it, when it makes sense."""
+    if not isinstance(value, dict):
+        return None
+    scan, kind, rows, cols = (value.get(k) for k in ("scan_index", "kind", "rows", "cols"))
+    numbers = all(isinstance(v, int) and not isinstance(v, bool) for v in (scan, rows, cols))
+    if not (numbers and isinstance(kind, str) and 0 <= scan < scans and rows > 0 and cols > 0):
+        return None
+    return DataForm(scan, kind[:40], rows, cols)
 
 
 def _ragged(
@@ -227,6 +263,7 @@ class BerkeleyRunCapture:
     marker_topic: str | None
     notes: list[str]
     callback_seconds: float
+    numpy_names: tuple[str, ...] = ()  # names numpy 2 removed that the run resolved as 1.x did
 
 
 def _value(data: Any, where: str) -> ReportedValue:
@@ -327,6 +364,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         first_callback_error=_typed(data, "first_callback_error", (str,))[-2000:],
         marker_topic=None if marker is None else marker[:200],
         notes=[str(n)[:2000] for n in notes[:10]],
+        numpy_names=_numpy_names(data.get("numpy_names")),
         callback_seconds=float(_typed(data, "callback_seconds", (int, float))),
     )
 

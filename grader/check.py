@@ -2,9 +2,11 @@
 with the shipped correct maps (PNG) by the grader's own criteria, with the hints that need no
 reference.
 
-It must never need the reference solution: a student's copy of the kit has none. What only the
-reference's per-scan run could tell (the first scan where the maps part, the hints of the
-known-mistake variants) is left out; the first scan that wrote a wrong occupied cell is not.
+It must never need the reference solution: a student's copy of the kit has none. The known
+mistakes are named from the maps their variants make of each public bag, which `occugrid maps
+kth` ships beside the correct maps (`<bag>/mistakes/<mistake>.png`: maps, never code). What
+only the reference's per-scan run could tell (the first scan where the maps part) is left out;
+the first scan that wrote a wrong occupied cell is not.
 """
 
 from __future__ import annotations
@@ -17,13 +19,20 @@ from pathlib import Path
 import numpy as np
 
 from grader.capture import KthCapture, Ragged
-from grader.kth import BagGrade, KthGrade, find_submission, hints
+from grader.kth import (
+    MISTAKES_DIR,
+    BagGrade,
+    KthGrade,
+    find_submission,
+    hints,
+    rule_contrast,
+)
 from grader.kth_compare import (
     BagComparison,
     Criterion,
-    check_updates,
     compare_maps,
     compare_occupied,
+    compare_updates,
     occupied_mask,
 )
 from grader.report import kth_report_html
@@ -32,6 +41,7 @@ from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup, read_pairs
 from occugrid.errors import OccugridError, SubmissionError
 from occugrid.grid import KTH_CELLS
+from occugrid.numpy_compat import describe
 from occugrid.render import kth_diff_rgb, load_kth_map, save_kth_map, save_png
 
 CORRECT_MAP_FILES = ("e_map.png", "c_map.png", "c_inflated_map.png")
@@ -64,18 +74,24 @@ def load_correct_maps(folder: Path, shape: tuple[int, int] = COURSE.shape) -> Co
                 "in a folder named after the bag (instructors make them with `occugrid maps kth`)"
             )
             raise CorrectMapsError(msg)
-        grid = load_kth_map(path)
-        if grid.shape != shape:
-            msg = (
-                f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {shape[1]}x{shape[0]} "
-                "(the map's width x height)"
-            )
-            raise CorrectMapsError(msg)
-        if not np.isin(grid, list(KTH_CELLS)).all():
-            msg = f"{path}: has colours that are not the course's cell colours"
-            raise CorrectMapsError(msg)
-        maps[name.removesuffix(".png")] = grid
+        maps[name.removesuffix(".png")] = _load_map(path, shape)
     return CorrectMaps(**maps)
+
+
+def _load_map(path: Path, shape: tuple[int, int]) -> np.ndarray:
+    """A shipped map, checked to be a map of `shape` (height, width) and the course's cell
+    colours."""
+    grid = load_kth_map(path)
+    if grid.shape != shape:
+        msg = (
+            f"{path}: {grid.shape[1]}x{grid.shape[0]} pixels, expected {shape[1]}x{shape[0]} "
+            "(the map's width x height)"
+        )
+        raise CorrectMapsError(msg)
+    if not np.isin(grid, list(KTH_CELLS)).all():
+        msg = f"{path}: has colours that are not the course's cell colours"
+        raise CorrectMapsError(msg)
+    return grid
 
 
 def correct_capture(maps: CorrectMaps, scans: int) -> KthCapture:
@@ -109,7 +125,7 @@ def first_wrong_occupied_scan(mine: KthCapture, expected: np.ndarray) -> int | N
 
 
 def compare_with_correct_maps(
-    mine: KthCapture, right: KthCapture, tolerance: int = 0
+    mine: KthCapture, right: KthCapture, tolerance: int = 0, update_rule: str = "full"
 ) -> BagComparison:
     """The grader's four criteria of one bag, with `right` made by `correct_capture`."""
     occupied, missing, extra = compare_occupied(mine, right, tolerance)
@@ -117,25 +133,39 @@ def compare_with_correct_maps(
     occupied = dataclasses.replace(
         occupied, first_scan=first_wrong_occupied_scan(mine, occupied_mask(right))
     )
+    updates, other = compare_updates(mine, update_rule)
     return BagComparison(
         occupied=occupied,
         c_map=compare_maps(mine.final, right.final, tolerance, "cells of the final map"),
-        updates=check_updates(mine),
+        updates=updates,
         inflated=compare_maps(
             mine.inflated, right.inflated, tolerance, "cells of the inflated map"
         ),
         missing_occupied=missing,
         extra_occupied=extra,
+        update_rule=update_rule,
+        updates_other_rule=other,
     )
 
 
-class _NoReference:
-    """Stands in for the grader's ReferenceRuns when it asks for a known-mistake variant: there
-    is none in a student's kit, so only the hints that need no reference are given."""
+class ShippedMistakes:
+    """Stands in for the grader's ReferenceRuns when it asks for a known-mistake variant: the
+    map the variant makes of the bag, as shipped in `maps_dir/<bag>/mistakes/`, as a capture
+    whose maps are all that one map (the hints compare only the map of the mistake's
+    criterion). A bag without it gives no such hints."""
+
+    def __init__(self, maps_dir: Path, scans: int, shape: tuple[int, int]) -> None:
+        self.maps_dir = maps_dir
+        self.scans = scans
+        self.shape = shape
 
     def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
-        msg = f"no reference solution to run {class_name} on {bag.name}"
-        raise SubmissionError(msg)
+        path = self.maps_dir / bag.stem / MISTAKES_DIR / f"{class_name}.png"
+        if not path.is_file():
+            msg = f"{path}: missing (instructors make it with `occugrid maps kth`)"
+            raise SubmissionError(msg)
+        grid = _load_map(path, self.shape)
+        return correct_capture(CorrectMaps(grid, grid, grid), self.scans)
 
 
 def check_kth(
@@ -146,6 +176,7 @@ def check_kth(
     tolerance: int = 0,
     limits: Limits | None = None,
     setup: KthSetup = COURSE,
+    update_rule: str = "full",
 ) -> KthGrade:
     """Run `solution` (a mapping.py or its folder) on every bag in the sandbox, with `setup`'s
     map and topics, and grade it against the correct maps in `maps_dir/<bag name>/`."""
@@ -176,10 +207,13 @@ def check_kth(
                 )
             else:
                 result.mine = outcome.capture
-                result.comparison = compare_with_correct_maps(outcome.capture, right, tolerance)
-                result.hints = hints(result, bag, _NoReference(), tolerance, 0)  # type: ignore[arg-type]
+                result.comparison = compare_with_correct_maps(
+                    outcome.capture, right, tolerance, update_rule
+                )
+                shipped = ShippedMistakes(maps_dir, scans, setup.shape)
+                result.hints = hints(result, bag, shipped, tolerance, 0)  # type: ignore[arg-type]
             graded.append(result)
-    return KthGrade(entry, graded, tolerance, isolation, note)
+    return KthGrade(entry, graded, tolerance, isolation, note, update_rule)
 
 
 def bag_verdict(bag: BagGrade) -> str:
@@ -200,7 +234,7 @@ def check_summary(grade: KthGrade) -> str:
     """What `occugrid check` prints: a verdict per bag, its criteria and hints, the grade."""
     lines = [
         f"DD2410 self-check of {grade.submission} on {len(grade.bags)} public bag(s), "
-        f"tolerance {grade.tolerance} pixels"
+        f"tolerance {grade.tolerance} pixels, updates checked by the {grade.update_rule} rule"
     ]
     for bag in grade.bags:
         lines.append(f"{bag.bag}: {bag_verdict(bag)}")
@@ -212,10 +246,12 @@ def check_summary(grade: KthGrade) -> str:
             _CRITERIA, (c.occupied, c.c_map, c.updates, c.inflated), strict=True
         ):
             lines.append(_criterion_line(name, criterion))
-        lines.extend(f"  hint: {hint}" for hint in bag.hints)
+        lines.extend(f"  hint: {hint}" for hint in [*bag.hints, *filter(None, [rule_contrast(c)])])
     lines.append(
         f"Grade on these bags: {grade.grade} (the course's grade also counts its hidden bags)"
     )
+    if grade.numpy_names:
+        lines.append(describe(grade.numpy_names))
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
     return "\n".join(lines)

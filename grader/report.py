@@ -21,10 +21,11 @@ from grader.berkeley import (
     ScenarioResult,
     logit,
 )
-from grader.kth import BagGrade, KthGrade
-from grader.kth_compare import Criterion, occupied_mask
+from grader.kth import BagGrade, KthGrade, rule_contrast
+from grader.kth_compare import UPDATE_RULES, Criterion, occupied_mask
 from grader.results import kth_tests
 from occugrid.grid import KTH_CELLS
+from occugrid.numpy_compat import describe
 from occugrid.render import (
     DIFF_EXTRA,
     DIFF_MISSING,
@@ -99,7 +100,8 @@ def _bag_section(bag: BagGrade) -> str:
     parts.append("<table><tr><th>criterion</th><th></th><th>detail</th></tr>")
     parts.extend(rows)
     parts.append("</table>")
-    parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in bag.hints)
+    notes = [*bag.hints, *filter(None, [rule_contrast(c)])]
+    parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in notes)
     mine_occ, right_occ = _occupied_grid(occupied_mask(mine)), _occupied_grid(occupied_mask(right))
     parts.append("<h3>Occupied cells (every cell some scan set occupied)</h3>")
     parts.append(_img(kth_rgb(mine_occ), "yours"))
@@ -137,9 +139,13 @@ def kth_report_html(grade: KthGrade) -> str:
         f"<p>{total:g} of {out_of:g} tests passed; tolerance {grade.tolerance} pixels. "
         "E: the occupied cells are right on every bag. C: the map with free space, every "
         "update and the inflated map are right as well.</p>",
+        f"<p>Updates checked by the {grade.update_rule} rule: "
+        f"{html.escape(UPDATE_RULES[grade.update_rule])}.</p>",
         f"<p>Difference images: {legend}. Images have +y up, one cell per 2x2 pixels.</p>",
         f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>",
     ]
+    if grade.numpy_names:
+        body.append(f"<div class='hint'>{html.escape(describe(grade.numpy_names))}</div>")
     body.extend(_bag_section(bag) for bag in grade.bags)
     body.append("</body></html>")
     return "\n".join(body)

@@ -14,7 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from grader.berkeley import BagResult, BerkeleyGrade
-from grader.kth import BagGrade, KthGrade
+from grader.kth import BagGrade, KthGrade, rule_contrast
+from grader.kth_compare import UPDATE_RULES
+from occugrid.numpy_compat import describe
 
 
 def _test(name: str, passed: bool, output: str, hidden: bool) -> dict[str, Any]:
@@ -46,6 +48,9 @@ def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
         output = criterion.detail
         if criterion.first_scan is not None and not criterion.passed:
             output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
+        if criterion is c.updates:
+            output += f"\nChecked by the {c.update_rule} rule: {UPDATE_RULES[c.update_rule]}."
+            output += "".join(f"\n{note}" for note in filter(None, [rule_contrast(c)]))
         if hint and not criterion.passed:
             output += "\n" + hint
         tests.append(_test(name, criterion.passed, output, bag.hidden))
@@ -63,6 +68,8 @@ def summary(grade: KthGrade) -> str:
         else:
             state = "C" if bag.c_passed else "E" if bag.e_passed else "F"
         lines.append(f"  {bag.bag}: {state}")
+    if grade.numpy_names:
+        lines.append(describe(grade.numpy_names))
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
     return "\n".join(lines)
@@ -80,6 +87,8 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "lab": "kth",
             "grade": grade.grade,
             "tolerance": grade.tolerance,
+            "update_check": grade.update_rule,
+            "numpy_1x_names": grade.numpy_names,
             "isolation": grade.isolation,
             # time the submission spent in its own update_map and inflate_map, all bags
             "callback_seconds": round(

@@ -12,6 +12,7 @@ from pathlib import Path
 from occugrid import paths
 from occugrid.commands.grade import (
     add_kth_map_arguments,
+    add_update_check_argument,
     berkeley_bags,
     kth_bag_files,
     kth_limits,
@@ -59,6 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="differing pixels allowed per map (default 0, as the course grades)",
     )
     add_kth_map_arguments(kth)
+    add_update_check_argument(kth)
     kth.set_defaults(func=check_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -123,6 +125,7 @@ def check_kth_command(args: argparse.Namespace) -> int:
         tolerance=args.tolerance,
         limits=kth_limits(args),
         setup=kth_setup(args),
+        update_rule=args.update_check,
     )
     written = write_check_files(grade, args.out)
     print(check_summary(grade))

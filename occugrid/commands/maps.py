@@ -93,10 +93,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def make_kth_maps(
-    bag: Path, reference: Path, out: Path, setup: KthSetup | None = None
+    bag: Path, reference: Path, out: Path, setup: KthSetup | None = None, *, mistakes: bool = True
 ) -> list[Path]:
     """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out` (with `setup`'s
-    map, topics and laser mounting; None: the course's)."""
+    map, topics and laser mounting; None: the course's) and, with `mistakes`, the map of each
+    known mistake (grader.kth.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what lets
+    `occugrid check` name a student's mistake without the reference; a hidden stage, which no
+    student checks on, needs none)."""
+    from grader.kth import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
+    from grader.sandbox import Limits  # noqa: PLC0415
     from occugrid.assignments.kth import COURSE, run_kth  # noqa: PLC0415  # keeps --help fast
 
     setup = setup or COURSE
@@ -105,11 +110,17 @@ def make_kth_maps(
     if c_run.inflated is None:
         msg = f"{reference}: inflate_map returned no map"
         raise OccugridError(msg)
-    return [
+    written = [
         save_kth_map(e_run.grid, out / "e_map.png"),
         save_kth_map(c_run.grid, out / "c_map.png"),
         save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
     ]
+    if mistakes:
+        for name, grid in mistake_maps(
+            bag, ReferenceRuns(reference, None, Limits(), setup)
+        ).items():
+            written.append(save_kth_map(grid, out / MISTAKES_DIR / f"{name}.png"))
+    return written
 
 
 def kth_maps_command(args: argparse.Namespace) -> int:
@@ -153,7 +164,7 @@ def _maps_command(
     with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
         for name, job in jobs.items():
             for fresh in job(reference, Path(tmp) / name):
-                committed = out / name / fresh.name
+                committed = out / name / fresh.relative_to(Path(tmp) / name)
                 if fresh.suffix == ".npy":
                     diff, unit = _differing_values(fresh, committed), "values"
                 else:
