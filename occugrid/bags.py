@@ -1,13 +1,18 @@
 """Read any ROS1 or ROS2 bag into occugrid messages; write ROS1 `.bag` and ROS2 mcap.
 
 Reading goes through rosbags' AnyReader (ROS1 `.bag`, ROS2 directories with mcap or sqlite3
-storage, or a bare `.mcap` file). Every failure a user can cause becomes a `BagError` naming the
-file and what is wrong.
+storage, or a bare `.mcap` file). A bag is read for the topics a run asks for: the types of the
+others, a robot's custom messages included, are never converted, so they cannot fail a run. The
+definitions a bag carries are used (every ROS1 bag has them, ROS2 bags where their metadata or mcap
+schemas hold them); types a ROS2 bag does not define come from the Humble store. Every failure a
+user can cause becomes a `BagError` naming the file and what is wrong: a broken ROS1 index says
+to run `rosbag reindex`, a file that is no bag says what a bag is.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -26,9 +31,25 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 
 from occugrid.errors import BagError, MessageError
-from occugrid.msgs import ROS1_STORE, ROS2_STORE, from_rosbags, normalize_msgtype, to_rosbags
+from occugrid.msgs import (
+    ROS1_STORE,
+    ROS2_STORE,
+    from_rosbags,
+    msg_class,
+    normalize_msgtype,
+    to_rosbags,
+)
 
 BagFormat = Literal["ros1", "mcap"]
+
+ALIASES = {"tf/msg/tfMessage": "tf2_msgs/msg/TFMessage"}
+"""Old names of the types the labs read, as bags recorded before ROS Hydro carry them (their
+fields are the new type's), mapped to the name occugrid delivers them as."""
+
+_NOT_A_BAG = (
+    "not a bag (a ROS1 bag is a .bag file, a ROS2 bag a folder with metadata.yaml, or its .mcap "
+    "file)"
+)
 
 
 @dataclass(frozen=True)
@@ -46,14 +67,54 @@ def _open(path: Path) -> AnyReader:
         msg = f"{path}: no such bag"
         raise BagError(msg)
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        msg = f"{path}: a directory without metadata.yaml is not a ROS2 bag"
+        msg = (
+            f"{path}: a directory without metadata.yaml is not a ROS2 bag (if it is one that lost "
+            "its metadata, `ros2 bag reindex` rebuilds it)"
+        )
         raise BagError(msg)
-    reader = AnyReader([path], default_typestore=ROS2_STORE)
+    if path.is_file() and path.suffix not in (".bag", ".mcap"):
+        raise BagError(f"{path}: {_NOT_A_BAG}")
     try:
+        reader = AnyReader([path], default_typestore=ROS2_STORE)
         reader.open()
     except Exception as exc:  # rosbags raises many kinds on a file that is not a bag
-        raise BagError(f"{path}: not a readable bag ({_reason(exc)})") from exc
+        raise BagError(f"{path}: {_open_failure(path, exc)}") from exc
+    if reader.is2:
+        _complete_types(reader)
     return reader
+
+
+def _open_failure(path: Path, exc: BaseException) -> str:
+    """What is wrong with a bag rosbags cannot open, and what to do about it."""
+    if path.suffix != ".bag":
+        return f"not a readable bag ({_reason(exc)})"
+    with path.open("rb") as f:
+        magic = f.readline(64)
+    if not magic.startswith(b"#ROSBAG V"):
+        return "not a ROS1 bag (a ROS1 bag starts with '#ROSBAG V2.0')"
+    version = magic[len(b"#ROSBAG V") :].strip().decode(errors="replace")
+    if version != "2.0":
+        return (
+            f"a ROS1 bag of format V{version}; occugrid reads format V2.0 (ROS C Turtle and "
+            "later): play it in ROS1 and record it again with `rosbag record`"
+        )
+    reason = _reason(exc)
+    if "encryption" in reason:
+        return f"an encrypted ROS1 bag ({reason}); decrypt it with `rosbag decrypt` first"
+    return (
+        f"the bag's index is broken ({reason}); repair it with `rosbag reindex {path}` (ROS1; "
+        "it keeps the original as .orig.bag), then run again"
+    )
+
+
+def _complete_types(reader: AnyReader) -> None:
+    """Give a ROS2 reader the Humble definitions of the types its bag does not define (a
+    sqlite3 bag whose metadata has no message_definitions for some topics)."""
+    if all(c.msgtype in reader.typestore.fielddefs for c in reader.connections):
+        return
+    known = reader.typestore.fielddefs
+    with suppress(Exception):  # a Humble definition clashing with the bag's: keep the bag's
+        reader.typestore.register({t: d for t, d in ROS2_STORE.fielddefs.items() if t not in known})
 
 
 def _reason(exc: BaseException) -> str:
@@ -61,12 +122,36 @@ def _reason(exc: BaseException) -> str:
     return text.splitlines()[0][:200]
 
 
+def delivered_type(msgtype: str) -> str:
+    """The type a bag's `msgtype` is delivered as (an old name mapped to today's)."""
+    return ALIASES.get(msgtype, msgtype)
+
+
+def readable(msgtype: str) -> bool:
+    """Whether occugrid has message classes for `msgtype` (a bag's type name), so a run can
+    be given its messages; other types (a robot's own) are skipped."""
+    try:
+        msg_class(delivered_type(msgtype))
+    except MessageError:
+        return False
+    return True
+
+
 def topics(path: str | Path) -> dict[str, str]:
-    """The topics of a bag and their message types (`pkg/msg/Name`)."""
+    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as."""
     path = Path(path)
     reader = _open(path)
     try:
-        return {name: info.msgtype or "" for name, info in reader.topics.items()}
+        return _present(reader)
+    finally:
+        reader.close()
+
+
+def message_counts(path: str | Path) -> dict[str, int]:
+    """How many messages each topic of a bag holds (from its index or metadata)."""
+    reader = _open(Path(path))
+    try:
+        return {name: info.msgcount for name, info in reader.topics.items()}
     finally:
         reader.close()
 
@@ -81,8 +166,12 @@ def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
         reader.close()
 
 
+def _present(reader: AnyReader) -> dict[str, str]:
+    return {name: delivered_type(info.msgtype or "") for name, info in reader.topics.items()}
+
+
 def _check_required(path: Path, reader: AnyReader, required: Mapping[str, str]) -> None:
-    present = {name: info.msgtype or "" for name, info in reader.topics.items()}
+    present = _present(reader)
     listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
     for topic, msgtype in required.items():
         if topic not in present:
@@ -119,7 +208,8 @@ def read_messages(
         try:
             for conn, timestamp, raw in reader.messages(connections=conns):
                 obj = reader.deserialize(raw, conn.msgtype)
-                yield BagMessage(conn.topic, timestamp, conn.msgtype, from_rosbags(obj))
+                msgtype = delivered_type(conn.msgtype)
+                yield BagMessage(conn.topic, timestamp, msgtype, from_rosbags(obj, msgtype))
         except BagError:
             raise
         except Exception as exc:  # rosbags raises many kinds on a damaged bag

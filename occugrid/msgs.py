@@ -367,10 +367,11 @@ def _to_rosbags_value(value: Any, node: tuple[int, Any], store: Typestore) -> An
     return [_to_rosbags_value(v, sub, store) for v in value]
 
 
-def from_rosbags(obj: Any) -> Any:
-    """The rospy-style message for a rosbags object of either store."""
-    msgtype = obj.__msgtype__
-    cls = msg_class(msgtype)
+def from_rosbags(obj: Any, msgtype: str | None = None) -> Any:
+    """The rospy-style message for a rosbags object of either store, as `msgtype` (default:
+    the object's own type). Fields are matched by name, so a type of another name and the same
+    fields (a bag's old `roslib/Header` in a LaserScan) converts to the type the field declares."""
+    cls = msg_class(msgtype or obj.__msgtype__)
     if cls in (Time, Duration):
         return cls(int(obj.sec), int(obj.nanosec))
     msg = cls.__new__(cls)
@@ -387,7 +388,7 @@ def _from_rosbags_value(value: Any, node: tuple[int, Any]) -> Any:
     if kind == _BASE:
         return value
     if kind == _NAME:
-        return from_rosbags(value)
+        return from_rosbags(value, rest)
     sub = rest[0]
     if sub[0] == _BASE and sub[1][0] != "string":
         if sub[1][0] in _BYTES:

@@ -69,6 +69,9 @@ def test_run_writes_every_file(drive_bag: Path, tmp_path: Path, capsys) -> None:
         assert gif.n_frames == 25 and gif.size == (400, 400)
     log = (out / "node.log").read_text().splitlines()
     assert log == [
+        "[REPLAY] 1 scan is stamped after the last /tf transform (at 6.000000 s): a lookup at "
+        "time 0 gives it the last pose; one at the scan's stamp would raise tf2's "
+        "ExtrapolationException",
         "[WARN] [1.201000] /mapper: /mapper/grid_map_2d: skipped 0 ranges > 3.500000 and 14 "
         "ranges < 0.120000 (no return) in a scan."
     ]

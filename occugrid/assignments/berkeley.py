@@ -35,6 +35,7 @@ import numpy as np
 from occugrid import bags, paths
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.msgs import msg_class
+from occugrid.recording import ReplayReport, screen_records
 from occugrid.render import AnimationFrame
 from occugrid.ros import SITE_DIR, node
 from occugrid.ros.launch import LaunchConfig, LaunchNode, load_launch
@@ -117,10 +118,12 @@ class BerkeleyRun:
     callback_cpu_seconds: float = 0.0  # the CPU time of the same (steadier on a busy machine)
     visualize_seconds: float = 0.0
     replay_seconds: float = 0.0
+    replay: ReplayReport = field(default_factory=ReplayReport)  # what the replay skipped, why
 
     def stats(self) -> dict[str, Any]:
         return {
             "scans": self.scans,
+            "replay": self.replay.to_dict(),
             "callback_seconds": round(self.callback_seconds, 6),
             "callback_cpu_seconds": round(self.callback_cpu_seconds, 6),
             "visualize_seconds": round(self.visualize_seconds, 6),
@@ -130,8 +133,11 @@ class BerkeleyRun:
         }
 
     def log_text(self) -> str:
-        """The node's log, one record per line as rospy prints it."""
-        return "".join(f"[{r.level}] [{r.stamp / 1e9:.6f}] {r.node}: {r.text}\n" for r in self.log)
+        """What the replay skipped (lines starting `[REPLAY]`), then the node's log, one record
+        per line as rospy prints it."""
+        replay = "".join(f"[REPLAY] {line}\n" for line in self.replay.lines())
+        node_log = (f"[{r.level}] [{r.stamp / 1e9:.6f}] {r.node}: {r.text}\n" for r in self.log)
+        return replay + "".join(node_log)
 
 
 # -- the submission's files ---------------------------------------------------------------------
@@ -252,7 +258,7 @@ def run_berkeley(
     config = load_config(package, overrides)
     launch_node = mapping_node(config)
     script = package.script(launch_node.type)
-    records = _bag_records(bag, config, launch_node)
+    records, replay = _bag_records(bag, config, launch_node)
 
     master = node.reset()
     master.params.update(config.params)
@@ -260,7 +266,7 @@ def run_berkeley(
     master.record_published = False  # a cube list per scan is large: keep only the last one
     run = BerkeleyRun(
         grid=None, bounds=_param_bounds(config.params, launch_node.name), params=config.params,
-        package=package,
+        package=package, replay=replay,
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
 
@@ -310,8 +316,11 @@ def run_berkeley(
     return run
 
 
-def _bag_records(bag: Path, config: LaunchConfig, launch_node: LaunchNode) -> list[Any]:
-    """The bag's messages in time order, after checking it has the node's scans and /tf."""
+def _bag_records(
+    bag: Path, config: LaunchConfig, launch_node: LaunchNode
+) -> tuple[list[Any], ReplayReport]:
+    """The bag's messages of the types the kit knows, in time order, without malformed scans,
+    after checking it has the node's scans and /tf; and the report of what was skipped."""
     present = bags.topics(bag)
     sensor = _resolved_param(config.params, launch_node, "topics/sensor")
     wanted = {"/tf": TF_TYPE}
@@ -325,7 +334,11 @@ def _bag_records(bag: Path, config: LaunchConfig, launch_node: LaunchNode) -> li
         if present[topic] != msgtype:
             msg = f"{bag}: topic {topic} carries {present[topic]}, the node needs {msgtype}"
             raise BagError(msg)
-    return list(bags.read_messages(bag))
+    readable = [t for t, ty in present.items() if bags.readable(ty)]
+    counts = bags.message_counts(bag)
+    skipped = {t: (ty, counts[t]) for t, ty in present.items() if t not in readable}
+    scan_topics = [t for t in readable if present[t] == SCAN_TYPE]
+    return screen_records(list(bags.read_messages(bag, readable)), scan_topics, skipped)
 
 
 def _private(params: Mapping[str, Any], launch_node: LaunchNode, key: str) -> Any:

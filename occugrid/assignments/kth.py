@@ -26,6 +26,7 @@ from occugrid import bags
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap, observing_writes
 from occugrid.msgs import PoseStamped
+from occugrid.recording import ReplayReport, screen_records
 from occugrid.replay import nearest_within, progress, stamp_ns
 from occugrid.ros import SITE_DIR
 
@@ -59,6 +60,7 @@ class KthRun:
     skipped_scans: int = 0
     callback_seconds: float = 0.0
     replay_seconds: float = 0.0
+    replay: ReplayReport = field(default_factory=ReplayReport)  # malformed scans, no-returns
 
     @property
     def inflation_changed_map(self) -> bool:
@@ -68,6 +70,7 @@ class KthRun:
         return {
             "scans": self.scans,
             "skipped_scans": self.skipped_scans,
+            "replay": self.replay.to_dict(),
             "updates_with_data": sum(1 for u in self.updates if u.data.size),
             "callback_seconds": round(self.callback_seconds, 6),
             "replay_seconds": round(self.replay_seconds, 6),
@@ -132,8 +135,18 @@ def new_map() -> GridMap:
 def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
     """The bag's scans paired with the nearest odometry message, in time order, and how many
     scans were skipped for having no odometry within 0.01 s."""
+    pairs, skipped, _ = read_pairs_report(bag)
+    return pairs, skipped
+
+
+def read_pairs_report(bag: str | Path) -> tuple[list[tuple[Any, Any]], int, ReplayReport]:
+    """`read_pairs`, without the malformed scans (ranges that do not match their angles), and
+    the report of the replay: those scans and the scans' no-returns."""
+    records, report = screen_records(
+        list(bags.read_messages(bag, REQUIRED_TOPICS, required=REQUIRED_TOPICS)), [SCAN_TOPIC]
+    )
     scans, odoms = [], []
-    for record in bags.read_messages(bag, REQUIRED_TOPICS, required=REQUIRED_TOPICS):
+    for record in records:
         (scans if record.topic == SCAN_TOPIC else odoms).append(record.msg)
     odoms.sort(key=stamp_ns)
     nearest = nearest_within(
@@ -142,7 +155,7 @@ def read_pairs(bag: str | Path) -> tuple[list[tuple[Any, Any]], int]:
         PAIRING_TOLERANCE_NS,
     )
     pairs = [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
-    return pairs, len(scans) - len(pairs)
+    return pairs, len(scans) - len(pairs), report
 
 
 def run_kth(
@@ -155,10 +168,12 @@ def run_kth(
 
     A `recorder` sees the writes of each `update_map` call and the map after it."""
     started = time.perf_counter()
-    pairs, skipped = read_pairs(bag)
+    pairs, skipped, report = read_pairs_report(bag)
     mapping = make_mapping(load_solution(solution), class_name)
     grid_map = new_map()
-    run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
+    run = KthRun(
+        grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped, replay=report
+    )
     in_callbacks = 0.0
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
         pose = PoseStamped(header=odom.header, pose=odom.pose.pose)

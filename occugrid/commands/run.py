@@ -71,6 +71,8 @@ def run_kth_command(args: argparse.Namespace) -> int:
         written += _save(result.inflated, out / "inflated_map")
     stats = result.stats() | {"bag": str(args.bag), "solution": str(solution)}
     (out / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
+    for line in result.replay.lines():
+        print(f"replay: {line}")
     print(
         f"{args.bag}: {result.scans} scans ({result.skipped_scans} skipped: no /odom within "
         f"0.01 s), {result.callback_seconds:.3f} s in the solution's callbacks"
@@ -202,6 +204,8 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     }
     (out / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
     written.append(out / "stats.json")
+    for line in result.replay.lines():
+        print(f"replay: {line}")
     for note in result.notes:
         print(f"note: {note}")
     print(
