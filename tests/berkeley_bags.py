@@ -60,10 +60,21 @@ def still_records(
     return records
 
 
-def room_ranges(x: float, y: float, yaw: float, half: float = 2.0) -> list[float]:
+def room_ranges(
+    x: float,
+    y: float,
+    yaw: float,
+    half: float = 2.0,
+    *,
+    beams: int = LDS_BEAMS,
+    angle_min: float = 0.0,
+    step: float | None = None,
+) -> list[float]:
     """LDS-01 ranges from (x, y) heading `yaw` inside a square room |x|, |y| < half with a
-    0.6 m box at (0.9, -0.7); beyond 3.5 m the sensor reads 0.0 (no return)."""
-    angles = yaw + np.arange(LDS_BEAMS) * f32(2 * math.pi / LDS_BEAMS)
+    0.6 m box at (0.9, -0.7); beyond 3.5 m the sensor reads 0.0 (no return). The beams are
+    `angle_min + i * step` (default: the LDS-01's 360 over a turn)."""
+    step = f32(2 * math.pi / LDS_BEAMS) if step is None else step
+    angles = yaw + angle_min + np.arange(beams) * step
     dx, dy = np.cos(angles), np.sin(angles)
     with np.errstate(divide="ignore", invalid="ignore"):
         tx = np.where(dx > 0, (half - x) / dx, np.where(dx < 0, (-half - x) / dx, np.inf))

@@ -64,7 +64,9 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_not_a_bag(tmp_path: Path) -> None:
     path = tmp_path / "notes.bag"
     path.write_text("these are my notes\n")
-    with pytest.raises(BagError, match=r"notes\.bag: not a ROS1 bag \(a ROS1 bag starts with '#ROSBAG V2\.0'\)$"):
+    with pytest.raises(
+        BagError, match=r"notes\.bag: not a ROS1 bag \(a ROS1 bag starts with '#ROSBAG V2\.0'\)$"
+    ):
         bags.topics(path)
 
 

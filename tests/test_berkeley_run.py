@@ -73,7 +73,7 @@ def test_run_writes_every_file(drive_bag: Path, tmp_path: Path, capsys) -> None:
         "time 0 gives it the last pose; one at the scan's stamp would raise tf2's "
         "ExtrapolationException",
         "[WARN] [1.201000] /mapper: /mapper/grid_map_2d: skipped 0 ranges > 3.500000 and 14 "
-        "ranges < 0.120000 (no return) in a scan."
+        "ranges < 0.120000 (no return) in a scan.",
     ]
     stats = json.loads((out / "stats.json").read_text())
     assert (stats["scans"], stats["markers"], stats["callback_errors"]) == (25, 625, 0)
