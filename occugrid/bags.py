@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import (
     Qos,
@@ -154,6 +155,30 @@ def message_counts(path: str | Path) -> dict[str, int]:
         return {name: info.msgcount for name, info in reader.topics.items()}
     finally:
         reader.close()
+
+
+def recorded_types(path: str | Path) -> dict[str, str]:
+    """The topics of a bag and their types as recorded (old names kept)."""
+    reader = _open(Path(path))
+    try:
+        return {name: info.msgtype or "" for name, info in reader.topics.items()}
+    finally:
+        reader.close()
+
+
+def record_times(path: str | Path) -> dict[str, np.ndarray]:
+    """Each topic's recording times (int64 ns, in order), read without decoding a message."""
+    path = Path(path)
+    reader = _open(path)
+    try:
+        times: dict[str, list[int]] = {name: [] for name in reader.topics}
+        for conn, timestamp, _ in reader.messages():
+            times[conn.topic].append(timestamp)
+    except Exception as exc:  # rosbags raises many kinds on a damaged bag
+        raise BagError(f"{path}: the bag is corrupt or truncated ({_reason(exc)})") from exc
+    finally:
+        reader.close()
+    return {name: np.sort(np.array(t, dtype=np.int64)) for name, t in times.items()}
 
 
 def check_topics(path: str | Path, required: Mapping[str, str]) -> None:

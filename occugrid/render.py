@@ -307,3 +307,48 @@ def save_berkeley_animation(
         loop=0,
     )
     return path
+
+
+def scatter_figure(points: np.ndarray, path: np.ndarray, title: str = "") -> np.ndarray:
+    """Scan endpoints (N, 2) as dark dots and the sensor's path (M, 2) as a blue line (start
+    green, end red), x right and y up, equal scale, metre ticks: `occugrid info --preview`."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    both = np.concatenate([points, path]) if points.size or path.size else np.zeros((1, 2))
+    lo, hi = both.min(axis=0), both.max(axis=0)
+    margin = 0.03 * float(max(hi - lo)) + 0.5
+    lo, hi = lo - margin, hi + margin
+    ppm = MAP_PIXELS * 2 / float(max(hi - lo))  # pixels per metre
+    width, height = (int(np.ceil(v * ppm)) for v in (hi - lo))
+    left, top, right, bottom = 56, 34, 24, 48
+    canvas = Image.new("RGB", (left + width + right, top + height + bottom), "white")
+    draw = ImageDraw.Draw(canvas)
+
+    def pixel(xy: np.ndarray) -> np.ndarray:
+        return np.stack([left + (xy[:, 0] - lo[0]) * ppm, top + (hi[1] - xy[:, 1]) * ppm], 1)
+
+    body = np.full((height, width, 3), 255, dtype=np.uint8)
+    cols, rows = pixel(points).astype(int).T if points.size else (np.zeros(0, int),) * 2
+    ok = (cols >= left) & (cols < left + width) & (rows >= top) & (rows < top + height)
+    body[rows[ok] - top, cols[ok] - left] = (40, 40, 40)
+    canvas.paste(Image.fromarray(body, mode="RGB"), (left, top))
+    if len(path) > 1:
+        draw.line([tuple(p) for p in pixel(path)], fill=(30, 90, 220), width=2)
+    for xy, colour in ((path[:1], (0, 160, 0)), (path[-1:], (220, 0, 0))):
+        if xy.size:
+            px, py = pixel(xy)[0]
+            draw.ellipse((px - 4, py - 4, px + 4, py + 4), fill=colour)
+    draw.rectangle((left - 1, top - 1, left + width, top + height), outline="black")
+    small, label = _font(12), _font(14)
+    for x in _ticks(float(lo[0]), float(hi[0])):
+        px = left + (x - lo[0]) * ppm
+        draw.line((px, top + height, px, top + height + 5), fill="black")
+        draw.text((px, top + height + 7), f"{x + 0.0:g}", fill="black", font=small, anchor="mt")
+    for y in _ticks(float(lo[1]), float(hi[1])):
+        py = top + (hi[1] - y) * ppm
+        draw.line((left - 6, py, left - 1, py), fill="black")
+        draw.text((left - 8, py), f"{y + 0.0:g}", fill="black", font=small, anchor="rm")
+    draw.text((left + width / 2, top + height + 24), "x [m]", "black", label, "mt")
+    if title:
+        draw.text((left, 10), title, fill="black", font=label)
+    return np.asarray(canvas)

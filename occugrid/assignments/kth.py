@@ -148,14 +148,20 @@ def read_pairs_report(bag: str | Path) -> tuple[list[tuple[Any, Any]], int, Repl
     scans, odoms = [], []
     for record in records:
         (scans if record.topic == SCAN_TOPIC else odoms).append(record.msg)
-    odoms.sort(key=stamp_ns)
+    pairs = pair_scans(scans, odoms)
+    return pairs, len(scans) - len(pairs), report
+
+
+def pair_scans(scans: list[Any], odoms: list[Any]) -> list[tuple[Any, Any]]:
+    """Each scan with the odometry message nearest in header stamp, in the scans' order; a scan
+    with none within 0.01 s is left out."""
+    odoms = sorted(odoms, key=stamp_ns)
     nearest = nearest_within(
         np.array([stamp_ns(o) for o in odoms], dtype=np.int64),
         np.array([stamp_ns(s) for s in scans], dtype=np.int64),
         PAIRING_TOLERANCE_NS,
     )
-    pairs = [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
-    return pairs, len(scans) - len(pairs), report
+    return [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
 
 
 def run_kth(
