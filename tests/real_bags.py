@@ -11,9 +11,11 @@ from typing import Any
 
 import numpy as np
 from rosbags.rosbag1 import Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from occugrid.msgs import ROS1_STORE, LaserScan, TFMessage, Time, to_rosbags
+from occugrid.msgs import ROS1_STORE, ROS2_STORE, LaserScan, TFMessage, Time, to_rosbags
 from occugrid.sim.messages import odometry, transform
 from tests.berkeley_bags import f32, room_ranges
 
@@ -130,6 +132,42 @@ def write_ros1(path: Path, records: list[Record]) -> Path:
                     topic, msgtype, typestore=STORE, latching=latching
                 )
             writer.write(conns[topic], stamp, STORE.serialize_ros1(obj, msgtype))
+    return path
+
+
+def _store2() -> Any:
+    store = get_typestore(Stores.EMPTY)
+    store.register(ROS2_STORE.fielddefs)
+    store.register(get_types_from_msg(NEATO_ACCEL_MSG.replace("Header", "std_msgs/Header"),
+                                      NEATO_ACCEL))  # fmt: skip
+    return store
+
+
+STORE2 = _store2()
+
+
+def write_ros2(path: Path, records: list[Record], storage: str = "sqlite3") -> Path:
+    """Write `records` as a ROS2 bag (sqlite3 or mcap, definitions embedded); a Neato reading
+    (`neato_accel`'s pair) is written as its own type."""
+    plugin = StoragePlugin.SQLITE3 if storage == "sqlite3" else StoragePlugin.MCAP
+    with Writer2(path, version=9, storage_plugin=plugin) as writer:
+        conns: dict[str, Any] = {}
+        for topic, stamp, message in records:
+            if isinstance(message, tuple):
+                msgtype = message[0]
+                fields = {
+                    n: getattr(message[1], n) for n in ("accelXInG", "accelYInG", "accelZInG")
+                }
+                h = message[1].header
+                obj = STORE2.types[msgtype](
+                    header=STORE2.types["std_msgs/msg/Header"](stamp=h.stamp, frame_id=h.frame_id),
+                    **fields,
+                )
+            else:
+                msgtype, obj = message.__msgtype__, to_rosbags(message, STORE2)
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=STORE2)
+            writer.write(conns[topic], stamp, STORE2.serialize_cdr(obj, msgtype))
     return path
 
 

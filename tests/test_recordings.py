@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import sqlite3
 from pathlib import Path
 
 import numpy as np
@@ -67,10 +68,7 @@ def test_the_plain_drive_maps_in_both_runners(plain_berkeley, plain_kth) -> None
 def test_a_custom_message_type_is_skipped_and_the_neato_bag_maps(
     tmp_path, plain_berkeley, plain_kth
 ) -> None:
-    records = drive()
-    records += [("/accel", t + 5, real_bags.neato_accel(t)) for _, t, _ in records[1::10]]
-    records.sort(key=lambda r: r[1])
-    path = write_ros1(tmp_path / "neato.bag", records)
+    path = write_ros1(tmp_path / "neato.bag", neato_records())
     assert bags.topics(path)["/accel"] == NEATO_ACCEL
     out = tmp_path / "out"
     argv = ["run", "berkeley", str(path), "--solution", str(BERKELEY), "--out", str(out)]
@@ -83,6 +81,35 @@ def test_a_custom_message_type_is_skipped_and_the_neato_bag_maps(
         "[REPLAY] skipped topic /accel (neato_node/msg/Accel, 13 messages): not a type the labs use"
     )
     assert np.array_equal(kth(path).grid, plain_kth.grid)
+
+
+def neato_records() -> list:
+    records = drive()
+    records += [("/accel", t + 5, real_bags.neato_accel(t)) for _, t, _ in records[1::10]]
+    return sorted(records, key=lambda r: r[1])
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_ros2_bags_of_both_storages_with_a_custom_type_map(
+    tmp_path, plain_berkeley, storage
+) -> None:
+    path = real_bags.write_ros2(tmp_path / "neato", neato_records(), storage)
+    run = berkeley(path)
+    assert np.array_equal(run.grid, plain_berkeley.grid)
+    assert run.replay.skipped_topics == {"/accel": (NEATO_ACCEL, 13)}
+
+
+@pytest.mark.parametrize("removed", ["all", "sensor_msgs/msg/LaserScan"])
+def test_a_humble_sqlite3_bag_without_definitions_uses_the_humble_types(
+    tmp_path, plain_berkeley, removed
+) -> None:
+    path = real_bags.write_ros2(tmp_path / "humble", neato_records())
+    with sqlite3.connect(next(path.glob("*.db3"))) as db:  # Humble's bags carry none
+        where = "" if removed == "all" else f" WHERE topic_type = '{removed}'"
+        db.execute(f"DELETE FROM message_definitions{where}")
+    run = berkeley(path)
+    assert np.array_equal(run.grid, plain_berkeley.grid)
+    assert run.replay.skipped_topics == {"/accel": (NEATO_ACCEL, 13)}
 
 
 def test_tf_under_its_pre_hydro_name_is_read_as_tf2(tmp_path, plain_berkeley) -> None:
