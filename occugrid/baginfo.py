@@ -264,6 +264,12 @@ def _berkeley_verdict(path: Path, info: BagInfo, records: list[Any], tree: TfTre
     fixed = "odom" if "odom" in frames and tree.connected("odom", sensor) else tree.root_of(sensor)
     _, path_xy, looked_up = scan_points(records, scan.topic, fixed, sensor)
     verdict.notes.append(f"{looked_up} of {scan.count} scans find {fixed} <- {sensor} in TF")
+    last_tf = tree.last_dynamic_stamp()
+    late = sum(1 for r in records if r.topic == scan.topic and last_tf is not None
+               and stamp_ns(r.msg) > last_tf)  # fmt: skip
+    if late:
+        verdict.notes.append(f"{late} scans are stamped after the last /tf transform: the node "
+                             "maps them from the last pose")  # fmt: skip
     if not looked_up:
         return verdict
     reach = float(scan.no_returns["largest_range"])

@@ -3,9 +3,10 @@ TF tree and its conflicts, and the report of what a replay skipped and why.
 
 Real recordings differ from the kit's own: fixed links on /tf, frame ids with a leading '/', a
 frame with two parents, scans whose ranges do not match their angles, a robot's own message types.
-The runners (ROS1 kth and berkeley, and the ROS2 run) screen a bag's messages with
-`screen_records` before the replay and write the `ReplayReport` it returns into their node.log and
-stats.json; `occugrid info` describes the same things with the same functions.
+A runner that replays a whole bag into a node (berkeley, ROS1 or ROS2) reads it with
+`read_for_replay`; one that reads chosen topics (kth) screens them with `screen_records`. Both
+write the `ReplayReport` they get into node.log (`lines()`) and stats.json (`to_dict()`);
+`occugrid info` describes the same things with the same functions.
 
 This module only looks at messages; it never changes one and never grades.
 """
@@ -16,10 +17,12 @@ import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from occugrid import bags
 from occugrid.replay import stamp_ns
 
 SCAN_TYPE = "sensor_msgs/msg/LaserScan"
@@ -318,3 +321,15 @@ def screen_records(
                 report.scans_after_last_tf += 1
         kept.append(record)
     return kept, report
+
+
+def read_for_replay(path: str | Path) -> tuple[list[Any], ReplayReport]:
+    """Every message of the bag at `path` a node can be given (the types occugrid knows), in
+    time order, without malformed scans; and the report of the replay, the topics of other
+    types (a robot's own) among what it skipped."""
+    present = bags.topics(path)
+    counts = bags.message_counts(path)
+    readable = [t for t, msgtype in present.items() if bags.readable(msgtype)]
+    skipped = {t: (msgtype, counts[t]) for t, msgtype in present.items() if t not in readable}
+    scan_topics = [t for t in readable if present[t] == SCAN_TYPE]
+    return screen_records(list(bags.read_messages(path, readable)), scan_topics, skipped)

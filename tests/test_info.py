@@ -194,3 +194,14 @@ def test_every_real_bag_gets_a_full_report_or_one_line(capsys) -> None:
     assert main(["info", str(broken)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"`rosbag reindex {broken}`" in err
+
+
+def test_scans_after_the_last_tf_are_noted(tmp_path: Path) -> None:
+    records = drive()
+    cut = [t for topic, t, _ in records if topic == "/tf"][-20]
+    records = [r for r in records if r[0] != "/tf" or r[1] <= cut]
+    notes = describe(write_ros1(tmp_path / "tf_stops.bag", records)).labs[1].notes
+    assert notes[:2] == [
+        "10 of 10 scans find odom <- base_scan in TF",
+        "3 scans are stamped after the last /tf transform: the node maps them from the last pose",
+    ]

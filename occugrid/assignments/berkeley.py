@@ -35,7 +35,7 @@ import numpy as np
 from occugrid import bags, paths
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.msgs import msg_class
-from occugrid.recording import ReplayReport, screen_records
+from occugrid.recording import ReplayReport, read_for_replay
 from occugrid.render import AnimationFrame
 from occugrid.ros import SITE_DIR, node
 from occugrid.ros.launch import LaunchConfig, LaunchNode, load_launch
@@ -334,11 +334,7 @@ def _bag_records(
         if present[topic] != msgtype:
             msg = f"{bag}: topic {topic} carries {present[topic]}, the node needs {msgtype}"
             raise BagError(msg)
-    readable = [t for t, ty in present.items() if bags.readable(ty)]
-    counts = bags.message_counts(bag)
-    skipped = {t: (ty, counts[t]) for t, ty in present.items() if t not in readable}
-    scan_topics = [t for t in readable if present[t] == SCAN_TYPE]
-    return screen_records(list(bags.read_messages(bag, readable)), scan_topics, skipped)
+    return read_for_replay(bag)
 
 
 def _private(params: Mapping[str, Any], launch_node: LaunchNode, key: str) -> Any:
