@@ -105,33 +105,45 @@ def drive(
     return records
 
 
-def _store() -> Any:
+def _store(header: str = "std_msgs/Header") -> Any:
     store = get_typestore(Stores.EMPTY)
-    store.register(ROS1_STORE.fielddefs)
+    old = header != "std_msgs/Header"
+    scan_type = "sensor_msgs/msg/LaserScan"
+    store.register({t: d for t, d in ROS1_STORE.fielddefs.items() if not (old and t == scan_type)})
     store.register(get_types_from_msg(NEATO_ACCEL_MSG, NEATO_ACCEL))
     store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms\n", OLD_TF))
+    if old:
+        # a LaserScan as ROS Box Turtle defined it: the same fields, its header of another name
+        store.register(get_types_from_msg(HEADER_MSG, "roslib/msg/Header"))
+        scan = ROS1_STORE.generate_msgdef(scan_type)[0].split("=" * 80)[0]
+        scan = scan.replace("std_msgs/Header header", f"{header} header", 1)
+        store.register(get_types_from_msg(scan, scan_type))
     return store
 
 
+HEADER_MSG = "uint32 seq\ntime stamp\nstring frame_id\n"
 STORE = _store()
 """The Noetic types, a Neato's own type and the pre-Hydro tf/tfMessage."""
+OLD_STORE = _store("roslib/Header")
+"""The same with LaserScan's header a roslib/Header, as bags of 2010 carry it."""
 
 
-def write_ros1(path: Path, records: list[Record]) -> Path:
-    """Write `records` as a ROS1 bag; a message given as a (type, rosbags object) pair is
-    written as that type (a robot's own, or an old name), the others as occugrid converts them."""
+def write_ros1(path: Path, records: list[Record], store: Any = STORE) -> Path:
+    """Write `records` as a ROS1 bag with `store`'s definitions; a message given as a (type,
+    rosbags object) pair is written as that type (a robot's own, or an old name), the others as
+    occugrid converts them."""
     with Writer(path) as writer:
         conns: dict[str, Any] = {}
         for topic, stamp, message in records:
             msgtype, obj = message if isinstance(message, tuple) else (
-                message.__msgtype__, to_rosbags(message, STORE)
+                message.__msgtype__, to_rosbags(message, store)
             )  # fmt: skip
             if topic not in conns:
                 latching = 1 if topic == "/tf_static" else None
                 conns[topic] = writer.add_connection(
-                    topic, msgtype, typestore=STORE, latching=latching
+                    topic, msgtype, typestore=store, latching=latching
                 )
-            writer.write(conns[topic], stamp, STORE.serialize_ros1(obj, msgtype))
+            writer.write(conns[topic], stamp, store.serialize_ros1(obj, msgtype))
     return path
 
 

@@ -118,6 +118,24 @@ def test_tf_under_its_pre_hydro_name_is_read_as_tf2(tmp_path, plain_berkeley) ->
     assert np.array_equal(berkeley(path).grid, plain_berkeley.grid)
 
 
+def test_a_scan_whose_header_is_a_box_turtle_roslib_header(tmp_path, plain_berkeley) -> None:
+    path = write_ros1(tmp_path / "2010.bag", drive(), real_bags.OLD_STORE)
+    scan = next(bags.read_messages(path, ["/scan"])).msg
+    assert type(scan.header).__name__ == "Header" and scan.header.frame_id == "base_scan"
+    assert np.array_equal(berkeley(path).grid, plain_berkeley.grid)
+
+
+def test_a_ros1_bag_of_an_older_format_says_what_to_do(tmp_path) -> None:
+    old = tmp_path / "boxturtle.bag"
+    old.write_bytes(b"#ROSBAG V1.2\n" + bytes(100))
+    with pytest.raises(BagError) as caught:
+        bags.topics(old)
+    assert str(caught.value) == (
+        f"{old}: a ROS1 bag of format V1.2; occugrid reads format V2.0 (ROS C Turtle and later): "
+        "play it in ROS1 and record it again with `rosbag record`"
+    )
+
+
 def test_a_file_that_is_no_bag_is_one_line_and_exit_2(tmp_path, capsys) -> None:
     assert main(["run", "kth", str(ROOT / "README.md"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
