@@ -23,7 +23,7 @@ import numpy as np
 
 from occugrid import bags
 from occugrid.assignments.kth import ODOM_TOPIC, SCAN_TOPIC, pair_scans
-from occugrid.errors import BagError
+from occugrid.errors import BagError, BrokenIndexError
 from occugrid.grid import KTH_GEOMETRY
 from occugrid.recording import SCAN_TYPE, TF_TOPICS, NoReturns, TfTree, scan_problem
 from occugrid.replay import stamp_ns
@@ -97,6 +97,7 @@ class BagInfo:
     scans: list[ScanInfo]
     odometry: list[OdomInfo]
     labs: list[LabVerdict]
+    reindexed: bool = False  # a ROS1 bag with a broken index, read with its index rebuilt
 
     @property
     def duration(self) -> float:
@@ -115,11 +116,19 @@ def _rate(stamps: np.ndarray) -> float | None:
 def describe(path: str | Path) -> BagInfo:
     """Everything `occugrid info` reports about the bag at `path`."""
     path = Path(path)
-    present = bags.topics(path)
-    recorded = bags.recorded_types(path)
-    times = bags.record_times(path)
+    notes = []
+    try:
+        present = bags.topics(path)
+    except BrokenIndexError as exc:
+        notes.append(
+            f"{str(exc).split(': ', 1)[1]}; read here by rebuilding the index from the chunks"
+        )
+        present = bags.topics(path, reindex=True)
+    reindex = bool(notes)
+    recorded = bags.recorded_types(path, reindex=reindex)
+    times = bags.record_times(path, reindex=reindex)
     wanted = [t for t, ty in present.items() if ty in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
-    records = list(bags.read_messages(path, wanted))
+    records = list(bags.read_messages(path, wanted, reindex=reindex))
     topics = [
         TopicInfo(t, recorded[t], int(times[t].size), _rate(times[t]),
                   present[t] if bags.readable(present[t]) else None)
@@ -142,6 +151,7 @@ def describe(path: str | Path) -> BagInfo:
         scans=[s for s in scans if s is not None],
         odometry=[o for o in odoms if o is not None],
         labs=[],
+        reindexed=reindex,
     )
     info.labs = [_kth_verdict(path, info, records), _berkeley_verdict(path, info, records, tree)]
     return info
@@ -374,8 +384,8 @@ class _Pose:
 def preview_points(path: str | Path, info: BagInfo) -> tuple[np.ndarray, np.ndarray, str]:
     """The points and path the preview draws, and its title: through TF in the Berkeley
     verdict's fixed frame, else at the odometry poses, else the first scan in its own frame."""
-    records = list(bags.read_messages(path, [t.topic for t in info.topics if t.read_as in
-                                             (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]))  # fmt: skip
+    wanted = [t.topic for t in info.topics if t.read_as in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
+    records = list(bags.read_messages(path, wanted, reindex=info.reindexed))
     berkeley = next(v for v in info.labs if v.lab == "berkeley")
     if berkeley.can_run:
         a = berkeley.arguments
@@ -406,6 +416,11 @@ def text_lines(info: BagInfo) -> Iterator[str]:
     yield f"bag:       {info.path}"
     yield f"duration:  {info.duration:.3f} s ({info.start:.3f} .. {info.end:.3f})"
     yield f"messages:  {info.messages}"
+    if info.reindexed:
+        yield (
+            "  ! the bag's index is broken: read here by rebuilding it from the chunks; before a "
+            f"run, repair it with `rosbag reindex {info.path}`"
+        )
     yield "topics:"
     width = max((len(t.topic) for t in info.topics), default=0)
     for t in info.topics:

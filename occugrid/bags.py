@@ -11,6 +11,8 @@ to run `rosbag reindex`, a file that is no bag says what a bag is.
 
 from __future__ import annotations
 
+import io
+import os
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import suppress
 from dataclasses import dataclass
@@ -27,11 +29,13 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
+from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag1.reader import Header, IndexData, RecordType, read_bytes, read_uint32
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 
-from occugrid.errors import BagError, MessageError
+from occugrid.errors import BagError, BrokenIndexError, MessageError
 from occugrid.msgs import (
     ROS1_STORE,
     ROS2_STORE,
@@ -63,7 +67,7 @@ class BagMessage:
     msg: Any
 
 
-def _open(path: Path) -> AnyReader:
+def _open(path: Path, *, reindex: bool = False) -> AnyReader:
     if not path.exists():
         msg = f"{path}: no such bag"
         raise BagError(msg)
@@ -77,12 +81,71 @@ def _open(path: Path) -> AnyReader:
         raise BagError(f"{path}: {_NOT_A_BAG}")
     try:
         reader = AnyReader([path], default_typestore=ROS2_STORE)
+        if not reader.is2:
+            reader.readers = [_Ros1Reader(path, reindex=reindex)]
         reader.open()
     except Exception as exc:  # rosbags raises many kinds on a file that is not a bag
-        raise BagError(f"{path}: {_open_failure(path, exc)}") from exc
+        reason = _open_failure(path, exc)
+        error = BrokenIndexError if reason.startswith("the bag's index is broken") else BagError
+        raise error(f"{path}: {reason}") from exc
     if reader.is2:
         _complete_types(reader)
     return reader
+
+
+_OLD_HEADER = "MSG: roslib/Header\n"
+
+
+class _Ros1Reader(Reader1):
+    """rosbags' ROS1 reader for bags of any age. The definitions of bags recorded before ROS
+    Diamondback name `Header` and embed it as roslib/Header: the std_msgs/Header a bare `Header`
+    means today is added beside it (the same fields, so the same md5). With `reindex`, each
+    chunk's message index is rebuilt from the chunk's own records, as `rosbag reindex` does,
+    for a bag whose index data records are inconsistent (rosbags refuses those); only
+    `occugrid info` reads a bag that way, a run wants a repaired bag."""
+
+    def __init__(self, path: Path, *, reindex: bool = False) -> None:
+        super().__init__(path)
+        self.reindex = reindex
+        self.indexed_chunks: set[int] = set()
+
+    def open(self) -> None:
+        super().open()
+        self.connections = [_with_std_header(c) for c in self.connections]
+
+    def read_index_data(self, pos: int, indexes: dict[int, list[IndexData]]) -> None:
+        if not self.reindex:
+            super().read_index_data(pos, indexes)
+            return
+        assert self.bio is not None
+        Header.read(self.bio, RecordType.IDXDATA)
+        self.bio.seek(read_uint32(self.bio), os.SEEK_CUR)  # the record's data, whatever it says
+        if pos in self.indexed_chunks:
+            return  # one index record per connection follows a chunk: index the chunk once
+        self.indexed_chunks.add(pos)
+        resume = self.bio.tell()
+        chunk = self.chunks[pos]
+        self.bio.seek(chunk.datapos)
+        data = io.BytesIO(chunk.decompressor(read_bytes(self.bio, chunk.datasize)))
+        self.bio.seek(resume)
+        size = len(data.getbuffer())
+        while data.tell() < size:
+            offset = data.tell()
+            header = Header.read(data)
+            length = read_uint32(data)
+            if header.get_uint8("op") == RecordType.MSGDATA:
+                entry = IndexData(header.get_time("time"), pos, offset)
+                indexes[header.get_uint32("conn")].append(entry)
+            data.seek(length, os.SEEK_CUR)
+
+
+def _with_std_header(conn: Any) -> Any:
+    text = conn.msgdef.data
+    if _OLD_HEADER not in text or "\nMSG: std_msgs/Header\n" in text:
+        return conn
+    body = text.split(_OLD_HEADER, 1)[1].split("=" * 80, 1)[0]
+    extra = f"{'=' * 80}\nMSG: std_msgs/Header\n{body}"
+    return conn._replace(msgdef=type(conn.msgdef)(conn.msgdef.format, f"{text.rstrip()}\n{extra}"))
 
 
 def _open_failure(path: Path, exc: BaseException) -> str:
@@ -99,7 +162,9 @@ def _open_failure(path: Path, exc: BaseException) -> str:
             f"a ROS1 bag of format V{version}; occugrid reads format V2.0 (ROS C Turtle and "
             "later): play it in ROS1 and record it again with `rosbag record`"
         )
-    reason = _reason(exc)
+    # rosbags asserts on index records whose sizes do not add up, without a message
+    inconsistent = isinstance(exc, AssertionError)
+    reason = "its index records are inconsistent" if inconsistent else _reason(exc)
     if "encryption" in reason:
         return f"an encrypted ROS1 bag ({reason}); decrypt it with `rosbag decrypt` first"
     return (
@@ -138,38 +203,41 @@ def readable(msgtype: str) -> bool:
     return True
 
 
-def topics(path: str | Path) -> dict[str, str]:
-    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as."""
+def topics(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
+    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as.
+
+    `reindex` (here and below) reads a ROS1 bag whose index is broken by rebuilding its index
+    from the chunks, as `occugrid info` does; without it such a bag is a `BrokenIndexError`."""
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, reindex=reindex)
     try:
         return _present(reader)
     finally:
         reader.close()
 
 
-def message_counts(path: str | Path) -> dict[str, int]:
+def message_counts(path: str | Path, *, reindex: bool = False) -> dict[str, int]:
     """How many messages each topic of a bag holds (from its index or metadata)."""
-    reader = _open(Path(path))
+    reader = _open(Path(path), reindex=reindex)
     try:
         return {name: info.msgcount for name, info in reader.topics.items()}
     finally:
         reader.close()
 
 
-def recorded_types(path: str | Path) -> dict[str, str]:
+def recorded_types(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
     """The topics of a bag and their types as recorded (old names kept)."""
-    reader = _open(Path(path))
+    reader = _open(Path(path), reindex=reindex)
     try:
         return {name: info.msgtype or "" for name, info in reader.topics.items()}
     finally:
         reader.close()
 
 
-def record_times(path: str | Path) -> dict[str, np.ndarray]:
+def record_times(path: str | Path, *, reindex: bool = False) -> dict[str, np.ndarray]:
     """Each topic's recording times (int64 ns, in order), read without decoding a message."""
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, reindex=reindex)
     try:
         times: dict[str, list[int]] = {name: [] for name in reader.topics}
         for conn, timestamp, _ in reader.messages():
@@ -215,6 +283,7 @@ def read_messages(
     topic_names: Iterable[str] | None = None,
     *,
     required: Mapping[str, str] | None = None,
+    reindex: bool = False,
 ) -> Iterator[BagMessage]:
     """The bag's messages (optionally only some topics), as occugrid messages in time order.
 
@@ -222,7 +291,7 @@ def read_messages(
     bag has each of those topics with that type.
     """
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, reindex=reindex)
     try:
         if required:
             _check_required(path, reader, required)

@@ -11,6 +11,10 @@ class BagError(OccugridError):
     """A bag is missing, unreadable, corrupt, or lacks a topic the lab needs."""
 
 
+class BrokenIndexError(BagError):
+    """A ROS1 bag whose index is broken: `rosbag reindex` repairs it."""
+
+
 class MessageError(OccugridError):
     """A message has a field of the wrong type or a type occugrid does not know."""
 

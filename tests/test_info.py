@@ -174,6 +174,30 @@ def test_a_robot_beyond_the_dd2410_map(tmp_path: Path) -> None:
     )
 
 
+def test_a_bag_whose_index_data_is_inconsistent_is_read_by_reindexing(
+    plain: Path, tmp_path: Path, capsys
+) -> None:
+    data = bytearray(plain.read_bytes())
+    at = data.index(b"count=", data.index(b"op=\x04")) + len(b"count=")  # an index data record
+    data[at] += 1  # it claims one message more than its entries: rosbags refuses the bag
+    broken = tmp_path / "broken.bag"
+    broken.write_bytes(bytes(data))
+    assert main(["info", str(broken)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[3] == (
+        "  ! the bag's index is broken: read here by rebuilding it from the chunks; before a "
+        f"run, repair it with `rosbag reindex {broken}`"
+    )
+    assert main(["info", str(plain)]) == 0
+    assert lines[4:] == capsys.readouterr().out.replace(str(plain), str(broken)).splitlines()[3:]
+    assert main(["run", "kth", str(broken), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == (
+        f"occugrid: error: {broken}: the bag's index is broken (its index records are "
+        f"inconsistent); repair it with `rosbag reindex {broken}` (ROS1; it keeps the original "
+        "as .orig.bag), then run again\n"
+    )
+
+
 def test_info_on_a_file_that_is_no_bag(capsys) -> None:
     assert main(["info", str(ROOT / "README.md")]) == 2
     assert capsys.readouterr().err.startswith(f"occugrid: error: {ROOT / 'README.md'}: not a bag")
@@ -191,9 +215,12 @@ def test_every_real_bag_gets_a_full_report_or_one_line(capsys) -> None:
     assert scan["no_returns"]["largest_range"] == pytest.approx(4.2, abs=0.01)
     assert [v["can_run"] for v in report["labs"]] == [False, False]
     broken = REAL_DATA / "broken_index" / "laser_scan_matcher_demo.bag"
-    assert main(["info", str(broken)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"`rosbag reindex {broken}`" in err
+    assert main(["info", str(broken), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["reindexed"] is True and report["messages"] == 360
+    scan = report["scans"][0]  # a Hokuyo URG-04LX of 2010, its header a roslib/Header
+    assert (scan["frame_id"], scan["beams"], scan["range_max"]) == ("/laser", [681, 681], 5.6)
+    assert scan["no_returns"]["zero"] == 12699 and scan["no_returns"]["below_range_min"] == 643
 
 
 def test_scans_after_the_last_tf_are_noted(tmp_path: Path) -> None:

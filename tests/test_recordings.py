@@ -168,7 +168,8 @@ def test_the_real_broken_index_bag_says_rosbag_reindex(capsys, tmp_path) -> None
     assert main(["run", "berkeley", str(bag), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert "the bag's index is broken (AssertionError); repair it with `rosbag reindex" in err
+    assert "the bag's index is broken (its index records are inconsistent); repair it" in err
+    assert f"`rosbag reindex {bag}`" in err
 
 
 # -- item 3: each oddity of a real recording ----------------------------------------------------
