@@ -25,7 +25,7 @@ from occugrid import bags
 from occugrid.assignments.kth import ODOM_TOPIC, SCAN_TOPIC, pair_scans
 from occugrid.errors import BagError, BrokenIndexError
 from occugrid.grid import KTH_GEOMETRY
-from occugrid.recording import SCAN_TYPE, TF_TOPICS, NoReturns, TfTree, scan_problem
+from occugrid.recording import SCAN_TYPE, TF_TOPICS, NoReturns, TfTree, feed_tf, scan_problem
 from occugrid.replay import stamp_ns
 from occugrid.ros.tfbuffer import TransformBuffer, TransformException, rotate
 
@@ -313,13 +313,6 @@ def _berkeley_verdict(path: Path, info: BagInfo, records: list[Any], tree: TfTre
     return verdict
 
 
-def _feed(buffer: TransformBuffer, msg: Any, static: bool) -> None:
-    for t in msg.transforms:
-        tr, q = t.transform.translation, t.transform.rotation
-        buffer.set_transform(t.header.frame_id, t.child_frame_id, stamp_ns(t),
-                             (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=static)  # fmt: skip
-
-
 def scan_points(
     records: list[Any], scan_topic: str, fixed: str, sensor: str
 ) -> tuple[np.ndarray, np.ndarray, int]:
@@ -330,7 +323,7 @@ def scan_points(
     points, path = [], []
     for record in records:
         if record.topic in TF_TOPICS:
-            _feed(buffer, record.msg, static=record.topic == "/tf_static")
+            feed_tf(buffer, record.msg, static=record.topic == "/tf_static")
             continue
         if record.topic != scan_topic or scan_problem(record.msg) is not None:
             continue

@@ -225,6 +225,14 @@ class TfTree:
         return max(stamps) if stamps else None
 
 
+def feed_tf(buffer: Any, msg: Any, static: bool) -> None:
+    """Give a TFMessage's transforms to a `TransformBuffer` (what tf2's listener does)."""
+    for t in msg.transforms:
+        tr, q = t.transform.translation, t.transform.rotation
+        buffer.set_transform(t.header.frame_id, t.child_frame_id, stamp_ns(t),
+                             (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=static)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class SkippedScan:
     """A scan the replay did not deliver: its topic, its place on the topic, stamp, why."""

@@ -35,7 +35,7 @@ import numpy as np
 from occugrid import bags, paths
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.msgs import msg_class
-from occugrid.recording import ReplayReport, read_for_replay
+from occugrid.recording import ReplayReport, feed_tf, read_for_replay
 from occugrid.render import AnimationFrame
 from occugrid.ros import SITE_DIR, node
 from occugrid.ros.launch import LaunchConfig, LaunchNode, load_launch
@@ -608,16 +608,8 @@ def _frame_recorder(
     tf = TransformBuffer()
     start = records[0].timestamp if records else 0
 
-    def feed(msg: Any, static: bool) -> None:
-        for t in msg.transforms:
-            tr, q = t.transform.translation, t.transform.rotation
-            tf.set_transform(
-                t.header.frame_id, t.child_frame_id, int(t.header.stamp.to_nsec()),
-                (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=static,
-            )  # fmt: skip
-
-    master.subscribe("/tf", TF_MSG_TYPE, lambda m: feed(m, False))
-    master.subscribe("/tf_static", TF_MSG_TYPE, lambda m: feed(m, True))
+    master.subscribe("/tf", TF_MSG_TYPE, lambda m: feed_tf(tf, m, False))
+    master.subscribe("/tf_static", TF_MSG_TYPE, lambda m: feed_tf(tf, m, True))
     count = 0
 
     def after_scan(owner: Any, scan: Any) -> None:
