@@ -247,10 +247,40 @@ def _kth_verdict(path: Path, info: BagInfo, records: list[Any]) -> LabVerdict:
             f"the robot leaves the DD2410 map ({where}) at {int((~inside).sum())} of "
             f"{len(xy)} scans: its path spans x {ex[0]:g}..{ex[1]:g}, y {ex[2]:g}..{ex[3]:g}"
         )
+    mounting = _laser_mounting(records, info)
+    if mounting:
+        verdict.notes.append(mounting)
     verdict.can_run = paired > 0
     if verdict.can_run:
         verdict.command = f"occugrid run kth {path} --out OUT"
     return verdict
+
+
+def _laser_mounting(records: list[Any], info: BagInfo) -> str | None:
+    """Where TF puts the laser on the odometry's child frame, when that is not where the
+    DD2410 runner assumes it (on the odometry pose, facing forward)."""
+    scan = next((s for s in info.scans if s.topic == SCAN_TOPIC), None)
+    odom = next((o for o in info.odometry if o.topic == ODOM_TOPIC), None)
+    if scan is None or odom is None:
+        return None
+    buffer = TransformBuffer()
+    for record in records:
+        if record.topic in TF_TOPICS:
+            feed_tf(buffer, record.msg, static=record.topic == "/tf_static")
+    base, laser = odom.child_frame_id.lstrip("/"), scan.frame_id.lstrip("/")
+    try:
+        value = buffer.lookup(base, laser, 0)
+    except TransformException:
+        return None
+    ex = rotate(value.rotation, np.array([1.0, 0.0, 0.0]))
+    yaw = math.degrees(math.atan2(ex[1], ex[0]))
+    offset = float(np.hypot(*value.translation[:2]))
+    if offset < 0.05 and abs(yaw) < 1.0:
+        return None
+    return (
+        f"TF mounts the laser ({laser}) {offset:.3f} m from {base}, turned {yaw:.1f} degrees; "
+        "the DD2410 runner takes the odometry pose as the laser's, as the course did"
+    )
 
 
 def _berkeley_verdict(path: Path, info: BagInfo, records: list[Any], tree: TfTree) -> LabVerdict:

@@ -114,6 +114,14 @@ def test_the_preview_places_a_rotated_laser_through_tf(plain: Path, tmp_path: Pa
     assert ((pixels == (40, 40, 40)).all(axis=2)).sum() > 1000  # the endpoints, drawn dark
 
 
+def test_a_rotated_laser_is_noted_for_the_dd2410_runner(tmp_path: Path) -> None:
+    turned = write_ros1(tmp_path / "yaw_pi.bag", drive(mount=(0.1, 0.0, math.pi)))
+    assert describe(turned).labs[0].notes[2] == (
+        "TF mounts the laser (base_scan) 0.100 m from base_footprint, turned 180.0 degrees; the "
+        "DD2410 runner takes the odometry pose as the laser's, as the course did"
+    )
+
+
 def test_a_full_turn_of_361_beams_is_an_overlap(tmp_path: Path) -> None:
     def make(stamp, sensor):
         return laser_scan(stamp, sensor, beams=361, angle_min=-math.pi,
