@@ -162,9 +162,7 @@ def _scan_info(topic: str, msgs: list[Any]) -> ScanInfo | None:
     if not good:
         return None
     first = good[0]
-    census = NoReturns()
-    for m in good:
-        census = census + NoReturns.of(m.ranges, m.range_min, m.range_max)
+    census = NoReturns.of_scans(good)
     n = len(first.ranges)
     step = float(first.angle_increment)
     span = abs(step) * n

@@ -13,6 +13,7 @@ This module only looks at messages; it never changes one and never grades.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
@@ -78,6 +79,18 @@ class NoReturns:
             above_max=int((finite > range_max).sum()),
             largest=float(finite.max()) if finite.size else 0.0,
         )
+
+    @staticmethod
+    def of_scans(scans: Iterable[Any]) -> NoReturns:
+        """The census of LaserScans' ranges, each against its own limits."""
+        by_limits: dict[tuple[float, float], list[Any]] = {}
+        for scan in scans:
+            by_limits.setdefault((scan.range_min, scan.range_max), []).append(scan.ranges)
+        total = NoReturns()
+        for (low, high), ranges in by_limits.items():
+            flat = np.fromiter(itertools.chain.from_iterable(ranges), dtype=np.float64)
+            total = total + NoReturns.of(flat, low, high)
+        return total
 
     def __add__(self, other: NoReturns) -> NoReturns:
         return NoReturns(
@@ -313,6 +326,7 @@ def screen_records(
     report.last_tf_stamp = tree.last_dynamic_stamp()
     kept = []
     index: Counter[str] = Counter()
+    sound: dict[str, list[Any]] = {}
     for record in records:
         if record.topic in scan_topics:
             scan = record.msg
@@ -322,12 +336,11 @@ def screen_records(
             if problem is not None:
                 report.malformed_scans.append(SkippedScan(record.topic, k, stamp_ns(scan), problem))
                 continue
-            census = NoReturns.of(scan.ranges, scan.range_min, scan.range_max)
-            before = report.no_returns.get(record.topic, NoReturns())
-            report.no_returns[record.topic] = before + census
+            sound.setdefault(record.topic, []).append(scan)
             if report.last_tf_stamp is not None and stamp_ns(scan) > report.last_tf_stamp:
                 report.scans_after_last_tf += 1
         kept.append(record)
+    report.no_returns = {topic: NoReturns.of_scans(scans) for topic, scans in sound.items()}
     return kept, report
 
 
