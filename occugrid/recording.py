@@ -43,7 +43,10 @@ def scan_problem(scan: Any) -> str | None:
     if n == 0:
         return "it has no ranges"
     if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(step)) or step == 0.0:
-        return f"its angles are not usable (angle_min {lo}, angle_max {hi}, increment {step})"
+        return (
+            f"its angles are not usable (angle_min {lo:.4f}, angle_max {hi:.4f}, increment "
+            f"{step:g})"
+        )
     beams = round((hi - lo) / step) + 1
     if beams < 1 or abs(n - beams) > 1:
         return (

@@ -18,6 +18,7 @@ from occugrid.assignments.kth import KthRun, run_kth
 from occugrid.cli import main
 from occugrid.errors import BagError
 from occugrid.msgs import TFMessage, Time
+from occugrid.recording import TfTree, scan_problem
 from occugrid.sim.messages import transform
 from tests import real_bags
 from tests.real_bags import EPOCH, NEATO_ACCEL, REAL_DATA, SEC, drive, laser_scan, write_ros1
@@ -345,3 +346,24 @@ def test_base_link_and_base_footprint_as_siblings(tmp_path, plain_berkeley) -> N
             msg.transforms.append(base)
     run = berkeley(write_ros1(tmp_path / "siblings.bag", records))
     assert np.array_equal(run.grid, plain_berkeley.grid)
+
+
+def test_a_scan_whose_angle_max_is_one_step_past_its_last_beam_is_sound() -> None:
+    scan = laser_scan(EPOCH, (0.0, 0.0, 0.0))
+    assert scan_problem(scan) is None
+    scan.angle_max = scan.angle_max + 2 * scan.angle_increment  # two beams short of its angles
+    assert scan_problem(scan) == (
+        "it has 360 ranges, but its angles (0.0000 to 6.3006 rad by 0.017453) make 362 beams"
+    )
+    scan.angle_increment = 0.0
+    assert scan_problem(scan) == (
+        "its angles are not usable (angle_min 0.0000, angle_max 6.3006, increment 0)"
+    )
+
+
+def test_a_frame_on_both_tf_topics_is_a_conflict() -> None:
+    records = drive()
+    link = copy.deepcopy(records[0][2].transforms[1])  # base_link -> base_scan, also on /tf
+    records.insert(1, ("/tf", EPOCH, TFMessage(transforms=[link])))
+    tree = TfTree.of([bags.BagMessage(t, s, "", m) for t, s, m in records])
+    assert tree.conflicts() == ["frames on both /tf and /tf_static: base_scan"]
