@@ -269,6 +269,9 @@ _CLASSES: dict[str, type] = {_TIME: Time, _DURATION: Duration}
 
 def msg_class(msgtype: str) -> type:
     """The rospy-style class of `msgtype` (`pkg/msg/Name`, or rospy's `pkg/Name`)."""
+    cls = _CLASSES.get(msgtype)  # a bag's messages come by the known names: one lookup each
+    if cls is not None:
+        return cls
     msgtype = normalize_msgtype(msgtype)
     cls = _CLASSES.get(msgtype)
     if cls is not None:
