@@ -36,12 +36,15 @@ def scan_problem(scan: Any) -> str | None:
     """Why a LaserScan cannot be replayed (its ranges do not match its angles), or None.
 
     The beams are `angle_min + i * angle_increment` for each of the ranges; drivers disagree on
-    whether `angle_max` is the last beam or one step past it, so one beam either way is sound.
+    whether `angle_max` is the last beam or one step past it, so one beam either way is sound. A
+    scan of a single range (a targeted test's one ray) needs only its angle_min.
     """
     n = len(scan.ranges)
     lo, hi, step = float(scan.angle_min), float(scan.angle_max), float(scan.angle_increment)
     if n == 0:
         return "it has no ranges"
+    if n == 1:  # one beam, at angle_min: its increment and angle_max say nothing
+        return None if math.isfinite(lo) else f"its angle_min is {lo}"
     if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(step)) or step == 0.0:
         return (
             f"its angles are not usable (angle_min {lo:.4f}, angle_max {hi:.4f}, increment "

@@ -359,6 +359,8 @@ def test_a_scan_whose_angle_max_is_one_step_past_its_last_beam_is_sound() -> Non
     assert scan_problem(scan) == (
         "its angles are not usable (angle_min 0.0000, angle_max 6.3006, increment 0)"
     )
+    scan.ranges = [1.0]  # one ray, as the targeted tests and the notebook send: sound
+    assert scan_problem(scan) is None
 
 
 def test_a_frame_on_both_tf_topics_is_a_conflict() -> None:
