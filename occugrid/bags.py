@@ -2,17 +2,25 @@
 sqlite3 storage, with the QoS profiles their publishers offered).
 
 Reading goes through rosbags' AnyReader (ROS1 `.bag`, ROS2 directories with mcap or sqlite3
-storage, or a bare `.mcap` file). Every failure a user can cause becomes a `BagError` naming the
-file and what is wrong.
+storage, or a bare `.mcap` file). A bag is read for the topics a run asks for: the types of the
+others, a robot's custom messages included, are never converted, so they cannot fail a run. The
+definitions a bag carries are used (every ROS1 bag has them, ROS2 bags where their metadata or mcap
+schemas hold them); types a ROS2 bag does not define come from the Humble store. Every failure a
+user can cause becomes a `BagError` naming the file and what is wrong: a broken ROS1 index says
+to run `rosbag reindex`, a file that is no bag says what a bag is.
 """
 
 from __future__ import annotations
 
+import io
+import os
 from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import (
     Qos,
@@ -22,12 +30,21 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
+from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag1.reader import Header, IndexData, RecordType, read_bytes, read_uint32
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 
-from occugrid.errors import BagError, MessageError
-from occugrid.msgs import ROS1_STORE, ROS2_STORE, from_rosbags, normalize_msgtype, to_rosbags
+from occugrid.errors import BagError, BrokenIndexError, MessageError
+from occugrid.msgs import (
+    ROS1_STORE,
+    ROS2_STORE,
+    from_rosbags,
+    msg_class,
+    normalize_msgtype,
+    to_rosbags,
+)
 
 BagFormat = Literal["ros1", "mcap", "sqlite3"]
 # rosbag2 metadata versions: sqlite3 bags keep the QoS profiles as one YAML string, the form Humble
@@ -65,6 +82,15 @@ def qos_profile(
 SENSOR_DATA_QOS = qos_profile(5, best_effort=True)
 TF_STATIC_QOS = qos_profile(1, transient_local=True)
 
+ALIASES = {"tf/msg/tfMessage": "tf2_msgs/msg/TFMessage"}
+"""Old names of the types the labs read, as bags recorded before ROS Hydro carry them (their
+fields are the new type's), mapped to the name occugrid delivers them as."""
+
+_NOT_A_BAG = (
+    "not a bag (a ROS1 bag is a .bag file, a ROS2 bag a folder with metadata.yaml, or its .mcap "
+    "file)"
+)
+
 
 @dataclass(frozen=True)
 class BagMessage:
@@ -76,19 +102,120 @@ class BagMessage:
     msg: Any
 
 
-def _open(path: Path) -> AnyReader:
+def _open(path: Path, *, reindex: bool = False) -> AnyReader:
     if not path.exists():
         msg = f"{path}: no such bag"
         raise BagError(msg)
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        msg = f"{path}: a directory without metadata.yaml is not a ROS2 bag"
+        msg = (
+            f"{path}: a directory without metadata.yaml is not a ROS2 bag (if it is one that lost "
+            "its metadata, `ros2 bag reindex` rebuilds it)"
+        )
         raise BagError(msg)
-    reader = AnyReader([path], default_typestore=ROS2_STORE)
+    if path.is_file() and path.suffix not in (".bag", ".mcap"):
+        raise BagError(f"{path}: {_NOT_A_BAG}")
     try:
+        reader = AnyReader([path], default_typestore=ROS2_STORE)
+        if not reader.is2:
+            reader.readers = [_Ros1Reader(path, reindex=reindex)]
         reader.open()
     except Exception as exc:  # rosbags raises many kinds on a file that is not a bag
-        raise BagError(f"{path}: not a readable bag ({_reason(exc)})") from exc
+        reason = _open_failure(path, exc)
+        error = BrokenIndexError if reason.startswith("the bag's index is broken") else BagError
+        raise error(f"{path}: {reason}") from exc
+    if reader.is2:
+        _complete_types(reader)
     return reader
+
+
+_OLD_HEADER = "MSG: roslib/Header\n"
+
+
+class _Ros1Reader(Reader1):
+    """rosbags' ROS1 reader for bags of any age. The definitions of bags recorded before ROS
+    Diamondback name `Header` and embed it as roslib/Header: the std_msgs/Header a bare `Header`
+    means today is added beside it (the same fields, so the same md5). With `reindex`, each
+    chunk's message index is rebuilt from the chunk's own records, as `rosbag reindex` does,
+    for a bag whose index data records are inconsistent (rosbags refuses those); only
+    `occugrid info` reads a bag that way, a run wants a repaired bag."""
+
+    def __init__(self, path: Path, *, reindex: bool = False) -> None:
+        super().__init__(path)
+        self.reindex = reindex
+        self.indexed_chunks: set[int] = set()
+
+    def open(self) -> None:
+        super().open()
+        self.connections = [_with_std_header(c) for c in self.connections]
+
+    def read_index_data(self, pos: int, indexes: dict[int, list[IndexData]]) -> None:
+        if not self.reindex:
+            super().read_index_data(pos, indexes)
+            return
+        assert self.bio is not None
+        Header.read(self.bio, RecordType.IDXDATA)
+        self.bio.seek(read_uint32(self.bio), os.SEEK_CUR)  # the record's data, whatever it says
+        if pos in self.indexed_chunks:
+            return  # one index record per connection follows a chunk: index the chunk once
+        self.indexed_chunks.add(pos)
+        resume = self.bio.tell()
+        chunk = self.chunks[pos]
+        self.bio.seek(chunk.datapos)
+        data = io.BytesIO(chunk.decompressor(read_bytes(self.bio, chunk.datasize)))
+        self.bio.seek(resume)
+        size = len(data.getbuffer())
+        while data.tell() < size:
+            offset = data.tell()
+            header = Header.read(data)
+            length = read_uint32(data)
+            if header.get_uint8("op") == RecordType.MSGDATA:
+                entry = IndexData(header.get_time("time"), pos, offset)
+                indexes[header.get_uint32("conn")].append(entry)
+            data.seek(length, os.SEEK_CUR)
+
+
+def _with_std_header(conn: Any) -> Any:
+    text = conn.msgdef.data
+    if _OLD_HEADER not in text or "\nMSG: std_msgs/Header\n" in text:
+        return conn
+    body = text.split(_OLD_HEADER, 1)[1].split("=" * 80, 1)[0]
+    extra = f"{'=' * 80}\nMSG: std_msgs/Header\n{body}"
+    return conn._replace(msgdef=type(conn.msgdef)(conn.msgdef.format, f"{text.rstrip()}\n{extra}"))
+
+
+def _open_failure(path: Path, exc: BaseException) -> str:
+    """What is wrong with a bag rosbags cannot open, and what to do about it."""
+    if path.suffix != ".bag":
+        return f"not a readable bag ({_reason(exc)})"
+    with path.open("rb") as f:
+        magic = f.readline(64)
+    if not magic.startswith(b"#ROSBAG V"):
+        return "not a ROS1 bag (a ROS1 bag starts with '#ROSBAG V2.0')"
+    version = magic[len(b"#ROSBAG V") :].strip().decode(errors="replace")
+    if version != "2.0":
+        return (
+            f"a ROS1 bag of format V{version}; occugrid reads format V2.0 (ROS C Turtle and "
+            "later): play it in ROS1 and record it again with `rosbag record`"
+        )
+    # rosbags asserts on index records whose sizes do not add up, without a message
+    inconsistent = isinstance(exc, AssertionError)
+    reason = "its index records are inconsistent" if inconsistent else _reason(exc)
+    if "encryption" in reason:
+        return f"an encrypted ROS1 bag ({reason}); decrypt it with `rosbag decrypt` first"
+    return (
+        f"the bag's index is broken ({reason}); repair it with `rosbag reindex {path}` (ROS1; "
+        "it keeps the original as .orig.bag), then run again"
+    )
+
+
+def _complete_types(reader: AnyReader) -> None:
+    """Give a ROS2 reader the Humble definitions of the types its bag does not define (a
+    sqlite3 bag whose metadata has no message_definitions for some topics)."""
+    if all(c.msgtype in reader.typestore.fielddefs for c in reader.connections):
+        return
+    known = reader.typestore.fielddefs
+    with suppress(Exception):  # a Humble definition clashing with the bag's: keep the bag's
+        reader.typestore.register({t: d for t, d in ROS2_STORE.fielddefs.items() if t not in known})
 
 
 def _reason(exc: BaseException) -> str:
@@ -96,10 +223,46 @@ def _reason(exc: BaseException) -> str:
     return text.splitlines()[0][:200]
 
 
-def topics(path: str | Path) -> dict[str, str]:
-    """The topics of a bag and their message types (`pkg/msg/Name`)."""
+def delivered_type(msgtype: str) -> str:
+    """The type a bag's `msgtype` is delivered as (an old name mapped to today's)."""
+    return ALIASES.get(msgtype, msgtype)
+
+
+def readable(msgtype: str) -> bool:
+    """Whether occugrid has message classes for `msgtype` (a bag's type name), so a run can
+    be given its messages; other types (a robot's own) are skipped."""
+    try:
+        msg_class(delivered_type(msgtype))
+    except MessageError:
+        return False
+    return True
+
+
+def topics(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
+    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as.
+
+    `reindex` (here and below) reads a ROS1 bag whose index is broken by rebuilding its index
+    from the chunks, as `occugrid info` does; without it such a bag is a `BrokenIndexError`."""
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, reindex=reindex)
+    try:
+        return _present(reader)
+    finally:
+        reader.close()
+
+
+def message_counts(path: str | Path, *, reindex: bool = False) -> dict[str, int]:
+    """How many messages each topic of a bag holds (from its index or metadata)."""
+    reader = _open(Path(path), reindex=reindex)
+    try:
+        return {name: info.msgcount for name, info in reader.topics.items()}
+    finally:
+        reader.close()
+
+
+def recorded_types(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
+    """The topics of a bag and their types as recorded (old names kept)."""
+    reader = _open(Path(path), reindex=reindex)
     try:
         return {name: info.msgtype or "" for name, info in reader.topics.items()}
     finally:
@@ -119,6 +282,21 @@ def offered_qos(path: str | Path) -> dict[str, tuple[Qos, ...]]:
         reader.close()
 
 
+def record_times(path: str | Path, *, reindex: bool = False) -> dict[str, np.ndarray]:
+    """Each topic's recording times (int64 ns, in order), read without decoding a message."""
+    path = Path(path)
+    reader = _open(path, reindex=reindex)
+    try:
+        times: dict[str, list[int]] = {name: [] for name in reader.topics}
+        for conn, timestamp, _ in reader.messages():
+            times[conn.topic].append(timestamp)
+    except Exception as exc:  # rosbags raises many kinds on a damaged bag
+        raise BagError(f"{path}: the bag is corrupt or truncated ({_reason(exc)})") from exc
+    finally:
+        reader.close()
+    return {name: np.sort(np.array(t, dtype=np.int64)) for name, t in times.items()}
+
+
 def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
     """Raise a `BagError` unless the bag has each required topic with the given type."""
     path = Path(path)
@@ -129,8 +307,12 @@ def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
         reader.close()
 
 
+def _present(reader: AnyReader) -> dict[str, str]:
+    return {name: delivered_type(info.msgtype or "") for name, info in reader.topics.items()}
+
+
 def _check_required(path: Path, reader: AnyReader, required: Mapping[str, str]) -> None:
-    present = {name: info.msgtype or "" for name, info in reader.topics.items()}
+    present = _present(reader)
     listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
     for topic, msgtype in required.items():
         if topic not in present:
@@ -149,16 +331,18 @@ def read_messages(
     topic_names: Iterable[str] | None = None,
     *,
     required: Mapping[str, str] | None = None,
-    convert: Callable[[Any], Any] = from_rosbags,
+    convert: Callable[[Any, str], Any] = from_rosbags,
+    reindex: bool = False,
 ) -> Iterator[BagMessage]:
     """The bag's messages (optionally only some topics), as occugrid messages in time order.
 
     With `required` ({topic: type}), a `BagError` is raised before the first message unless the
-    bag has each of those topics with that type. `convert` makes the message of a rosbags object
-    (default: the rospy-style classes; `occugrid.msgs_ros2.from_rosbags` for rclpy code).
+    bag has each of those topics with that type. `convert(obj, msgtype)` makes the message of a
+    rosbags object (default: the rospy-style classes; `occugrid.msgs_ros2.from_rosbags` for
+    rclpy code).
     """
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, reindex=reindex)
     try:
         if required:
             _check_required(path, reader, required)
@@ -169,7 +353,8 @@ def read_messages(
         try:
             for conn, timestamp, raw in reader.messages(connections=conns):
                 obj = reader.deserialize(raw, conn.msgtype)
-                yield BagMessage(conn.topic, timestamp, conn.msgtype, convert(obj))
+                msgtype = delivered_type(conn.msgtype)
+                yield BagMessage(conn.topic, timestamp, msgtype, convert(obj, msgtype))
         except BagError:
             raise
         except Exception as exc:  # rosbags raises many kinds on a damaged bag

@@ -17,6 +17,7 @@ from occugrid.errors import OccugridError
 
 COMMANDS = (
     "run",
+    "info",
     "sim",
     "maps",
     "check",

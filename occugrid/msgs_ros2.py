@@ -367,10 +367,11 @@ def _generate(msgtype: str) -> type:
 # -- conversion at the bag boundary ----------------------------------------------------------------
 
 
-def from_rosbags(obj: Any) -> Any:
-    """The rosidl-style message for a rosbags object of the ROS 2 store, filled without the
-    setters' checks (a bag's values are already of their declared types)."""
-    cls, fields = _converter(obj.__msgtype__)
+def from_rosbags(obj: Any, msgtype: str | None = None) -> Any:
+    """The rosidl-style message for a rosbags object of the ROS 2 store, as `msgtype` (default:
+    the object's own type; fields matched by name), filled without the setters' checks (a bag's
+    values are already of their declared types)."""
+    cls, fields = _converter(msgtype or obj.__msgtype__)
     msg = cls.__new__(cls)
     for name, slot, convert in fields:
         setattr(msg, slot, convert(getattr(obj, name)))

@@ -50,6 +50,7 @@ from occugrid.assignments.berkeley import (
 )
 from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
+from occugrid.recording import ReplayReport, read_for_replay
 from occugrid.ros import SITE_DIR, SITE_DIR_ROS2, graph_ros2, node
 from occugrid.ros.launch_ros2 import load_launch_ros2
 from occugrid.ros.tfbuffer import TransformBuffer
@@ -181,12 +182,12 @@ def run_ros2_node(
     alone)."""
     started = time.perf_counter()
     bag = Path(bag)
-    records = _bag_records(bag, params)
+    records, replay = _bag_records(bag, params)
     graph = graph_ros2.reset()
     graph.record_published = False  # a cube list per scan is large: keep only the last one
     run = Ros2Run(
         grid=None, bounds=_bounds(params), params=dict(params), package=None,  # type: ignore[arg-type]
-        executable=argv[0] if argv else "",
+        executable=argv[0] if argv else "", replay=replay,
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
     graph.add_publish_listener(marker_listener(markers))
@@ -238,10 +239,13 @@ def run_ros2_node(
     return run
 
 
-def _bag_records(bag: Path, params: Mapping[str, Any]) -> list[bags.BagMessage]:
-    """The bag's messages in their ROS 2 form, every /tf_static first (at the bag's first time:
-    the node knows the static frames before its first scan), after checking the bag has the
-    scans, /tf and a TF path between the launch's fixed and sensor frames."""
+def _bag_records(
+    bag: Path, params: Mapping[str, Any]
+) -> tuple[list[bags.BagMessage], ReplayReport]:
+    """The bag's messages in their ROS 2 form (the types the kit knows, without malformed
+    scans), every /tf_static first (at the bag's first time: the node knows the static frames
+    before its first scan), after checking the bag has the scans, /tf and a TF path between the
+    launch's fixed and sensor frames; and the report of what the replay skipped."""
     present = bags.topics(bag)
     scans = _scan_topic(params)
     listing = ", ".join(f"{t} ({ty})" for t, ty in sorted(present.items())) or "none"
@@ -252,13 +256,13 @@ def _bag_records(bag: Path, params: Mapping[str, Any]) -> list[bags.BagMessage]:
         if present[topic] != msgtype:
             msg = f"{bag}: topic {topic} carries {present[topic]}, the node needs {msgtype}"
             raise BagError(msg)
-    records = list(bags.read_messages(bag, convert=msgs_ros2.from_rosbags))
+    records, report = read_for_replay(bag, convert=msgs_ros2.from_rosbags)
     start = records[0].timestamp if records else 0
     static = [r for r in records if r.topic == "/tf_static"]
     ordered = [bags.BagMessage(r.topic, start, r.msgtype, r.msg) for r in static]
     ordered += [r for r in records if r.topic != "/tf_static"]
     _check_tf_path(bag, ordered, params)
-    return ordered
+    return ordered, report
 
 
 def _scan_topic(params: Mapping[str, Any]) -> str:

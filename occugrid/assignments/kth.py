@@ -33,6 +33,7 @@ from occugrid import bags, numpy_compat
 from occugrid.errors import BagError, OccugridError, SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY, KTH_RADIUS, GridMap, observing_writes
 from occugrid.msgs import Point, Pose, PoseStamped, Quaternion
+from occugrid.recording import ReplayReport, screen_records
 from occugrid.replay import nearest_within, progress, stamp_ns
 from occugrid.ros import SITE_DIR
 from occugrid.ros.tfbuffer import Transform as RigidTransform
@@ -164,6 +165,7 @@ class KthRun:
     skipped_scans: int = 0
     callback_seconds: float = 0.0
     replay_seconds: float = 0.0
+    replay: ReplayReport = field(default_factory=ReplayReport)  # malformed scans, no-returns
 
     @property
     def inflation_changed_map(self) -> bool:
@@ -173,6 +175,7 @@ class KthRun:
         return {
             "scans": self.scans,
             "skipped_scans": self.skipped_scans,
+            "replay": self.replay.to_dict(),
             "updates_with_data": sum(1 for u in self.updates if u.data.size),
             "update_attributes": sorted({a for u in self.updates for a in u.extra_attributes})[
                 :NAMES_KEPT
@@ -244,18 +247,36 @@ def new_map(setup: KthSetup = COURSE) -> GridMap:
 def read_pairs(bag: str | Path, setup: KthSetup = COURSE) -> tuple[list[tuple[Any, Any]], int]:
     """The bag's scans paired with the nearest odometry message, in time order, and how many
     scans were skipped for having no odometry within 0.01 s."""
-    scans, odoms = [], []
+    pairs, skipped, _ = read_pairs_report(bag, setup)
+    return pairs, skipped
+
+
+def read_pairs_report(
+    bag: str | Path, setup: KthSetup = COURSE
+) -> tuple[list[tuple[Any, Any]], int, ReplayReport]:
+    """`read_pairs`, without the malformed scans (ranges that do not match their angles), and
+    the report of the replay: those scans and the scans' no-returns."""
     required = setup.required_topics
-    for record in bags.read_messages(bag, required, required=required):
+    records, report = screen_records(
+        list(bags.read_messages(bag, required, required=required)), [setup.scan_topic]
+    )
+    scans, odoms = [], []
+    for record in records:
         (scans if record.topic == setup.scan_topic else odoms).append(record.msg)
-    odoms.sort(key=stamp_ns)
+    pairs = pair_scans(scans, odoms)
+    return pairs, len(scans) - len(pairs), report
+
+
+def pair_scans(scans: list[Any], odoms: list[Any]) -> list[tuple[Any, Any]]:
+    """Each scan with the odometry message nearest in header stamp, in the scans' order; a scan
+    with none within 0.01 s is left out."""
+    odoms = sorted(odoms, key=stamp_ns)
     nearest = nearest_within(
         np.array([stamp_ns(o) for o in odoms], dtype=np.int64),
         np.array([stamp_ns(s) for s in scans], dtype=np.int64),
         PAIRING_TOLERANCE_NS,
     )
-    pairs = [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
-    return pairs, len(scans) - len(pairs)
+    return [(scan, odoms[i]) for scan, i in zip(scans, nearest, strict=True) if i >= 0]
 
 
 def laser_mounting(bag: str | Path, base_frame: str, laser_frame: str) -> RigidTransform:
@@ -310,13 +331,15 @@ def run_kth(
     A `recorder` sees the writes of each `update_map` call and the map after it; `setup` says
     which map, topics and laser mounting (the course's by default)."""
     started = time.perf_counter()
-    pairs, skipped = read_pairs(bag, setup)
+    pairs, skipped, report = read_pairs_report(bag, setup)
     mounting = None
     if setup.laser_frame is not None and pairs:
         mounting = laser_mounting(bag, pairs[0][1].child_frame_id, setup.laser_frame)
     mapping = make_mapping(load_solution(solution), class_name)
     grid_map = new_map(setup)
-    run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
+    run = KthRun(
+        grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped, replay=report
+    )
     in_callbacks = 0.0
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
         pose = laser_pose(odom, mounting)
