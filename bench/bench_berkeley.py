@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import shutil
 import statistics
 import sys
 import tempfile
@@ -49,8 +50,9 @@ def pose_only(folder: Path) -> Path:
     if not path.exists():
         path.parent.mkdir()
         source = (REFERENCE / "src" / "occupancy_grid_2d.py").read_text()
-        cut = "        # The lab's loop draws one random number per ray"
+        cut = "        # Update every voxel each kept ray passes"
         path.write_text(source.replace(cut, "        return\n" + cut, 1))
+        shutil.copy(REFERENCE / "src" / "ray_updates.py", path.parent)  # the core it imports
     return path
 
 
@@ -60,7 +62,11 @@ def load_class(path: Path, name: str) -> type:
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.path.insert(0, str(path.parent))  # as rosrun has it: the reference imports ray_updates
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(path.parent))
     return module.OccupancyGrid2d
 
 

@@ -69,6 +69,7 @@ LABS = {
         given=frozenset(
             f"OccupancyGrid2d.{name}"
             for name in (
+                "__init__",
                 "RegisterCallbacks",
                 "PointToVoxel",
                 "VoxelCenter",

@@ -42,12 +42,17 @@ import rospy  # noqa: E402  # from SITE_DIR, as student code gets it
 
 
 def load_module(package: Path) -> ModuleType:
-    """A fresh import of the package's occupancy_grid_2d.py, with rospy from SITE_DIR."""
+    """A fresh import of the package's occupancy_grid_2d.py, with rospy from SITE_DIR and its
+    own folder first on sys.path."""
     path = package / "src" / "occupancy_grid_2d.py"
     spec = importlib.util.spec_from_file_location(f"berkeley_grid_{next(_LOADS)}", path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.path.insert(0, str(path.parent))  # as rosrun has it: the reference imports ray_updates
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(path.parent))
     return module
 
 
@@ -253,7 +258,7 @@ def test_traversal_is_the_limit_of_a_fine_walk() -> None:
     sx, sy = 0.37, -1.21
     angles = rng.uniform(-math.pi, math.pi, n)
     ranges = rng.uniform(0.12, 3.5, n)
-    rays, cells, hits = grid.TraceRays(sx, sy, angles, ranges)
+    rays, cells, hits = grid.trace_rays(sx, sy, angles, ranges)
     assert len(set(zip(rays.tolist(), cells.tolist(), strict=True))) == rays.size
     step = 0.8 / 4000
     extra = 0
@@ -297,7 +302,7 @@ def test_ray_order_updates_equal_the_sequential_loop_bit_for_bit(
             else:
                 expected[c] = max(grid._free_threshold, expected[c] + grid._free_update)
         order = rng.permutation(rays.size)  # the order given must not matter, only the rays'
-        grid.ApplyUpdates(rays[order], cells[order], hits[order])
+        grid.apply_updates(rays[order], cells[order], hits[order])
         assert np.array_equal(flat, expected)
 
 
@@ -305,10 +310,10 @@ def test_clamping_order_matters_and_follows_the_rays() -> None:
     grid, _ = new_grid()
     assert grid.Initialize()
     grid._map[0, 0] = 3.0
-    grid.ApplyUpdates(np.array([0, 1]), np.array([0, 0]), np.array([True, False]))
+    grid.apply_updates(np.array([0, 1]), np.array([0, 0]), np.array([True, False]))
     assert grid._map[0, 0] == H + B  # capped first, then freed
     grid._map[0, 0] = 3.0
-    grid.ApplyUpdates(np.array([0, 1]), np.array([0, 0]), np.array([False, True]))
+    grid.apply_updates(np.array([0, 1]), np.array([0, 0]), np.array([False, True]))
     assert grid._map[0, 0] == 3.0 + B + A
 
 

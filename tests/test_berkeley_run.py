@@ -187,11 +187,11 @@ def test_a_bag_without_the_sensor_topic_is_a_bag_error(tmp_path: Path) -> None:
 
 
 def test_callback_exceptions_are_counted_and_the_run_goes_on(drive_bag, tmp_path) -> None:
-    source = REFERENCE_FILE.read_text().replace(
-        "        used = np.flatnonzero(", "        1 / 0\n        used = np.flatnonzero("
-    )
+    update = "        too_far, too_near = self.update_map("
+    source = REFERENCE_FILE.read_text().replace(update, f"        1 / 0\n{update}")
     student = tmp_path / "occupancy_grid_2d.py"
     student.write_text(source)
+    shutil.copy(REFERENCE_FILE.with_name("ray_updates.py"), tmp_path)  # the core it imports
     run = run_berkeley(drive_bag, student)
     assert len(run.callback_errors) == 25 and run.scans == 25
     assert run.notes[-1].startswith("25 callback(s) raised an exception; the first: File ")
