@@ -42,8 +42,13 @@ def template_solution(lab: str) -> Path:
 
 
 def reference_solution(lab: str) -> Path:
-    """The hidden reference solution of a lab (instructors' checkouts only)."""
-    rel = {"kth": "kth/mapping.py", "berkeley": "berkeley/mapping"}[lab]
+    """The hidden reference solution of a lab (instructors' checkouts only; `berkeley_ros2`: the
+    lab's ROS 2 package)."""
+    rel = {
+        "kth": "kth/mapping.py",
+        "berkeley": "berkeley/mapping",
+        "berkeley_ros2": "berkeley_ros2/mapping",
+    }[lab]
     return _existing(kit_root() / "reference_solution" / rel, f"the {lab} reference solution")
 
 

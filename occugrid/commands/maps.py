@@ -76,6 +76,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--check", action="store_true", help="compare with the maps in --out, write nothing"
     )
     berkeley.set_defaults(func=berkeley_maps_command)
+    ros2 = labs.add_parser(
+        "berkeley_ros2",
+        help="Berkeley TurtleBot mapping correct maps, the lab's ROS 2 form",
+        description=(
+            "Run the ROS 2 reference package (as `ros2 launch mapping demo.launch.xml "
+            "random_downsample:=1.0` would) on every rosbag2 folder and write DIR/BAG/map.npy "
+            "(float64 log-odds, the lab's 25 x 25 grid) with map.png, and fine_map.png "
+            "(x_num:=200 y_num:=200, 0.1 m voxels). With --check, compare with the maps "
+            "already in DIR instead (map.npy value by value, the pictures pixel by pixel) and "
+            "exit 1 when any differs."
+        ),
+    )
+    ros2.add_argument(
+        "--bags",
+        type=Path,
+        default=None,
+        help="folder of rosbag2 folders (default: bags/berkeley_ros2)",
+    )
+    ros2.add_argument(
+        "--reference", type=Path, default=None, help="reference package (default: the kit's)"
+    )
+    ros2.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="where the maps go (default: correct_maps/berkeley_ros2)",
+    )
+    ros2.add_argument(
+        "--check", action="store_true", help="compare with the maps in --out, write nothing"
+    )
+    ros2.set_defaults(func=berkeley_ros2_maps_command)
 
 
 def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
@@ -107,16 +138,23 @@ def _maps_command(
     lab: str,
     make: Callable[[Path, Path, Path], list[Path]],
     extra: dict[str, Job] | None = None,
+    *,
+    ros: int = 1,
 ) -> int:
-    """Write the correct maps of every bag (and of the `extra` jobs, each into the folder of its
-    name), or (--check) make them afresh and compare: .npy files value by value, images pixel by
-    pixel; exit 1 when anything differs or is missing."""
+    """Write the correct maps of every bag (ROS 1 `*.bag` files, or with `ros` 2 rosbag2
+    folders) and of the `extra` jobs, each into the folder of its name, or (--check) make them
+    afresh and compare: .npy files value by value, images pixel by pixel; exit 1 when anything
+    differs or is missing."""
     bag_dir = args.bags or paths.bags_dir(lab)
     reference = args.reference or paths.reference_solution(lab)
     out = args.out or paths.correct_maps_dir(lab)
-    bag_files = sorted(bag_dir.glob("*.bag"))
+    if ros == 2:
+        bag_files = sorted(p for p in bag_dir.iterdir() if (p / "metadata.yaml").is_file())
+    else:
+        bag_files = sorted(bag_dir.glob("*.bag"))
     if not bag_files:
-        msg = f"{bag_dir}: no .bag files"
+        kind = "rosbag2 folders (with metadata.yaml)" if ros == 2 else ".bag files"
+        msg = f"{bag_dir}: no {kind}"
         raise OccugridError(msg)
     jobs: dict[str, Job] = {bag.stem: functools.partial(make, bag) for bag in bag_files}
     for name in set(jobs) & set(extra or {}):
@@ -153,14 +191,17 @@ def _differing_pixels(fresh: Path, committed: Path) -> int:
     return int(np.any(a != b, axis=-1).sum())
 
 
-def make_berkeley_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
-    """Write map.npy, map.png and fine_map.png of one bag into `out`."""
+def make_berkeley_maps(bag: Path, reference: Path, out: Path, *, ros: int = 1) -> list[Path]:
+    """Write map.npy, map.png and fine_map.png of one bag into `out`: the ROS 1 node's run, or
+    with `ros` 2 the ROS 2 package's."""
     from grader.berkeley_check import MAP_FILE  # noqa: PLC0415  # where check reads it
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
+    from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2  # noqa: PLC0415
 
+    runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     written = []
     for name, overrides in BERKELEY_RUNS.items():
-        run = run_berkeley(bag, reference, overrides=overrides, seed=0)
+        run = runner(bag, reference, overrides=overrides, seed=0)
         if run.grid is None:
             msg = f"{reference}: the reference built no map of {bag}"
             raise OccugridError(msg)
@@ -201,6 +242,11 @@ def berkeley_maps_command(args: argparse.Namespace) -> int:
     from grader.berkeley_check import SCENARIO_MAPS  # noqa: PLC0415  # where check reads them
 
     return _maps_command(args, "berkeley", make_berkeley_maps, {SCENARIO_MAPS: make_scenario_maps})
+
+
+def berkeley_ros2_maps_command(args: argparse.Namespace) -> int:
+    make = functools.partial(make_berkeley_maps, ros=2)
+    return _maps_command(args, "berkeley_ros2", make, ros=2)
 
 
 def _differing_values(fresh: Path, committed: Path) -> int:
