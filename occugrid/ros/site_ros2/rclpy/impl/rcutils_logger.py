@@ -8,6 +8,7 @@ throttle measures bag time, not the steady clock, so that a run is the same on a
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from typing import Any
@@ -46,13 +47,17 @@ def _filters_of(kwargs: dict[str, Any]) -> list[str]:
     return detected
 
 
+@functools.cache
+def _in_rclpy(filename: str) -> bool:
+    """Whether code of `filename` is rclpy's (remembered: realpath asks the file system for
+    every folder of the path, which cost milliseconds a message on a busy machine)."""
+    return os.path.realpath(filename).startswith(os.path.dirname(_HERE))
+
+
 def _caller() -> tuple[str, str, int, int]:
     """The first frame outside rclpy's logging: its function, file, line and instruction."""
     frame = sys._getframe(1)
-    rclpy_dir = os.path.dirname(_HERE)
-    while frame.f_back is not None and os.path.realpath(frame.f_code.co_filename).startswith(
-        rclpy_dir
-    ):
+    while frame.f_back is not None and _in_rclpy(frame.f_code.co_filename):
         frame = frame.f_back
     return frame.f_code.co_name, frame.f_code.co_filename, frame.f_lineno, frame.f_lasti
 
