@@ -168,14 +168,9 @@ class OccupancyGrid2d(Node, RayUpdates):
         if abs(roll) > 0.1 or abs(pitch) > 0.1:
             self.get_logger().warn("Robot roll/pitch too large.")
 
-        # Update every voxel each kept ray passes (ray_updates.py); say which rays were skipped.
-        too_far, too_near = self.update_map(sensor_x, sensor_y, yaw, msg)
-        if too_far or too_near:
-            self.get_logger().warn(
-                f"skipped {too_far} ranges > {msg.range_max:g} and {too_near} ranges < "
-                f"{msg.range_min:g} (no return) in a scan.",
-                throttle_duration_sec=5.0,
-            )
+        # Loop over all ranges in the LaserScan, all at once: update every voxel each kept ray
+        # passes, once per ray (ray_updates.py). As in the starter, skipped rays go unreported.
+        self.update_map(sensor_x, sensor_y, yaw, msg)
 
         # Visualize.
         self.visualize()
