@@ -147,10 +147,55 @@ def test_static_transforms_recorded_late_are_known_at_the_first_scan(short_bag: 
     assert run.grid is not None and counts(run.grid)[0] > 0
 
 
-def test_launch_override_reaches_the_node(short_bag: Path) -> None:
-    run = run_berkeley_ros2(short_bag, PER_RAY, overrides={"x_num": "50", "y_num": "40"})
+def test_launch_override_reaches_the_node_and_load_parameters_is_reported(
+    short_bag: Path,
+) -> None:
+    seen: list[tuple[Any, Any]] = []
+    run = run_berkeley_ros2(
+        short_bag, PER_RAY, overrides={"x_num": "50", "y_num": "40"},
+        on_initialize=lambda node, result, error: seen.append((node._x_num, result, error)),
+    )  # fmt: skip
     assert run.grid is not None and run.grid.shape == (50, 40)
     assert run.params["x/num"] == 50
+    assert seen == [(50, True, None)]
+
+
+LAB_PY_LAUNCH = """\
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument('fixed_frame', default_value='odom'),
+        Node(package='mapping', executable='mapping_node', name='mapper', output='screen',
+             parameters=[{'frames/fixed': LaunchConfiguration('fixed_frame'),
+                          'frames/sensor': 'base_link', 'topics/sensor': '/scan',
+                          'random_downsample': 1.0}, PARAMS]),
+    ])
+"""
+
+
+def test_python_launch_file_with_a_parameters_file_drives_the_node(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    params = tmp_path / "grid.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    x/num: 30\n    y/num: 20\n")
+    launch = tmp_path / "demo.launch.py"
+    launch.write_text(LAB_PY_LAUNCH.replace("PARAMS", repr(str(params))))
+    run = run_berkeley_ros2(short_bag, SUBMISSIONS / "declare_value.py", launch=launch)
+    assert run.grid is not None and run.grid.shape == (30, 20)
+    assert run.params == {
+        "frames/fixed": "odom", "frames/sensor": "base_link", "topics/sensor": "/scan",
+        "random_downsample": 1.0, "x/num": 30, "y/num": 20,
+    }  # fmt: skip
+    assert run.undeclared == []
+    assert sorted(run.unset) == [
+        "topics/vis", "update/free", "update/free_threshold", "update/occupied",
+        "update/occupied_threshold", "x/max", "x/min", "y/max", "y/min",
+    ]  # fmt: skip
 
 
 # -- the starter and the node's own failures -----------------------------------------------------
@@ -235,13 +280,15 @@ def occugrid(*args: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT)
 
 
-def test_run_command_detects_ros2_and_writes_the_outputs(short_bag: Path, tmp_path: Path) -> None:
+def test_run_command_detects_ros2_and_writes_the_outputs_and_animation(
+    short_bag: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "out"
     done = occugrid("run", "berkeley", short_bag, "--solution", SUBMISSIONS / "declares_x_num",
-                    "--out", out, "x_num:=30")  # fmt: skip
+                    "--out", out, "x_num:=30", "--animate")  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "map.npy", "map.png", "markers.png", "node.log", "stats.json",
+        "map.gif", "map.npy", "map.png", "markers.png", "node.log", "stats.json",
     ]  # fmt: skip
     stats = json.loads((out / "stats.json").read_text())
     assert stats["ros"] == 2 and stats["launch_parameters_not_declared"] == sorted(GRID)
@@ -304,6 +351,37 @@ def test_a_node_that_returns_before_spinning_says_why_it_has_no_map(
         "Error loading parameters.",
         "Failed to initialize the mapping node.",
     ]
+
+
+def test_a_reliable_scan_subscription_is_noted_and_still_fed(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    source = tmp_path / "occupancy_grid_2d.py"
+    text = (SUBMISSIONS / "declare_value.py").read_text()
+    source.write_text(
+        text.replace("self.sensor_callback, qos_profile)", "self.sensor_callback, 10)")
+    )
+    run = run_berkeley_ros2(short_bag, source)
+    assert run.notes == [
+        "the node subscribes to /scan RELIABLE: the TurtleBot3's lidar publishes BEST_EFFORT "
+        "(SensorDataQoS), so on the robot it would receive no scan (the lab's register_callbacks "
+        "uses ReliabilityPolicy.BEST_EFFORT)"
+    ]
+    assert run.scans == 20
+
+
+def test_a_reliable_scan_subscription_to_a_reliable_publisher_is_not_noted(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    records = [(r.topic, r.timestamp, r.msg) for r in bags.read_messages(short_bag)]
+    bag = bags.write_bag(tmp_path / "reliable", records, "mcap", latched=["/tf_static"],
+                         qos={"/scan": bags.qos_profile(10)})  # fmt: skip
+    source = tmp_path / "occupancy_grid_2d.py"
+    text = (SUBMISSIONS / "declare_value.py").read_text()
+    source.write_text(
+        text.replace("self.sensor_callback, qos_profile)", "self.sensor_callback, 10)")
+    )
+    assert run_berkeley_ros2(bag, source).notes == []
 
 
 def test_forcing_ros1_on_a_ros2_package_says_what_is_missing(short_bag: Path) -> None:

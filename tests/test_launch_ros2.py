@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from occugrid.errors import LaunchError
+from occugrid.ros import SITE_DIR_ROS2
 from occugrid.ros.launch import parse_overrides
 from occugrid.ros.launch_ros2 import (
-    SITE_DIR_ROS2,
     Ros2LaunchConfig,
     Ros2LaunchNode,
     load_launch_ros2,
@@ -22,6 +22,7 @@ from occugrid.ros.launch_ros2 import (
 ROOT = Path(__file__).resolve().parents[1]
 LAB_LAUNCH = ROOT / "student_template" / "berkeley_ros2" / "mapping" / "launch" / "demo.launch.xml"
 LAUNCH_2026 = Path(__file__).parent / "fixtures" / "berkeley_ros2" / "demo_2026_03.launch.xml"
+LAB_LAUNCH_PY = Path(__file__).parent / "fixtures" / "berkeley_ros2" / "demo.launch.py"
 
 LAB_ARGS = {
     "fixed_frame": "odom",
@@ -160,6 +161,18 @@ def test_launch_2026_03_passes_the_grid_as_x_num_param() -> None:
     assert config.arguments["x_num_arg"] == "40"
 
 
+def test_the_python_form_of_the_lab_launch_gives_the_same_node(tmp_path: Path) -> None:
+    overrides = {"x_num": "40", "sensor_topic": "/scan_filtered"}
+    xml = load_launch_ros2(LAB_LAUNCH, overrides)
+    python = load_launch_ros2(LAB_LAUNCH_PY, overrides)
+    assert python.arguments == xml.arguments == {**LAB_ARGS, **overrides}
+    xml_node, python_node = only_node(xml), only_node(python)
+    assert python_node.parameters == xml_node.parameters
+    assert python_node.parameters["x/num"] == 40
+    assert python_node.ros_argv() == xml_node.ros_argv()
+    assert python_node.where == f"{LAB_LAUNCH_PY}:48"
+
+
 # -- the YAML typing rule -------------------------------------------------------------------------
 
 
@@ -247,6 +260,34 @@ def test_env_without_default_and_unset_is_an_error_with_the_line(
     )
 
 
+def test_set_env_and_unset_env_change_what_env_reads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("OCCUGRID_GONE", "here")
+    params = only_node(
+        launch(
+            tmp_path,
+            '<set_env name="OCCUGRID_SET" value="odom"/><unset_env name="OCCUGRID_GONE"/>\n'
+            + NODE.format(
+                '<param name="a" value="$(env OCCUGRID_SET)"/>'
+                '<param name="b" value="$(env OCCUGRID_GONE gone)"/>'
+            ),
+        )
+    ).parameters
+    assert params == {"a": "odom", "b": "gone"}
+
+
+def test_arg_choices_accept_theirs_and_refuse_others(tmp_path: Path) -> None:
+    body = (
+        '<arg name="lidar" default="lds01">\n<choice value="lds01"/><choice value="lds02"/>\n</arg>'
+    )
+    assert launch(tmp_path, body, lidar="lds02").arguments == {"lidar": "lds02"}
+    assert error_of(tmp_path, body, lidar="lds03") == (
+        f"{tmp_path / 't.launch.xml'}:2: launch argument 'lidar' is 'lds03', not one of its "
+        "choices: lds01, lds02"
+    )
+
+
 def test_eval_computes_with_vars_inside_quotes(tmp_path: Path) -> None:
     params = only_node(
         launch(
@@ -316,6 +357,20 @@ def test_node_attributes_reach_ros_argv_in_launch_ros_order(tmp_path: Path) -> N
     ]  # fmt: skip
 
 
+def test_args_split_into_words_keeping_substitutions_whole(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("OCCUGRID_UNSET", raising=False)
+    node = only_node(
+        launch(
+            tmp_path,
+            '<arg name="cfg" default="map.rviz"/>\n<node pkg="rviz2" exec="rviz2" '
+            "args=\"-d $(dirname)/$(var cfg) --x $(env OCCUGRID_UNSET 'a b') 'q r'\"/>",
+        )
+    )
+    assert node.arguments == ["-d", f"{tmp_path}/map.rviz", "--x", "a b", "q r"]
+
+
 def test_ros_argv_keeps_each_value_type_through_yaml(tmp_path: Path) -> None:
     node = only_node(
         launch(
@@ -345,6 +400,23 @@ def test_ros_argv_with_params_dir_writes_the_files_launch_ros_writes(tmp_path: P
     assert yaml.safe_load((tmp_path / "launch_params_0.yaml").read_text()) == {
         "/**": {"ros__parameters": {"x/num": 25}}
     }
+
+
+def test_plain_text_yaml_cannot_type_stays_a_string_and_type_forces_one(tmp_path: Path) -> None:
+    node = only_node(
+        launch(
+            tmp_path,
+            '<arg name="n" default="25"/>\n'
+            + NODE.format(
+                '<param name="d" value="{b: 1}"/><param name="mixed" value="[1, a]"/>'
+                '<param name="s" type="str" value="$(var n)"/>'
+                '<param name="f" type="float" value="$(var n)"/>'
+                '<param name="i" type="int" value="7"/>'
+            ),
+        )
+    )
+    assert node.parameters == {"d": "{b: 1}", "mixed": "[1, a]", "s": "25", "f": 25.0, "i": 7}
+    assert type(node.parameters["f"]) is float
 
 
 def test_nested_params_are_joined_with_dots(tmp_path: Path) -> None:
@@ -413,6 +485,55 @@ def test_include_passes_lets_and_every_launch_configuration(tmp_path: Path) -> N
     )
     assert only_node(config).parameters == {"x/num": 25, "topic": "/scan", "frame": "map"}
     assert config.arguments == {"frame": "map", "x_num": "25", "topic": "/scan"}
+
+
+def test_a_launch_file_that_includes_itself_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "t.launch.xml"
+    assert error_of(tmp_path, '<include file="$(filename)"/>') == (
+        f"{path}:2: {path} includes itself (through {path})"
+    )
+
+
+def test_timer_actions_are_evaluated_at_once(tmp_path: Path) -> None:
+    config = launch(tmp_path, '<timer period="2.0"><node pkg="p" exec="e" name="late"/></timer>')
+    assert [n.name for n in config.nodes] == ["late"]
+
+
+def test_execute_process_is_an_error_naming_the_command(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "bag.launch.py",
+        "from launch import LaunchDescription\nfrom launch.actions import ExecuteProcess\n"
+        "def generate_launch_description():\n"
+        "    return LaunchDescription([ExecuteProcess(cmd=['ros2', 'bag', 'play', 'x'])])\n",
+    )
+    with pytest.raises(LaunchError) as info:
+        load_launch_ros2(path)
+    assert str(info.value) == (
+        f"{path}:4: ExecuteProcess runs 'ros2 bag play x', which occugrid never does (it replays "
+        "the bag and runs the node itself): leave it out of the launch file the kit runs"
+    )
+
+
+def test_opaque_function_reads_the_context(tmp_path: Path) -> None:
+    config = load_launch_ros2(
+        write(
+            tmp_path,
+            "o.launch.py",
+            "from launch import LaunchDescription\n"
+            "from launch.actions import DeclareLaunchArgument, OpaqueFunction\n"
+            "from launch.substitutions import LaunchConfiguration\n"
+            "from launch_ros.actions import Node\n"
+            "def nodes(context):\n"
+            "    n = int(context.perform_substitution(LaunchConfiguration('n')))\n"
+            "    return [Node(package='p', executable='e', name=f'm{i}') for i in range(n)]\n"
+            "def generate_launch_description():\n"
+            "    return LaunchDescription([DeclareLaunchArgument('n', default_value='1'),\n"
+            "                              OpaqueFunction(function=nodes)])\n",
+        ),
+        {"n": "3"},
+    )
+    assert [n.name for n in config.nodes] == ["m0", "m1", "m2"]
 
 
 def test_an_include_missing_a_required_arg_names_it_and_the_line(tmp_path: Path) -> None:
@@ -547,17 +668,26 @@ def test_a_missing_parameters_file_is_an_error_with_the_node_line(tmp_path: Path
          "<rosparam> is not allowed here (in ROS 2 launch XML); is this a ROS 1 launch file?"),
         ('<param name="a" value="1"/>', 2,
          "<param> is not allowed here (inside <node>); is this a ROS 1 launch file?"),
-        ('<executable cmd="ls"/>', 2, "<executable> runs a program, which occugrid never does"),
+        ('<executable cmd="ls"/>', 2, "<executable> runs a program, which occugrid never "
+         "does (it replays the bag and runs the node itself): leave it out of the launch file the "
+         "kit runs"),
         ('<frobnicate/>', 2, "unknown tag <frobnicate>"),
         (NODE.format('<param name="a"/>'), 3, "<param name='a'> needs value= (or nested <param>s)"),
         (NODE.format('<param name="a" value="$(arg x)"/>'), 3,
-         "unknown substitution $(arg) in '$(arg x)'"),
+         "unknown substitution $(arg) (ROS 2 reads a launch argument with $(var NAME)) in "
+         "'$(arg x)'"),
+        (NODE.format('<param name="a" value="$(find mapping)"/>'), 3,
+         "unknown substitution $(find) (ROS 2 finds a package with $(find-pkg-share NAME)) in "
+         "'$(find mapping)'"),
+        (NODE.format('<param name="a" value="$(frob)"/>'), 3,
+         "unknown substitution $(frob) in '$(frob)'"),
         (NODE.format('<param name="a" value="$(var x"/>'), 3, "unterminated $(var in '$(var x'"),
         (NODE.format('<param name="a" value="$(command ls)"/>'), 3, "$(command) runs a program or "
          "needs a ROS install, which occugrid never does in '$(command ls)'"),
         (NODE.format('<param name="a" value="$(var nope)"/>'), 2,
          "launch configuration 'nope' does not exist (declare it with an arg or a let)"),
-        (NODE.format('<param name="a" value="{b: 1}"/>'), 2, "parameter 'a': '{b: 1}' is a dict, "
+        ('<let name="d" value="{b: 1}"/>' + NODE.format('<param name="a" value="$(var d)"/>'),
+         2, "parameter 'a': '{b: 1}' is a dict, "
          "not a parameter value (bool, int, float, str or a list of one of them): quote it to "
          "make it a string"),
         ('<node pkg="p" exec="e" name="a/b"/>', 2,
@@ -570,6 +700,13 @@ def test_xml_errors_are_one_line_with_file_and_line(
     tmp_path: Path, body: str, line: int, reason: str
 ) -> None:
     assert error_of(tmp_path, body) == f"{tmp_path / 't.launch.xml'}:{line}: {reason}"
+
+
+def test_the_launch_root_may_carry_a_version(tmp_path: Path) -> None:
+    path = write(
+        tmp_path, "v.launch.xml", '<launch version="0.1.1"><arg name="a" default="1"/></launch>'
+    )
+    assert load_launch_ros2(path).arguments == {"a": "1"}
 
 
 def test_malformed_xml_names_the_line(tmp_path: Path) -> None:
@@ -661,6 +798,18 @@ def test_python_launch_leaves_no_stand_in_module_behind(tmp_path: Path) -> None:
     assert not [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]
 
 
+def test_a_run_with_the_stand_ins_on_sys_path_keeps_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.syspath_prepend(SITE_DIR_ROS2 + "/")
+    monkeypatch.delitem(sys.modules, "launch", raising=False)
+    py_launch(tmp_path, PY_LAUNCH.replace("PARAMS", "{}"))
+    assert sys.path.count(SITE_DIR_ROS2) == 0
+    assert sys.modules["launch"].__file__ == f"{SITE_DIR_ROS2}/launch/__init__.py"
+    for name in [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]:
+        monkeypatch.delitem(sys.modules, name)
+
+
 def test_python_include_passes_launch_arguments_and_reads_xml(tmp_path: Path) -> None:
     write(tmp_path, "inner.launch.xml",
           '<launch><arg name="n"/><node pkg="p" exec="e" name="xml_node">'
@@ -720,6 +869,10 @@ def test_python_include_passes_launch_arguments_and_reads_xml(tmp_path: Path) ->
          "    return LaunchDescription([Node(package='p', executable='e', parameters={'a': 1})])\n",
          ":4: generate_launch_description() raised TypeError: Node parameters must be a list of "
          "dicts and file paths, not {'a': 1}"),
+        ("from launch import LaunchDescription\nfrom launch.actions import DeclareLaunchArgument\n"
+         "def generate_launch_description():\n"
+         "    return LaunchDescription([DeclareLaunchArgument('n', default_value=25)])\n",
+         ":4: DeclareLaunchArgument raised TypeError: expected str or Substitution, got int: 25"),
         ("from launch import LaunchDescription\nfrom launch.actions import OpaqueFunction\n"
          "def boom(context):\n    raise KeyError('x')\n"
          "def generate_launch_description():\n"

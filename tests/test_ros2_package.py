@@ -181,9 +181,13 @@ def test_an_entry_point_named_mapper_is_what_exec_mapper_runs(tmp_path: Path) ->
     root = make_package(tmp_path / "mapping")
     setup = root / "setup.py"
     setup.write_text(setup.read_text().replace("'mapping_node = ", "'mapper = "))
+    launch = root / "launch" / "demo.launch.xml"
+    launch.write_text(launch.read_text().replace('exec="mapping_node"', 'exec="mapper"'))
     resolved = resolve_ros2_package(root)
     assert resolved.entry_points == {"mapper": "mapping.mapping_node:main"}
-    assert resolved.entry_point("mapper") == ("mapping.mapping_node", "main")
+    node = load_launch_ros2(resolved.find_launch("demo.launch.xml")).node()
+    assert (node.executable, node.name) == ("mapper", "mapper")
+    assert resolved.entry_point(node.executable) == ("mapping.mapping_node", "main")
     with pytest.raises(SubmissionError) as info:
         resolved.entry_point("mapping_node")
     assert str(info.value) == (
@@ -212,12 +216,25 @@ def test_setup_py_is_read_not_run_with_names_and_f_strings_resolved(tmp_path: Pa
         "    cfg_only = mapping.cfg:main\n"
     )
     assert entry_points_of(root) == {
-        "grid": "mapping.occupancy_grid_2d:main",
-        "cfg_only": "mapping.cfg:main",
         "mapping_node": "mapping.mapping_node:main",
+        "grid": "mapping.occupancy_grid_2d:main",
         "extra": "mapping.extra:run",
     }
     assert not marker.exists()
+
+
+def test_setup_cfg_gives_the_entry_points_when_setup_py_has_none(tmp_path: Path) -> None:
+    (tmp_path / "setup.py").write_text("from setuptools import setup\nsetup(name='mapping')\n")
+    (tmp_path / "setup.cfg").write_text(
+        "[options.entry_points]\nconsole_scripts =\n    mapping_node = mapping.mapping_node:main\n"
+    )
+    assert entry_points_of(tmp_path) == {"mapping_node": "mapping.mapping_node:main"}
+    (tmp_path / "setup.cfg").write_text("[options.entry_points]\nconsole_scripts =\n    broken\n")
+    with pytest.raises(SubmissionError) as info:
+        entry_points_of(tmp_path)
+    assert str(info.value) == (
+        f"{tmp_path / 'setup.cfg'}: console_scripts entry 'broken' is not 'name = module:function'"
+    )
 
 
 def test_an_entry_point_to_a_missing_module_is_one_line(tmp_path: Path) -> None:
@@ -296,6 +313,29 @@ def test_a_folder_that_is_neither_package_nor_node_file_is_one_line(tmp_path: Pa
     )
 
 
+def test_exec_with_the_ros1_script_name_says_to_run_the_console_script(tmp_path: Path) -> None:
+    resolved = resolve_ros2_package(make_package(tmp_path / "mapping"))
+    with pytest.raises(SubmissionError) as info:
+        resolved.entry_point("mapping_node.py")
+    assert str(info.value) == (
+        f"{tmp_path / 'mapping' / 'setup.py'}: no console_scripts entry point 'mapping_node.py' "
+        "(the launch file's exec=); it has: mapping_node (ROS 2 runs the console script: "
+        'exec="mapping_node")'
+    )
+
+
+def test_a_grid_module_beside_setup_py_is_named_where_it_is(tmp_path: Path) -> None:
+    root = make_package(tmp_path / "mapping")
+    (root / "mapping" / "occupancy_grid_2d.py").rename(root / "occupancy_grid_2d.py")
+    with pytest.raises(SubmissionError) as info:
+        resolve_ros2_package(root)
+    assert str(info.value) == (
+        f"{root}: the package has no mapping/occupancy_grid_2d.py (ros2 pkg create makes the "
+        "mapping/ folder: put occupancy_grid_2d.py in it); it is at "
+        f"{root / 'occupancy_grid_2d.py'}, where colcon does not install it"
+    )
+
+
 def test_a_package_without_the_grid_module_is_one_line(tmp_path: Path) -> None:
     root = make_package(tmp_path / "mapping")
     (root / "mapping" / "occupancy_grid_2d.py").unlink()
@@ -365,6 +405,7 @@ def test_lab_package_is_what_ros2_pkg_create_makes_with_the_lab_s_files() -> Non
         "launch/demo.launch.xml",
         "mapping/__init__.py",
         "mapping/mapping_node.py",
+        "mapping/occupancy_grid_2d.py",
         "package.xml",
         "resource/mapping",
         "setup.cfg",

@@ -46,7 +46,7 @@ from occugrid.assignments.berkeley import (
     collect_grid,
     collect_marker,
     frame_recorder,
-    note_callback_errors,
+    marker_listener,
 )
 from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
@@ -58,7 +58,6 @@ PACKAGE = "mapping"
 MODULE = f"{PACKAGE}.occupancy_grid_2d"
 LAUNCH_FILE = "demo.launch.xml"
 LAB_METHODS = ("load_parameters", "sensor_callback", "visualize")
-MARKER_TYPE = "visualization_msgs/Marker"
 MAX_FRAMES = 80
 _KIT = "occugrid"  # the logger name of the kit's own lines in node.log
 
@@ -121,12 +120,14 @@ def run_berkeley_ros2(
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
 ) -> Ros2Run:
     """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
     would: the submission's package (None: the lab's), its launch file (or `launch`), the
-    launch's node run through its console_scripts entry point. Raises `NodeError` when the node
-    crashes or exits with an error status (the partial run is its `run` attribute),
-    `SubmissionError` / `LaunchError` / `BagError` for bad input."""
+    launch's node run through its console_scripts entry point. `on_initialize(instance,
+    result, error)` is called when the class's `load_parameters` returns or raises. Raises
+    `NodeError` when the node crashes or exits with an error status (the partial run is its
+    `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input."""
     package = resolve_ros2_package(None if solution is None else Path(solution))
     launch_file = Path(launch) if launch is not None else package.find_launch(LAUNCH_FILE)
     if not launch_file.is_file():
@@ -150,6 +151,7 @@ def run_berkeley_ros2(
         seed=seed,
         animate=animate,
         max_frames=max_frames,
+        on_initialize=on_initialize,
     )
     run.launch = launch_file
     run.package = package  # type: ignore[assignment]  # the ROS 2 package, for the report
@@ -170,6 +172,7 @@ def run_ros2_node(
     seed: int | None = 0,
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
+    on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
 ) -> Ros2Run:
     """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
     sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
@@ -186,15 +189,8 @@ def run_ros2_node(
         executable=argv[0] if argv else "",
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
-
-    def on_publish(topic: str, stamp: int, msg: Any) -> None:
-        # rclpy serializes at publish; the lists are copied now so that a node appending to
-        # them later does not change what was published (the objects in them are not)
-        if node.type_name(msg) == MARKER_TYPE:
-            markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
-
-    graph.add_publish_listener(on_publish)
-    probe = _Probe()
+    graph.add_publish_listener(marker_listener(markers))
+    probe = _Probe(on_initialize=on_initialize)
     if animate:
         frames = (params.get("frames/fixed"), params.get("frames/sensor"))
         probe.after_scan = frame_recorder(
@@ -229,14 +225,13 @@ def run_ros2_node(
         run.visualize_seconds = probe.visualize_seconds
         run.replay_seconds = time.perf_counter() - started
     _parameter_report(run, graph, params)
-    run.notes += _subscription_notes(graph, records)
+    run.notes += _subscription_notes(graph, records, bags.offered_qos(bag))
     if failure is not None or status not in (0, None):
-        raise _node_error(run, failure, status, in_callback=probe.scans > 0)
+        raise _node_error(run, failure, status, in_callback=graph.callback_raised)
     collect_grid(run, probe, (params.get("x/num"), params.get("y/num")),
                  "the launch file's x/num, y/num",
                  "__init__, once load_parameters and register_callbacks return True,")  # fmt: skip
     collect_marker(run, markers, params.get("topics/vis"))
-    note_callback_errors(run)
     errors = [r.text for r in run.log if r.level in ("ERROR", "FATAL")]
     if probe.instances and run.grid is None and errors:
         run.notes.append(f"the node's first error: {errors[0]!r}")
@@ -277,16 +272,19 @@ def _check_tf_path(bag: Path, records: list[bags.BagMessage], params: Mapping[st
     if not (isinstance(fixed, str) and isinstance(sensor, str) and fixed and sensor):
         return
     tf = TransformBuffer()
+    links: set[tuple[str, str]] = set()
     for record in records:
         if record.topic not in ("/tf", "/tf_static"):
             continue
         for t in record.msg.transforms:
+            link = (t.header.frame_id, t.child_frame_id)
+            if link in links:  # the tree's shape is all this asks: each link once
+                continue
+            links.add(link)
             tr, q = t.transform.translation, t.transform.rotation
-            tf.set_transform(
-                t.header.frame_id, t.child_frame_id, record.timestamp,
-                (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=record.topic == "/tf_static",
-            )  # fmt: skip
-    ok, _ = tf.can_transform(fixed, sensor.lstrip("/"), 0)
+            tf.set_transform(*link, 0, (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w), static=True)
+    # a leading slash is the node's error (tf2 refuses it at every lookup), not the bag's
+    ok, _ = tf.can_transform(fixed.lstrip("/"), sensor.lstrip("/"), 0)
     if not ok:
         frames = ", ".join(tf.frames()) or "none"
         msg = (
@@ -319,12 +317,14 @@ def ros2_process(python_paths: Sequence[Path], argv: Sequence[str]) -> Iterator[
     before = set(sys.modules)
     sys.path[:0] = [*(str(p) for p in python_paths), SITE_DIR_ROS2]
     sys.argv = list(argv)
+    own = (*sites, *(str(Path(p).resolve()) for p in python_paths))
     try:
         yield
     finally:
         sys.path[:], sys.argv[:] = saved_path, saved_argv
-        for name in set(sys.modules) - before:
-            del sys.modules[name]
+        for name in set(sys.modules) - before:  # the node's and the stand-ins' (libraries stay)
+            if _is_under(sys.modules[name], own) or name.split(".")[0] == PACKAGE:
+                del sys.modules[name]
         sys.modules.update(stashed)
 
 
@@ -381,6 +381,7 @@ def _call(function: Callable[[], Any]) -> Any:
     except SystemExit as exc:
         return exc.code
     except graph_ros2.CallbackRaised as raised:  # a callback run outside spin (at a publish)
+        graph_ros2.current().callback_raised = True
         raise raised.error from None
     return None
 
@@ -437,12 +438,15 @@ def _node_error(
     return error
 
 
-RELIABLE = 1  # rclpy.qos.ReliabilityPolicy.RELIABLE
+RELIABLE = 1  # rclpy.qos.ReliabilityPolicy.RELIABLE, rosbags' QosReliability.RELIABLE
 
 
-def _subscription_notes(graph: graph_ros2.Ros2Graph, records: list[bags.BagMessage]) -> list[str]:
-    """What the node's subscriptions would miss: a topic the bag does not carry, and /scan
-    subscribed RELIABLE, which the TurtleBot3's best-effort lidar never matches (facts §2.3)."""
+def _subscription_notes(
+    graph: graph_ros2.Ros2Graph, records: list[bags.BagMessage], offered: Mapping[str, Any]
+) -> list[str]:
+    """What the node's subscriptions would miss: a topic the bag does not carry, and a scan
+    topic subscribed RELIABLE when no publisher offered it reliable (the TurtleBot3's lidar
+    offers BEST_EFFORT; a bag without QoS is taken as from the TurtleBot3, facts §2.3)."""
     carried = {r.topic for r in records}
     notes = []
     for topic, (msgtype, reliability) in graph.subscribed.items():
@@ -452,7 +456,10 @@ def _subscription_notes(graph: graph_ros2.Ros2Graph, records: list[bags.BagMessa
                 f"the node subscribes to {topic} ({msgtype}), which the bag does not carry "
                 f"(its LaserScan topics: {', '.join(scans)})"
             )
-        elif msgtype == "sensor_msgs/LaserScan" and reliability == RELIABLE:
+            continue
+        profiles = offered.get(topic, ())
+        reliable = any(p.reliability.value == RELIABLE for p in profiles)
+        if msgtype == "sensor_msgs/LaserScan" and reliability == RELIABLE and not reliable:
             notes.append(
                 f"the node subscribes to {topic} RELIABLE: the TurtleBot3's lidar publishes "
                 "BEST_EFFORT (SensorDataQoS), so on the robot it would receive no scan (the "

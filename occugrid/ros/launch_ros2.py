@@ -6,18 +6,19 @@ nodes it would start (`Ros2LaunchNode`: package, executable, name, namespace, th
 each node would get, typed and merged as launch_ros and rclpy do, remappings, arguments, and
 `ros_argv()`, what launch_ros passes the executable). It starts no process.
 
-XML (`*.launch.xml`, `*.xml`): `<arg name default description choices>` (no `value=`: that is
-`<let>`), `<let>`, `<node pkg exec name namespace output args ros_args exec_name>` with
-`<param name value [value-sep]>` (typed by YAML rules, nested `<param>`s joined with '.'),
-`<param from="file.yaml"/>` and `<remap from to>`, `<include file>` with `<let>`/`<arg>`
-children, `<group scoped forwarding>`, `<push_ros_namespace namespace>`, `<set_env>`,
-`<unset_env>`, `if`/`unless` on every action, and the substitutions `$(var)`, `$(env NAME
-[default])`, `$(find-pkg-share)`, `$(find-pkg-prefix)`, `$(eval '...')`, `$(dirname)`,
-`$(filename)`, `$(anon)`. An attribute or tag launch does not know is an error, as in launch;
-one that runs a program (`<executable>`, `$(command)`, `$(exec-in-pkg)`, `$(find-exec)`) is
-rejected. Python (`*.launch.py`, `*.py`): the file's `generate_launch_description()` is called
-with the stand-ins `site_ros2/launch` and `site_ros2/launch_ros` importable, and what it returns
-is evaluated like the XML.
+XML (`*.launch.xml`, `*.xml`): `<arg name default description>` with `<choice value>`s (no
+`value=`: that is `<let>`), `<let>`, `<node pkg exec name namespace output args ros_args
+exec_name>` with `<param name value [value-sep] [type]>` (typed by YAML rules unless type= says;
+nested `<param>`s joined with '.'), `<param from="file.yaml"/>` and `<remap from to>`, `<include
+file>` with `<let>`/`<arg>` children, `<group scoped forwarding>`, `<push_ros_namespace
+namespace>`, `<set_env>`, `<unset_env>`, `<timer period>` (its actions at once), `if`/`unless`
+on every action, and the substitutions `$(var)`, `$(env NAME [default])`, `$(find-pkg-share)`,
+`$(find-pkg-prefix)`, `$(eval '...')`, `$(dirname)`, `$(filename)`, `$(anon)`. An attribute or
+tag launch does not know is an error, as in launch; one that runs a program (`<executable>`,
+`$(command)`, `$(exec-in-pkg)`, `$(find-exec)`, Python's `ExecuteProcess`) is rejected. Python
+(`*.launch.py`, `*.py`): the file's `generate_launch_description()` is called with the
+stand-ins `site_ros2/launch`, `site_ros2/launch_ros` and `site_ros2/ament_index_python`
+importable, and what it returns is evaluated like the XML.
 
 A launch file is code (`$(eval)`, and all of a Python one): when it is a student's, call this
 only inside the run's sandboxed process, never in the grader's.
@@ -67,6 +68,12 @@ _ROS1_HINTS = {
     ("group", "ns"): "ROS 2 pushes a namespace with <push_ros_namespace namespace=...>",
 }
 _RUNS_A_PROGRAM = {"command", "exec-in-pkg", "find-exec"}
+_PARAM_TYPES = {"str": str, "int": int, "float": float, "bool": bool}
+_ROS1_SUBSTITUTIONS = {
+    "arg": "ROS 2 reads a launch argument with $(var NAME)",
+    "find": "ROS 2 finds a package with $(find-pkg-share NAME)",
+    "optenv": "ROS 2 writes $(env NAME DEFAULT)",
+}
 
 
 @dataclass
@@ -135,7 +142,8 @@ def _load_file(path: Path) -> ld.LaunchDescription:
 def _ros2_imports() -> Iterator[None]:
     """The ROS 2 stand-ins importable while a launch file is evaluated (a run that already has
     them on sys.path keeps them; otherwise they leave no module behind)."""
-    if SITE_DIR_ROS2 in sys.path:
+    site = Path(SITE_DIR_ROS2)
+    if any(entry and Path(entry).resolve() == site for entry in sys.path):
         yield
         return
     before = set(sys.modules)
@@ -211,7 +219,7 @@ class _XmlFrontend:
         self.root, self.lines = read_launch_xml(path)
 
     def description(self) -> ld.LaunchDescription:
-        self._check(self.root, set())
+        self._check(self.root, {"version"})
         return ld.LaunchDescription(self._actions(self.root))
 
     def where(self, el: ET.Element) -> str:
@@ -266,13 +274,18 @@ class _XmlFrontend:
         return actions
 
     def _tag_arg(self, el: ET.Element) -> ld.Action:
-        self._check(el, {"name", "default", "description", "choices"} | _IF_UNLESS)
-        choices = el.attrib.get("choices")
+        self._check(el, {"name", "default", "description"} | _IF_UNLESS)
+        choices = []
+        for child in el:
+            if child.tag != "choice":
+                raise self.error(child, f"<{child.tag}> is not allowed inside <arg> (<choice>)")
+            self._check(child, {"value"})
+            choices.append(self._required(child, "value"))
         return ld.DeclareLaunchArgument(
             self._required(el, "name"),
             default_value=self.optional(el, "default"),
             description=el.attrib.get("description"),
-            choices=choices.split("|") if choices is not None else None,
+            choices=choices or None,
             **self._common(el),
         )
 
@@ -307,6 +320,11 @@ class _XmlFrontend:
         self._check(el, {"namespace"} | _IF_UNLESS)
         namespace = self.subs(el, self._required(el, "namespace"))
         return ld.PushRosNamespace(namespace, **self._common(el))
+
+    def _tag_timer(self, el: ET.Element) -> ld.Action:
+        self._check(el, {"period"} | _IF_UNLESS)
+        period = self.subs(el, self._required(el, "period"))
+        return ld.TimerAction(period=period, actions=self._actions(el), **self._common(el))
 
     def _tag_include(self, el: ET.Element) -> ld.Action:
         self._check(el, {"file"} | _IF_UNLESS)
@@ -352,16 +370,41 @@ class _XmlFrontend:
         )
 
     def _cmdline(self, el: ET.Element, name: str) -> list[ld.Substitution]:
-        text = el.attrib.get(name)
-        try:
-            words = shlex.split(text) if text else []
-        except ValueError as exc:
-            raise self.error(el, f"{name}= cannot be split into arguments ({exc})") from None
-        return [self.subs(el, word) for word in words]
+        """An args= attribute as launch splits it: the literal text by shell words, each
+        substitution kept whole and joined to the text it touches."""
+        if name not in el.attrib:
+            return []
+        words: list[list[ld.Substitution]] = []
+        word: list[ld.Substitution] = []
+
+        def end_word() -> None:
+            nonlocal word
+            if word:
+                words.append(word)
+            word = []
+
+        for part in self.subs(el, el.attrib[name]).parts:
+            if not isinstance(part, ld.TextSubstitution):
+                word.append(part)
+                continue
+            try:
+                tokens = shlex.split(part.text)
+            except ValueError as exc:
+                raise self.error(el, f"{name}= cannot be split into arguments ({exc})") from None
+            if part.text[:1].isspace() or not tokens:
+                end_word()
+            for index, token in enumerate(tokens):
+                if index:
+                    end_word()
+                word.append(ld.TextSubstitution(text=token))
+            if part.text[-1:].isspace():
+                end_word()
+        end_word()
+        return [_Template(w) for w in words]
 
     def _param(self, el: ET.Element) -> Any:
         """One <param>: a parameters file (from=) or a dict of (nested) name/value pairs."""
-        self._check(el, {"name", "value", "value-sep", "from"})
+        self._check(el, {"name", "value", "value-sep", "type", "from"})
         if "from" in el.attrib:
             if "name" in el.attrib or "value" in el.attrib or len(el):
                 raise self.error(el, "<param from=...> takes no name=, value= or children")
@@ -379,21 +422,39 @@ class _XmlFrontend:
             for child in el:
                 if child.tag != "param":
                     raise self.error(child, f"<{child.tag}> is not allowed inside <param>")
-                self._check(child, {"name", "value", "value-sep"})
+                self._check(child, {"name", "value", "value-sep", "type"})
                 values.update(self._param_values(child, name + "."))
             return values
         if "value" not in el.attrib:
             raise self.error(el, f"<param name='{name}'> needs value= (or nested <param>s)")
         text = el.attrib["value"]
         sep = el.attrib.get("value-sep")
+        if "type" in el.attrib:
+            kind = _PARAM_TYPES.get(el.attrib["type"])
+            if kind is None:
+                known = ", ".join(_PARAM_TYPES)
+                raise self.error(el, f"<param> type={el.attrib['type']!r} is not one of {known}")
+            return {name: ld.ParameterValue(self.subs(el, text), value_type=kind)}
         if sep is not None:
             return {name: [[self.subs(el, item)] for item in text.split(sep)]}
-        return {name: self.subs(el, text)}
+        value = self.subs(el, text)
+        if all(isinstance(p, ld.TextSubstitution) for p in value.parts):
+            # plain text is typed when read, and stays a string when YAML makes no parameter
+            # value of it (launch's coerce_to_type); only substituted text must type
+            try:
+                typed = typed_value(text)
+            except ValueError:
+                typed = text
+            return {name: ld.ParameterValue(typed, value_type=type(typed))}
+        return {name: value}
 
 
 def _unknown_tag(tag: str) -> str:
-    if tag in ("executable",):
-        return "<executable> runs a program, which occugrid never does"
+    if tag == "executable":
+        return (
+            "<executable> runs a program, which occugrid never does (it replays the bag and "
+            "runs the node itself): leave it out of the launch file the kit runs"
+        )
     if tag in ("rosparam", "param", "remap", "machine", "test", "env"):
         where = "inside <node>" if tag in ("param", "remap") else "in ROS 2 launch XML"
         return f"<{tag}> is not allowed here ({where}); is this a ROS 1 launch file?"
@@ -482,7 +543,9 @@ class _SubstitutionParser:
             raise self.error(f"$({name}) runs a program or needs a ROS install, which occugrid "
                              "never does")  # fmt: skip
         if name not in counts:
-            raise self.error(f"unknown substitution $({name})")
+            hint = _ROS1_SUBSTITUTIONS.get(name)
+            text = f"unknown substitution $({name})"
+            raise self.error(f"{text} ({hint})" if hint else text)
         low, high = counts[name]
         if not low <= len(args) <= high:
             want = str(low) if low == high else f"{low} or {high}"
