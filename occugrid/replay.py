@@ -16,8 +16,12 @@ T = TypeVar("T")
 
 
 def stamp_ns(msg: Any) -> int:
-    """A stamped message's header stamp in nanoseconds."""
-    return int(msg.header.stamp.to_nsec())
+    """A stamped message's header stamp in nanoseconds (rospy's Time, or ROS 2's
+    builtin_interfaces/Time with sec and nanosec)."""
+    stamp = msg.header.stamp
+    if hasattr(stamp, "to_nsec"):
+        return int(stamp.to_nsec())
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def nearest_within(targets: np.ndarray, queries: np.ndarray, tolerance_ns: int) -> np.ndarray:

@@ -179,7 +179,9 @@ def _maps_command(
     out = args.out or paths.correct_maps_dir(lab)
     # the kit's own maps are of its .bag files (ROS 2: its rosbag2 folders); given bags may be
     # either kind
-    if args.bags or ros == 2:
+    if ros == 2:
+        bag_files = sorted(p for p in bag_dir.iterdir() if (p / "metadata.yaml").is_file())
+    elif args.bags:
         bag_files = berkeley_bag_files(bag_dir)
     else:
         bag_files = sorted(bag_dir.glob("*.bag"))
