@@ -14,6 +14,7 @@ import pytest
 
 from occugrid import bags
 from occugrid.assignments.berkeley import BerkeleyRun, run_berkeley
+from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2
 from occugrid.assignments.kth import KthRun, run_kth
 from occugrid.cli import main
 from occugrid.errors import BagError
@@ -25,6 +26,7 @@ from tests.real_bags import EPOCH, NEATO_ACCEL, REAL_DATA, SEC, drive, laser_sca
 
 ROOT = Path(__file__).resolve().parents[1]
 BERKELEY = ROOT / "reference_solution" / "berkeley" / "mapping"
+BERKELEY_ROS2 = ROOT / "reference_solution" / "berkeley_ros2" / "mapping"
 KTH = ROOT / "reference_solution" / "kth" / "mapping.py"
 # every ray, the laser's frame, 0.1 m voxels over the room
 ONE = {"random_downsample": "1.0", "sensor_frame": "base_scan", "x_num": "50", "y_num": "50"}
@@ -98,6 +100,21 @@ def test_ros2_bags_of_both_storages_with_a_custom_type_map(
     run = berkeley(path)
     assert np.array_equal(run.grid, plain_berkeley.grid)
     assert run.replay.skipped_topics == {"/accel": (NEATO_ACCEL, 13)}
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_the_ros2_lab_maps_a_bag_with_a_custom_type_and_reports_it_in_node_log(
+    tmp_path, plain_berkeley, storage
+) -> None:
+    path = real_bags.write_ros2(tmp_path / "neato", neato_records(), storage)
+    run = run_berkeley_ros2(path, BERKELEY_ROS2, overrides=ONE)
+    assert np.array_equal(run.grid, plain_berkeley.grid)
+    assert run.stats()["replay"]["skipped_topics"] == {
+        "/accel": {"type": NEATO_ACCEL, "messages": 13}
+    }
+    assert run.log_text().splitlines()[0] == (
+        "[REPLAY] skipped topic /accel (neato_node/msg/Accel, 13 messages): not a type the labs use"
+    )
 
 
 @pytest.mark.parametrize("removed", ["all", "sensor_msgs/msg/LaserScan"])

@@ -82,8 +82,10 @@ class Ros2Run(BerkeleyRun):
         }
 
     def log_text(self) -> str:
-        """The node's log as rcutils prints it, then the kit's lines about the parameters."""
-        lines = [_console(r) for r in self.log]
+        """What the replay skipped (lines starting `[REPLAY]`, as in the ROS 1 form), the node's
+        log as rcutils prints it, then the kit's lines about the parameters."""
+        lines = [f"[REPLAY] {line}" for line in self.replay.lines()]
+        lines += [_console(r) for r in self.log]
         lines += [f"[WARN] [{_KIT}]: {text}" for text in self.parameter_notes()]
         return "".join(f"{line}\n" for line in lines)
 
