@@ -89,8 +89,24 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "bags": {
                 b.bag: ("C" if b.c_passed else "E" if b.e_passed else "F") for b in grade.bags
             },
+            # for the class report: what each bag's hints said, and where its maps first part
+            "hints": list(dict.fromkeys(h for b in grade.bags for h in b.hints)),
+            "first_wrong_scan": {b.bag: first_wrong_scan(b) for b in grade.bags},
         },
     }
+
+
+def first_wrong_scan(bag: BagGrade) -> int | None:
+    """The earliest scan after which a failed criterion of the bag differs (None: none did)."""
+    if bag.comparison is None:
+        return None
+    c = bag.comparison
+    scans = [
+        k.first_scan
+        for k in (c.occupied, c.c_map, c.updates, c.inflated)
+        if not k.passed and k.first_scan is not None
+    ]
+    return min(scans, default=None)
 
 
 def berkeley_tests(grade: BerkeleyGrade) -> list[dict[str, Any]]:
@@ -137,6 +153,7 @@ def berkeley_results(grade: BerkeleyGrade) -> dict[str, Any]:
             "isolation": grade.isolation,
             "bags": {b.bag: "pass" if b.passed else "fail" for b in grade.of(BagResult)},
             "callback_seconds": round(grade.callback_seconds, 3),
+            "hints": list(grade.hints),
         },
     }
 

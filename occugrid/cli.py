@@ -14,7 +14,17 @@ from collections.abc import Sequence
 from occugrid import __version__
 from occugrid.errors import OccugridError
 
-COMMANDS = ("run", "sim", "maps", "check", "grade", "grade-all", "release", "gradescope")
+COMMANDS = (
+    "run",
+    "sim",
+    "maps",
+    "check",
+    "grade",
+    "grade-all",
+    "similarity",
+    "release",
+    "gradescope",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,106 @@
+"""`occugrid similarity`: which submissions of a class share their code (copydetect, as MOSS).
+
+Reads the students' source text only; nothing is run. The logic is `grader.similarity`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from grader.similarity import DEFAULT_THRESHOLD, Similarity, Source, compare, sources, write_reports
+from occugrid.commands.grade_all import students
+from occugrid.errors import OccugridError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "similarity",
+        help="find submissions of a class that share their code (copydetect, as MOSS)",
+        description=(
+            "Compare the code every student wrote (DD2410: mapping.py; Berkeley: "
+            "occupancy_grid_2d.py) with every other student's, and with earlier submissions "
+            "given with --against, by winnowing (the MOSS algorithm, from copydetect): names "
+            "are normalized, so renamed variables and reordered functions still match, and the "
+            "lab's template is left out. Writes DIR/similarity.csv (the pairs at or over the "
+            "threshold, scored both ways: the fraction of a's own code found in b's, and of "
+            "b's in a's) and DIR/similarity.html (those pairs side by side, the shared "
+            "passages highlighted). Reads the code only; nothing is run."
+        ),
+    )
+    parser.add_argument("lab", choices=("kth", "berkeley"), help="the lab")
+    parser.add_argument("submissions", type=Path, help="folder with one entry per student")
+    parser.add_argument("--out", type=Path, required=True, help="folder for the reports")
+    parser.add_argument(
+        "--against",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help=(
+            "earlier terms' submissions or public solutions (a folder with one folder or .py "
+            "file each), compared with every student; repeatable"
+        ),
+    )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=DEFAULT_THRESHOLD,
+        help=(
+            "flag a pair when, either way, this fraction of one's own code is found in the "
+            f"other's (default {DEFAULT_THRESHOLD}; a renamed copy scores 0.8-1.0, the kit's "
+            "independent solutions of a lab 0.15 and below)"
+        ),
+    )
+    parser.set_defaults(func=similarity_command)
+
+
+def similarity_command(args: argparse.Namespace) -> int:
+    if not 0.0 < args.threshold <= 1.0:
+        msg = f"--threshold {args.threshold}: give a fraction above 0 and at most 1"
+        raise OccugridError(msg)
+    found, _ = sources(args.lab, students(args.submissions), earlier=False, strict=True)
+    earlier = []
+    for folder in args.against:
+        if not folder.is_dir() or not any(_code_entries(folder)):
+            msg = (
+                f"--against {folder}: no code to compare with (expected a folder with one "
+                "folder or .py file per earlier submission)"
+            )
+            raise OccugridError(msg)
+        listed = {f"{folder.name}/{name}": path for name, path in students(folder).items()}
+        earlier += sources(args.lab, listed, earlier=True, strict=True)[0]
+    result = find_similar(args.lab, found, earlier, args.threshold)
+    csv_path, page = write_reports(result, args.out)
+    print(
+        f"{len(result.flagged)} of {len(result.pairs)} pairs at or over {args.threshold:.2f}: "
+        f"wrote {csv_path} and {page}"
+    )
+    return 0
+
+
+def _code_entries(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob("*.py") if "__MACOSX" not in p.parts]
+
+
+def find_similar(
+    lab: str,
+    found: list[Source],
+    earlier: list[Source],
+    threshold: float,
+    skipped: dict[str, str] | None = None,
+) -> Similarity:
+    """`grader.similarity.compare` with a progress bar on a terminal."""
+    bar = tqdm(total=0, desc="comparing", unit="pair", disable=not sys.stderr.isatty())
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        return compare(lab, found, earlier, threshold=threshold, skipped=skipped, progress=progress)
+    finally:
+        bar.close()
