@@ -50,6 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument("--out", type=Path, required=True, help="folder for the results")
     kth.add_argument("--jobs", type=int, default=1, help="submissions graded at once (default 1)")
     add_kth_grading_arguments(kth)
+    _add_similarity_flag(kth)
     kth.set_defaults(func=grade_all_kth_command)
     berkeley = labs.add_parser("berkeley", help="Berkeley lab 6 (checkpoints 1 and 2)")
     berkeley.add_argument("submissions", type=Path, help="folder with one entry per student")
@@ -58,7 +59,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--jobs", type=int, default=1, help="submissions graded at once (default 1)"
     )
     add_berkeley_grading_arguments(berkeley)
+    _add_similarity_flag(berkeley)
     berkeley.set_defaults(func=grade_all_berkeley_command)
+
+
+def _add_similarity_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--similarity",
+        action="store_true",
+        help=(
+            "also compare the students' code (as `occugrid similarity` does, default "
+            "threshold): DIR/similarity.csv, DIR/similarity.html, and the pairs in class.html"
+        ),
+    )
+
+
+def write_class_files(lab: str, args: argparse.Namespace, everyone: dict[str, Path]) -> None:
+    """DIR/class.html over every graded student, after the similarity reports when asked."""
+    from grader.class_report import write_class_report  # noqa: PLC0415
+    from grader.similarity import DEFAULT_THRESHOLD, sources, write_reports  # noqa: PLC0415
+    from occugrid.commands.similarity import find_similar  # noqa: PLC0415  # it imports this
+
+    similarity = None
+    if args.similarity:
+        # a student whose file cannot be found has their grade already; here they are left out
+        found, skipped = sources(lab, everyone, earlier=False, strict=False)
+        similarity = find_similar(lab, found, [], DEFAULT_THRESHOLD, skipped)
+        csv_path, _ = write_reports(similarity, args.out)
+        print(f"wrote {csv_path} ({len(similarity.flagged)} pairs at or over {DEFAULT_THRESHOLD})")
+    print(f"wrote {write_class_report(lab, args.out, list(everyone), similarity)}")
 
 
 def students(folder: Path) -> dict[str, Path]:
@@ -112,7 +141,9 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
         write_json_atomically(kth_results(grade), out / "results.json")
         return grade.grade
 
-    return grade_class(everyone, args.out, args.jobs, grade_student, write_gradebook)
+    status = grade_class(everyone, args.out, args.jobs, grade_student, write_gradebook)
+    write_class_files("kth", args, everyone)
+    return status
 
 
 def grade_class(
@@ -250,7 +281,9 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
         write_json_atomically(berkeley_results(grade), out / "results.json")
         return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
 
-    return grade_class(everyone, args.out, args.jobs, grade_student, write_berkeley_gradebook)
+    status = grade_class(everyone, args.out, args.jobs, grade_student, write_berkeley_gradebook)
+    write_class_files("berkeley", args, everyone)
+    return status
 
 
 def _failed_berkeley_results(message: str) -> dict:
