@@ -46,14 +46,14 @@ _BAR = (66, 133, 244)
 def bar_chart(labels: list[str], values: list[float], top: float | None = None) -> bytes:
     """A horizontal bar chart as PNG: one labelled bar per value, scaled to `top` (default the
     largest value), the value written after the bar."""
-    font = ImageFont.load_default()
-    label_width, bar_width, row = 220, 300, 20
+    font = ImageFont.load_default(size=13)
+    label_width, bar_width, row = 300, 300, 22
     image = Image.new("RGB", (label_width + bar_width + 60, row * len(labels) + 10), "white")
     draw = ImageDraw.Draw(image)
     scale = top if top else max(values, default=0) or 1
     for k, (label, value) in enumerate(zip(labels, values, strict=True)):
         y = 5 + k * row
-        short = label if len(label) <= 36 else label[:35] + "…"
+        short = label if len(label) <= 40 else label[:39] + "…"
         draw.text((4, y + 3), short, fill="black", font=font)
         length = round(bar_width * value / scale)
         draw.rectangle((label_width, y + 2, label_width + length, y + row - 4), fill=_BAR)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from grader.similarity import compare, html_report, sources
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +24,8 @@ BERKELEY_REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping" / "src
 
 
 def renamed(source: str) -> str:
-    """Every variable and argument renamed (attributes after a dot kept), layout unchanged."""
+    """Every variable and argument renamed (attributes after a dot and import lines kept), the
+    layout unchanged."""
     tree = ast.parse(source)
     stored = {
         n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)
@@ -33,11 +35,9 @@ def renamed(source: str) -> str:
     lines = source.splitlines(keepends=True)
     hits, previous = [], None
     for tok in tokenize.generate_tokens(io.StringIO(source).readline):
-        if (
-            tok.type == tokenize.NAME
-            and tok.string in new
-            and getattr(previous, "string", "") != "."
-        ):
+        after_dot = getattr(previous, "string", "") == "."
+        imported = tok.line.lstrip().startswith(("import ", "from "))
+        if tok.type == tokenize.NAME and tok.string in new and not after_dot and not imported:
             hits.append(tok)
         if tok.type not in (tokenize.NL, tokenize.COMMENT):
             previous = tok
@@ -242,3 +242,36 @@ def test_help_names_the_outputs(capsys) -> None:
         main(["similarity", "--help"])
     text = capsys.readouterr().out
     assert "similarity.csv" in text and "similarity.html" in text and "--against" in text
+
+
+def test_student_text_is_escaped_in_similarity_html(tmp_path: Path) -> None:
+    folder = tmp_path / "class"
+    folder.mkdir()
+    hostile = (KTH / "percell_c.py").read_text() + "\n# </pre><script>alert('x')</script>\n"
+    (folder / "a.py").write_text(hostile)
+    (folder / "b.py").write_text(hostile)
+    out = tmp_path / "out"
+    assert main(["similarity", "kth", str(folder), "--out", str(out)]) == 0
+    page = (out / "similarity.html").read_text()
+    assert "<script>alert" not in page
+    assert "&lt;/pre&gt;&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt;" in page
+
+
+def test_grade_all_leaves_out_a_student_whose_file_is_ambiguous(tmp_path: Path) -> None:
+    """grade-all --similarity has graded everyone already: a student with two mapping.py files
+    (an F from grading) is listed as left out instead of stopping the comparison."""
+    student = tmp_path / "alice"
+    (student / "v1").mkdir(parents=True)
+    (student / "v2").mkdir()
+    shutil.copy(KTH / "percell_c.py", student / "v1" / "mapping.py")
+    shutil.copy(KTH / "e_only.py", student / "v2" / "mapping.py")
+    found, skipped = sources(
+        "kth", {"alice": student, "bob": KTH / "percell_c.py"}, earlier=False, strict=False
+    )
+    assert [s.name for s in found] == ["bob"]
+    assert skipped == {
+        "alice": f"{student}: several mapping.py files (v1/mapping.py, v2/mapping.py); keep one"
+    }
+    result = compare("kth", found, [], skipped=skipped)
+    assert result.pairs == []
+    assert "<li>alice: " in html_report(result)
