@@ -82,6 +82,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley_scenarios",
             "capture",
             "check",
+            "class_report",  # grade-all's class.html: reads results.json only
             "kth",
             "kth_compare",
             "limits",
@@ -89,6 +90,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "results",
             "runs",
             "sandbox",
+            "similarity",  # reads source text only
         )
     ]
     # a notebook that runs the reference solution cannot run in a student's kit

@@ -100,7 +100,7 @@ def test_renamed_reordered_kth_copy_is_found_and_independent_solutions_are_not(
     assert list(pairs) == [("alice", "bob")]
     of_alice_in_bob, of_bob_in_alice = pairs["alice", "bob"]
     # measured: 0.992 of the original's own code is in the copy; the copy's moved methods make
-    # new k-grams at their seams, so 0.816 of the copy's is in the original
+    # new k-grams at their seams, so 0.843 of the copy's is in the original
     assert 0.95 <= of_alice_in_bob <= 1.0
     assert 0.75 <= of_bob_in_alice <= 0.9
     assert "1 of 6 pairs at or over 0.75" in capsys.readouterr().out

@@ -51,8 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_THRESHOLD,
         help=(
             "flag a pair when, either way, this fraction of one's own code is found in the "
-            f"other's (default {DEFAULT_THRESHOLD}; a renamed copy scores 0.8-1.0, the kit's "
-            "independent solutions of a lab 0.15 and below)"
+            f"other's (default {DEFAULT_THRESHOLD}; a renamed copy with its methods reordered "
+            "scores 0.99 one way and 0.59-0.84 the other, the kit's independent solutions of a "
+            "lab 0.14 and below)"
         ),
     )
     parser.set_defaults(func=similarity_command)
