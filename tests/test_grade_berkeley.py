@@ -23,6 +23,7 @@ from grader.berkeley import (
 )
 from grader.berkeley_scenarios import SCENARIOS, write_launch_without
 from grader.capture import CaptureError, load_berkeley_run
+from grader.class_report import grade_distribution, load_results, pass_rates
 from grader.sandbox import Limits
 from occugrid.capture import BERKELEY_ATTRIBUTES, CAPTURE_FILE, RUN_FILE
 from occugrid.cli import main
@@ -416,3 +417,24 @@ def test_hostile_submissions_each_get_a_verdict(
         "SensorCallback raised on 1 scans: RuntimeError: the sensor callback broke"
     )
     assert _sandbox_processes(bag.name) == []
+
+
+def test_class_report_counts_checkpoints_and_each_checkpoint_test(graded_class: Path) -> None:
+    results = load_results(graded_class, sorted(EXPECTED))
+    both = sum(one and two for one, two, *_ in EXPECTED.values())
+    first = sum(one and not two for one, two, *_ in EXPECTED.values())
+    assert grade_distribution("berkeley", results) == [
+        ("both checkpoints", both),
+        ("checkpoint 1 only", first),
+        ("checkpoint 2 only", 0),
+        ("neither checkpoint", len(EXPECTED) - both - first),
+    ]
+    rates = pass_rates(results)
+    assert sorted(key(name) for name, _, _ in rates) == sorted(EVERYTHING)
+    for name, passed, of in rates:
+        assert name.startswith(("Checkpoint 1: ", "Checkpoint 2: ")), name
+        assert of == len(EXPECTED)
+        assert passed == sum(key(name) not in failing for _, _, failing, *_ in EXPECTED.values())
+    page = (graded_class / "class.html").read_text()
+    assert f"<p>{len(EXPECTED)} students graded.</p>" in page
+    assert "compares each bag's final map, not scan by scan" in page

@@ -229,6 +229,19 @@ def test_against_folder_without_code_is_one_line_and_exit_2(tmp_path: Path, caps
     assert not (tmp_path / "o").exists()
 
 
+def test_two_against_folders_of_one_name_are_refused(tmp_path: Path, capsys) -> None:
+    for term in ("2023/public", "2024/public"):
+        (tmp_path / term).mkdir(parents=True)
+        shutil.copy(KTH / "percell_c.py", tmp_path / term / "x.py")
+    args = ["similarity", "kth", str(KTH), "--out", str(tmp_path / "o")]
+    args += ["--against", str(tmp_path / "2023/public"), "--against", str(tmp_path / "2024/public")]
+    assert main(args) == 2
+    assert _error(capsys) == (
+        "occugrid: error: --against: several folders named public; give each earlier term its "
+        "own name"
+    )
+
+
 def test_threshold_outside_zero_to_one_is_refused(tmp_path: Path, capsys) -> None:
     args = ["similarity", "kth", str(KTH), "--out", str(tmp_path / "o"), "--threshold", "75"]
     assert main(args) == 2

@@ -39,7 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="grade every submission of a class (resumable, parallel)",
         description=(
             "Grade every submission in SUBMISSIONS_DIR (one folder or one .py file per "
-            "student) into DIR/<student>/ and write the gradebook DIR/grades.csv. The reference "
+            "student) into DIR/<student>/ and write the gradebook DIR/grades.csv and the class "
+            "report DIR/class.html. The reference "
             "runs once per bag. Interrupted? Run the same command again: finished students are "
             "not redone. One broken submission never stops the rest."
         ),

@@ -65,6 +65,11 @@ def similarity_command(args: argparse.Namespace) -> int:
         raise OccugridError(msg)
     found, _ = sources(args.lab, students(args.submissions), earlier=False, strict=True)
     earlier = []
+    names = [folder.name for folder in args.against]
+    clashing = sorted({n for n in names if names.count(n) > 1})
+    if clashing:  # pairs name an earlier submission by its folder: two would read the same
+        msg = f"--against: several folders named {clashing[0]}; give each earlier term its own name"
+        raise OccugridError(msg)
     for folder in args.against:
         if not folder.is_dir() or not any(_code_entries(folder)):
             msg = (
