@@ -270,6 +270,23 @@ def test_student_text_is_escaped_in_similarity_html(tmp_path: Path) -> None:
     assert "&lt;/pre&gt;&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt;" in page
 
 
+def test_a_file_that_is_not_text_is_left_out_with_the_reason(tmp_path: Path, capsys) -> None:
+    folder = tmp_path / "class"
+    folder.mkdir()
+    shutil.copy(KTH / "percell_c.py", folder / "a.py")
+    shutil.copy(KTH / "yaw_ignored.py", folder / "b.py")
+    (folder / "c.py").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")
+    out = tmp_path / "out"
+    assert main(["similarity", "kth", str(folder), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == (
+        f"left out c: {folder / 'c.py'}: not UTF-8 text (invalid start byte at byte 0); save it "
+        "as UTF-8"
+    )
+    assert printed[1].startswith("1 of 1 pairs at or over 0.75")
+    assert "<li>c: " in (out / "similarity.html").read_text()
+
+
 def test_grade_all_leaves_out_a_student_whose_file_is_ambiguous(tmp_path: Path) -> None:
     """grade-all --similarity has graded everyone already: a student with two mapping.py files
     (an F from grading) is listed as left out instead of stopping the comparison."""

@@ -81,6 +81,8 @@ def similarity_command(args: argparse.Namespace) -> int:
         earlier += sources(args.lab, listed, earlier=True, strict=True)[0]
     result = find_similar(args.lab, found, earlier, args.threshold)
     csv_path, page = write_reports(result, args.out)
+    for name, why in result.skipped.items():
+        print(f"left out {name}: {why}")
     print(
         f"{len(result.flagged)} of {len(result.pairs)} pairs at or over {args.threshold:.2f}: "
         f"wrote {csv_path} and {page}"
