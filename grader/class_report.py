@@ -112,6 +112,7 @@ def verdict(lab: str, results: dict[str, Any]) -> str:
 
 
 def grade_distribution(lab: str, results: dict[str, dict[str, Any]]) -> list[tuple[str, int]]:
+    """(verdict, students) for every verdict of the lab, best first, none left out."""
     counts = Counter(verdict(lab, r) for r in results.values())
     order = (
         ["C", "E", "F"]
@@ -133,8 +134,11 @@ def pass_rates(results: dict[str, dict[str, Any]]) -> list[tuple[str, int, int]]
 
 
 def hint_counts(results: dict[str, dict[str, Any]]) -> list[tuple[str, int]]:
-    """How many students got each hint, most first."""
-    counts = Counter(h for r in results.values() for h in r.get("extra_data", {}).get("hints", []))
+    """How many students got each hint (a student once however often it was given), most
+    first."""
+    counts = Counter(
+        h for r in results.values() for h in set(r.get("extra_data", {}).get("hints", []))
+    )
     return counts.most_common()
 
 

@@ -137,7 +137,7 @@ def test_berkeley_class_report_rates_each_checkpoint_test() -> None:
 
     klass = {
         "a": results(True, True, []),
-        "b": results(True, False, ["clamp"]),
+        "b": results(True, False, ["clamp", "clamp"]),
         "c": results(False, False, ["clamp"]),
     }
     assert grade_distribution("berkeley", klass) == [
