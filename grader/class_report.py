@@ -221,7 +221,10 @@ def class_report_html(
         )
     for bag, values in scans.items():
         if not values:
-            body.append(f"<h3>{html.escape(bag)}</h3><p>Every map agrees scan by scan.</p>")
+            body.append(
+                f"<h3>{html.escape(bag)}</h3><p>No map that was compared differs from the "
+                "correct one on this bag.</p>"
+            )
             continue
         bins = histogram(values)
         body.append(
