@@ -97,9 +97,10 @@ def student_file(lab: str, submission: Path) -> Path:
         from grader.kth import find_submission  # noqa: PLC0415  # keeps the command's --help fast
 
         return find_submission(submission)
+    from grader.berkeley import find_berkeley_submission  # noqa: PLC0415
     from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
 
-    return resolve_package(submission).module
+    return resolve_package(find_berkeley_submission(submission)).module
 
 
 def template_file(lab: str) -> Path:

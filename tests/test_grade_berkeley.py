@@ -133,7 +133,7 @@ def class_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def graded_class(class_folder: Path, short_bag: Path, cache: Path, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("graded")
     args = ["grade-all", "berkeley", str(class_folder), "--out", str(out), "--bags", str(short_bag)]
-    assert main([*args, "--cache", str(cache), "--jobs", "2"]) == 0
+    assert main([*args, "--cache", str(cache), "--jobs", "2", "--similarity"]) == 0
     return out
 
 
@@ -438,3 +438,15 @@ def test_class_report_counts_checkpoints_and_each_checkpoint_test(graded_class: 
     page = (graded_class / "class.html").read_text()
     assert f"<p>{len(EXPECTED)} students graded.</p>" in page
     assert "compares each bag's final map, not scan by scan" in page
+
+
+def test_similarity_flags_the_walks_lineage_never_the_reference_or_the_template(
+    graded_class: Path,
+) -> None:
+    """The bug fixtures are each perray_walk with one mistake (one author's, scored 0.80 to
+    1.00 against each other); the reference's vectorized walk shares nothing with them (0.00)
+    and the template wrote nothing of its own."""
+    with (graded_class / "similarity.csv").open() as handle:
+        pairs = {frozenset((r["student_a"], r["student_b"])) for r in csv.DictReader(handle)}
+    walks = [name for name in EXPECTED if name not in ("reference", "template")]
+    assert pairs == {frozenset((a, b)) for k, a in enumerate(walks) for b in walks[k + 1 :]}
