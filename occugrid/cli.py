@@ -23,6 +23,7 @@ COMMANDS = (
     "check",
     "grade",
     "grade-all",
+    "similarity",
     "release",
     "gradescope",
     "import",
