@@ -53,6 +53,14 @@ import numpy as np
 
 import occugrid
 from grader import berkeley_scenarios as inputs_
+from grader.berkeley_hints import (
+    HINT_LOG_ODDS,
+    HINT_ONCE_PER_RAY,
+    MISTAKES,
+    bears_on,
+    explains,
+    mistake_package,
+)
 from grader.berkeley_runs import MODULE_FILE, RunSpec, copy_run, run_berkeley_plan, tree_digest
 from grader.berkeley_scenarios import (
     DOWNSAMPLE,
@@ -64,6 +72,7 @@ from grader.berkeley_scenarios import (
     Scenario,
 )
 from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
+from grader.roles import ADVICE, GATING, Roles, load_roles
 from grader.runs import pick_submission_file
 from grader.sandbox import Limits
 from occugrid import capture as child
@@ -184,6 +193,13 @@ class Result:
     passed: bool
     detail: str
     hidden: bool = False
+    role: str = GATING  # grader.roles: gating counts for the checkpoint, advice does not
+    points: float = 1.0
+
+    @property
+    def test_id(self) -> str:
+        """The name the roles file knows the test by."""
+        raise NotImplementedError
 
 
 @dataclass
@@ -200,10 +216,18 @@ class ParameterResult(Result):
     overrides: dict[str, str]
     rows: list[ParameterRow] = field(default_factory=list)
 
+    @property
+    def test_id(self) -> str:
+        return "parameters/overrides" if self.overrides else "parameters/defaults"
+
 
 @dataclass(kw_only=True)
 class MissingResult(Result):
     parameter: str
+
+    @property
+    def test_id(self) -> str:
+        return f"missing/{self.parameter}"
 
 
 @dataclass
@@ -226,12 +250,31 @@ class ScenarioResult(Result):
     mine: np.ndarray | None = None
     right: np.ndarray | None = None
 
+    @property
+    def test_id(self) -> str:
+        return f"scan/{self.scenario.name}"
+
+    @property
+    def only_missed_voxels(self) -> bool:
+        """Failed only by leaving voxels the expected map updated at 0: every voxel this map
+        updated holds the expected value (a walk whose steps skip a voxel the ray clips)."""
+        if self.passed or self.mine is None or self.right is None:
+            return False
+        if self.mine.shape != self.right.shape or np.isnan(self.mine).any():
+            return False
+        wrong = np.abs(self.mine - self.right) > EXACT
+        return bool(np.all(self.mine[wrong] == 0.0))
+
 
 @dataclass(kw_only=True)
 class DownsamplingResult(Result):
     kept: int | None
     trials: int
     band: tuple[int, int]
+
+    @property
+    def test_id(self) -> str:
+        return "downsampling"
 
 
 @dataclass(kw_only=True)
@@ -244,6 +287,10 @@ class BagResult(Result):
     mine: np.ndarray | None = None
     right: np.ndarray | None = None
     bounds: tuple[float, float, float, float] = (-10.0, 10.0, -10.0, 10.0)
+
+    @property
+    def test_id(self) -> str:
+        return f"bag/{self.bag}"
 
 
 @dataclass
@@ -265,7 +312,7 @@ class BerkeleyGrade:
         verdict = {}
         for checkpoint in ("1", "2"):
             mine = [r for r in self.results if r.checkpoint == checkpoint]
-            verdict[checkpoint] = bool(mine) and all(r.passed for r in mine)
+            verdict[checkpoint] = bool(mine) and all(r.passed for r in mine if r.role == GATING)
         return verdict
 
     def of(self, kind: type) -> list[Any]:
@@ -343,6 +390,13 @@ class RunSource(Protocol):
 
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]: ...
 
+    def mistake_runs(
+        self, specs: list[RunSpec], slot: int = 0
+    ) -> dict[str, dict[str, BerkeleyRunCapture]]:
+        """The known mistakes' runs (`grader.berkeley_hints.MISTAKES`), by mistake and run name;
+        a mistake or a run that is not to be had is left out (its hint is not given)."""
+        ...
+
 
 class BerkeleyReference:
     """The reference's runs, each done once and cached on disk under a key of the reference, the
@@ -366,6 +420,32 @@ class BerkeleyReference:
         parts = [tree_digest(reference), occugrid.__version__]
         parts += [tree_digest(Path(m.__file__ or "")) for m in (child, runner)]
         self._salt = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:12]
+        self._mistakes: dict[str, BerkeleyReference] | None = None
+
+    def mistake_runs(
+        self, specs: list[RunSpec], slot: int = 0
+    ) -> dict[str, dict[str, BerkeleyRunCapture]]:
+        """Each known mistake's runs, made (once, cached beside the reference's) by a package
+        of the mistake's class over this reference's module."""
+        with self._lock:
+            if self._mistakes is None:
+                from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
+
+                module = resolve_package(self.reference).module
+                folder = self.cache_dir / f"mistakes-{self._salt}"
+                self._mistakes = {
+                    name: BerkeleyReference(
+                        mistake_package(module, name, folder / name), self.cache_dir, self.limits
+                    )
+                    for name in MISTAKES
+                }
+        found = {}
+        for name, runs in self._mistakes.items():
+            try:
+                found[name] = runs.runs(specs, slot)
+            except SubmissionError:
+                continue  # a hint is a courtesy: a mistake that cannot run gives none
+        return found
 
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
         with self._lock:
@@ -735,17 +815,9 @@ HINT_RESOLUTION = (
     "Your resolution is (max - min) / (num - 1): the num voxels span [min, max], so each is "
     "(max - min) / num wide (self._x_res = (self._x_max - self._x_min) / self._x_num)."
 )
-HINT_LOG_ODDS = (
-    "The update values and thresholds are probabilities in the launch file: store them as "
-    "log-odds with self.ProbabilityToLogOdds(...)."
-)
 HINT_CLAMPING = (
     "Your map has log-odds beyond the thresholds: clamp after every update, "
     "min(occupied_threshold, l + occupied_update) and max(free_threshold, l + free_update)."
-)
-HINT_ONCE_PER_RAY = (
-    "Voxels got several updates from one ray: every step of your walk that lands in a voxel "
-    "already updated by this ray must be skipped (keep a set of the voxels the ray updated)."
 )
 HINT_ONCE_PER_SCAN = (
     "Two rays through the same voxel gave it only one update: the voxels are updated once "
@@ -757,8 +829,6 @@ HINT_POSE = {
     "euler_from_quaternion).",
     "yaw": "Your rays start at the sensor but ignore the robot's heading: the ray's angle is "
     "yaw + angle_min + idx * angle_increment.",
-    "translation": "Your rays turn with the robot but start at the origin: add the sensor's "
-    "position (pose.transform.translation.x, .y) to each point of the ray.",
 }
 
 
@@ -850,11 +920,10 @@ def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
     rotated = scenarios.get("rotated_robot")
     if rotated is not None and not rotated.passed and rotated.mine is not None:
         sweep = rotated.scenario.sweeps[0]
-        x, y, yaw = rotated.scenario.pose
+        x, y, _ = rotated.scenario.pose
         for mistake, ends in (
             ("pose", _ray_ends(0.0, 0.0, 0.0, sweep)),
             ("yaw", _ray_ends(x, y, 0.0, sweep)),
-            ("translation", _ray_ends(0.0, 0.0, yaw, sweep)),
         ):
             if rotated.mine.shape == (inputs_.GRID["x_num"], inputs_.GRID["y_num"]) and (
                 _occupied_near(rotated.mine, ends)
@@ -862,6 +931,62 @@ def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
                 found.append(("2", HINT_POSE[mistake]))
                 break
     return list(dict.fromkeys(found))
+
+
+def find_mistakes(
+    grade_results: list[Result],
+    mistake_runs: Mapping[str, Mapping[str, BerkeleyRunCapture]],
+    run_names: Mapping[str, str],
+) -> list[tuple[str, list[Result]]]:
+    """The known mistakes the maps show, each with the failed tests it explains: a mistake is
+    named when it explains at least one test and at least half of those its maps differ on.
+    A targeted scan's map must equal the mistake's voxel by voxel (as it must equal the
+    expected one); a bag's may differ by up to one update step. `run_names` gives the run of
+    each targeted scan's and bag's test (by test name)."""
+    step = abs(logit(0.7))  # the launch defaults', which the bags keep
+    found = []
+    for mistake, runs in mistake_runs.items():
+        bearing, explained = 0, []
+        for result in grade_results:
+            if not isinstance(result, ScenarioResult | BagResult):
+                continue
+            run = runs.get(run_names.get(result.name, ""))
+            if result.mine is None or result.right is None or run is None or run.grid is None:
+                continue
+            slack = step if isinstance(result, BagResult) else 0.0
+            if not bears_on(result.right, run.grid, slack):
+                continue
+            bearing += 1
+            if not result.passed and explains(result.mine, result.right, run.grid, slack):
+                explained.append(result)
+        if explained and 2 * len(explained) >= bearing:
+            found.append((mistake, explained))
+    return found
+
+
+def assign_roles(results: list[Result], roles: Roles) -> None:
+    """Give each test its role and points; say so in an advice test's detail."""
+    bags_pass = all(r.passed for r in results if isinstance(r, BagResult))
+    for result in results:
+        role = roles.of("berkeley", result.test_id)
+        result.role, result.points = role.role, float(role.points)
+        if (
+            isinstance(result, ScenarioResult)
+            and role.missed_voxels is not None
+            and result.only_missed_voxels
+            and bags_pass
+        ):
+            result.role = role.missed_voxels
+            if result.role == ADVICE:
+                result.detail += (
+                    "\nAdvice, not counted: your walk only missed voxels the ray passes (every "
+                    "voxel it updated is right) and your bags' maps are within tolerance. Steps "
+                    "of at most half a voxel find the voxels a ray clips at a corner."
+                )
+        elif result.role == ADVICE and not result.passed:
+            result.detail += "\nAdvice, not counted for the checkpoint" + (
+                f": {role.why}." if role.why else "."
+            )
 
 
 # -- grading ------------------------------------------------------------------------------------
@@ -879,9 +1004,12 @@ def grade_berkeley(
     limits: Limits | None = None,
     slot: int = 0,
     workdir: Path | None = None,
+    roles: Roles | None = None,
 ) -> BerkeleyGrade:
-    """Run the submission's node in the sandbox for both checkpoints and grade every test."""
+    """Run the submission's node in the sandbox for both checkpoints and grade every test, each
+    in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
     solution = find_berkeley_submission(submission)
+    roles = roles or load_roles()
     limits = limits or Limits()
     scenario_specs = inputs.scenario_specs()
     bag_specs = inputs.bag_specs(bags)
@@ -926,8 +1054,10 @@ def grade_berkeley(
     for parameter in MISSING_PARAMETERS:
         results.append(check_missing(parameter, *get(f"without_{parameter.replace('/', '_')}")))
     basis = None
+    run_of: dict[str, str] = {}  # the run of each targeted scan's and bag's test
     for scenario in SCENARIOS:
         done = check_scenario(scenario, *get(scenario.name), right[scenario.name], basis)
+        run_of[done.name] = scenario.name
         basis = basis or done
         results.append(done)
     results.append(check_downsampling(*get(DOWNSAMPLE.name), basis))
@@ -943,16 +1073,34 @@ def grade_berkeley(
             hidden=bag_name(bag) in hidden,
             compared_with=reference.compared_with,
         )
+        run_of[compared.name] = spec.name
         results.append(compared)
     hints = find_hints(results)
+    told: dict[int, dict[str, None]] = {id(r): {} for r in results}
     for result in results:
         if isinstance(result, ParameterResult | BagResult) and not result.passed:
-            result.detail += "".join(f"\n{h}" for cps, h in hints if result.checkpoint in cps)
+            told[id(result)].update((h, None) for cps, h in hints if result.checkpoint in cps)
+    if any(not r.passed for r in results if isinstance(r, ScenarioResult | BagResult)):
+        mistake_runs = reference.mistake_runs(scenario_specs + bag_specs, slot)
+        mistakes = find_mistakes(results, mistake_runs, run_of)
+        if mistakes:
+            # a known mistake explains the maps: the observations on them would only distract
+            hints = [(cps, h) for cps, h in hints if "1" in cps]
+            kept = {h for _, h in hints}
+            for result in results:
+                told[id(result)] = {h: None for h in told[id(result)] if h in kept}
+        for mistake, explained in mistakes:
+            hints.append(("2", MISTAKES[mistake]))
+            for result in explained:
+                told[id(result)][MISTAKES[mistake]] = None
+    for result in results:
+        result.detail += "".join(f"\n{h}" for h in told[id(result)])
+    assign_roles(results, roles)
     callback = sum(r.callback_seconds for r in second.runs.values())
     return BerkeleyGrade(
         submission=solution,
         results=results,
-        hints=[h for _, h in hints],
+        hints=list(dict.fromkeys(h for _, h in hints)),
         tolerance=tolerance,
         sign_tolerance=sign_tolerance,
         isolation=second.sandbox.isolation,

@@ -5,7 +5,8 @@ It must never need the reference solution: a student's copy of the kit has none.
 needs none anyway (the expected values come from the launch file); checkpoint 2 compares the
 targeted scans with `correct_maps/berkeley/scenarios/NAME.npy` and the public bags with
 `correct_maps/berkeley/BAG/map.npy`, which `occugrid maps berkeley` made from the reference with
-the runs the grader makes.
+the runs the grader makes. The hints of known mistakes come from the maps those mistakes make
+on the same runs, shipped (maps only, never their code) in `correct_maps/berkeley/mistakes/`.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from grader.berkeley import (
     bag_run_name,
     grade_berkeley,
 )
+from grader.berkeley_hints import MISTAKES
 from grader.berkeley_scenarios import SCENARIOS
 from grader.capture import BerkeleyRunCapture
 from grader.report import berkeley_bag_diff, write_berkeley_report
@@ -31,6 +33,7 @@ from occugrid.errors import OccugridError
 from occugrid.render import save_berkeley_map, save_png
 
 SCENARIO_MAPS = "scenarios"
+MISTAKE_MAPS = "mistakes"  # one folder per known mistake, laid out as the correct maps
 MAP_FILE = "map.npy"
 CHECK_IMAGES = ("map.png", "map_diff.png")
 
@@ -92,8 +95,33 @@ class ShippedMaps:
             path = folder / bag_name(bag) / MAP_FILE
             self.grids[bag_run_name(bag)] = _load_map(path, f"the bag {bag_name(bag)}")
 
+        self.folder = folder
+
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
         return {spec.name: _as_run(self.grids[spec.name]) for spec in specs}
+
+    def mistake_runs(
+        self, specs: list[RunSpec], slot: int = 0
+    ) -> dict[str, dict[str, BerkeleyRunCapture]]:
+        """The maps the known mistakes make, from `mistakes/NAME/` (scenarios/ and one folder
+        per bag, as the correct maps): those of a mistake or a bag not shipped are left out."""
+        found: dict[str, dict[str, BerkeleyRunCapture]] = {}
+        for mistake in MISTAKES:
+            runs = {}
+            for spec in specs:
+                path = self.folder / MISTAKE_MAPS / mistake / _map_file(spec)
+                if path.is_file():
+                    runs[spec.name] = _as_run(_load_map(path, f"{mistake}'s {spec.name}"))
+            if runs:
+                found[mistake] = runs
+        return found
+
+
+def _map_file(spec: RunSpec) -> Path:
+    """Where, under a folder of maps, the map of a run is: scenarios/NAME.npy, BAG/map.npy."""
+    if spec.name == bag_run_name(spec.bag):
+        return Path(bag_name(spec.bag)) / MAP_FILE
+    return Path(SCENARIO_MAPS) / f"{spec.name}.npy"
 
 
 def check_berkeley(

@@ -20,12 +20,16 @@ import numpy as np
 import occugrid
 from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
+from grader.roles import Roles, load_roles
 from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
 
 SHAPE = (int(KTH_GEOMETRY["height"]), int(KTH_GEOMETRY["width"]))
+# the criteria of a bag's tests (their ids are CRITERION/BAG), and those E asks for
+CRITERIA = ("occupied", "c_map", "updates", "inflated")
+E_CRITERIA = ("occupied",)
 MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
 
 # Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
@@ -88,14 +92,25 @@ class KthGrade:
     tolerance: int
     isolation: str
     isolation_note: str
+    roles: Roles = field(default_factory=load_roles)
 
     @property
     def grade(self) -> str:
-        if self.bags and all(b.c_passed for b in self.bags):
+        """C when every gating test passes, E when every gating test of the occupied cells
+        does (all tests gate by default), F otherwise."""
+        if self._gating_pass(CRITERIA):
             return "C"
-        if self.bags and all(b.e_passed for b in self.bags):
+        if self._gating_pass(E_CRITERIA):
             return "E"
         return "F"
+
+    def _gating_pass(self, criteria: tuple[str, ...]) -> bool:
+        return bool(self.bags) and all(
+            bag.comparison is not None and getattr(bag.comparison, criterion).passed
+            for bag in self.bags
+            for criterion in criteria
+            if self.roles.of("kth", f"{criterion}/{bag.bag}").gating
+        )
 
 
 def find_submission(path: Path) -> Path:
@@ -174,8 +189,10 @@ def grade_kth(
     limits: Limits | None = None,
     slot: int = 0,
     workdir: Path | None = None,
+    roles: Roles | None = None,
 ) -> KthGrade:
-    """Run the submission on every bag in the sandbox and grade it against the reference."""
+    """Run the submission on every bag in the sandbox and grade it against the reference, each
+    test in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
@@ -205,7 +222,7 @@ def grade_kth(
                 result.comparison = compare_kth(outcome.capture, right, tolerance)
                 result.hints = hints(result, bag, references, tolerance, slot)
             results.append(result)
-    return KthGrade(solution, results, tolerance, isolation, note)
+    return KthGrade(solution, results, tolerance, isolation, note, roles or load_roles())
 
 
 def hints(

@@ -169,6 +169,8 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     for folder in ("occugrid", spec.template, spec.bags, spec.correct_maps):
         copies += [(p, p.relative_to(kit).as_posix()) for p in _files(kit / folder)]
     needed = grader_files_for_students(kit)
+    # the data a shipped grader module reads beside itself: the tests' roles
+    needed += [kit / "grader" / "roles.json"] if kit / "grader" / "roles.py" in needed else []
     copies += [(p, p.relative_to(kit).as_posix()) for p in needed]
     for path in _files(kit / "grader"):
         if path not in needed:

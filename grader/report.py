@@ -125,8 +125,8 @@ def kth_report_html(grade: KthGrade) -> str:
             _swatch(DIFF_OTHER, "other difference (free, unknown, c-space)"),
         ]
     )
-    total = sum(t["score"] for b in grade.bags for t in kth_tests(b))
-    out_of = sum(t["max_score"] for b in grade.bags for t in kth_tests(b))
+    total = sum(t["score"] for b in grade.bags for t in kth_tests(b, grade.roles))
+    out_of = sum(t["max_score"] for b in grade.bags for t in kth_tests(b, grade.roles))
     body = [
         "<!doctype html><html><head><meta charset='utf-8'>",
         f"<title>DD2410 Mapping: {html.escape(grade.submission.name)}</title>",

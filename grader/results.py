@@ -14,21 +14,29 @@ from pathlib import Path
 from typing import Any
 
 from grader.berkeley import BagResult, BerkeleyGrade
-from grader.kth import BagGrade, KthGrade
+from grader.kth import CRITERIA, BagGrade, KthGrade
+from grader.roles import ADVICE, GATING, Role, Roles
 
 
-def _test(name: str, passed: bool, output: str, hidden: bool) -> dict[str, Any]:
+def _test(
+    name: str, passed: bool, output: str, hidden: bool, *, test_id: str, role: Role
+) -> dict[str, Any]:
+    """One test of the results: a gating test is worth its points, an advice test none (its
+    max_score is 0, so Gradescope counts only the gating tests); extra_data names its id and
+    role."""
+    worth = float(role.points) if role.gating else 0.0
     return {
         "name": name,
-        "score": 1.0 if passed else 0.0,
-        "max_score": 1.0,
+        "score": worth if passed else 0.0,
+        "max_score": worth,
         "status": "passed" if passed else "failed",
         "output": output,
         "visibility": "after_published" if hidden else "visible",
+        "extra_data": {"id": test_id, "role": role.role},
     }
 
 
-def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
+def kth_tests(bag: BagGrade, roles: Roles) -> list[dict[str, Any]]:
     """The four tests of one bag: occupied cells (E), and the map, updates, inflation (C)."""
     names = (
         f"{bag.bag}: occupied cells (E)",
@@ -36,19 +44,24 @@ def kth_tests(bag: BagGrade) -> list[dict[str, Any]]:
         f"{bag.bag}: map updates (C)",
         f"{bag.bag}: inflated map (C)",
     )
+    ids = [f"{criterion}/{bag.bag}" for criterion in CRITERIA]
     if bag.comparison is None:
         output = f"The run gave nothing to compare: {bag.problem}"
-        return [_test(name, False, output, bag.hidden) for name in names]
-    c = bag.comparison
+        return [
+            _test(name, False, output, bag.hidden, test_id=i, role=roles.of("kth", i))
+            for name, i in zip(names, ids, strict=True)
+        ]
     hint = "\n".join(bag.hints)
     tests = []
-    for name, criterion in zip(names, (c.occupied, c.c_map, c.updates, c.inflated), strict=True):
+    for name, test_id, key in zip(names, ids, CRITERIA, strict=True):
+        criterion = getattr(bag.comparison, key)
         output = criterion.detail
         if criterion.first_scan is not None and not criterion.passed:
             output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
         if hint and not criterion.passed:
             output += "\n" + hint
-        tests.append(_test(name, criterion.passed, output, bag.hidden))
+        role = roles.of("kth", test_id)
+        tests.append(_test(name, criterion.passed, output, bag.hidden, test_id=test_id, role=role))
     return tests
 
 
@@ -69,7 +82,7 @@ def summary(grade: KthGrade) -> str:
 
 
 def kth_results(grade: KthGrade) -> dict[str, Any]:
-    tests = [t for bag in grade.bags for t in kth_tests(bag)]
+    tests = [t for bag in grade.bags for t in kth_tests(bag, grade.roles)]
     return {
         "score": sum(t["score"] for t in tests),
         "output": summary(grade),
@@ -96,7 +109,10 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
 def berkeley_tests(grade: BerkeleyGrade) -> list[dict[str, Any]]:
     """One test per check: parameters, each missing parameter, each targeted scan, the
     downsampling, each bag."""
-    return [_test(r.name, r.passed, r.detail, r.hidden) for r in grade.results]
+    return [
+        _test(r.name, r.passed, r.detail, r.hidden, test_id=r.test_id, role=Role(r.role, r.points))
+        for r in grade.results
+    ]
 
 
 def berkeley_summary(grade: BerkeleyGrade) -> str:
@@ -111,7 +127,10 @@ def berkeley_summary(grade: BerkeleyGrade) -> str:
     for checkpoint in ("1", "2"):
         failed = [r for r in grade.results if r.checkpoint == checkpoint and not r.passed]
         # a hidden bag's verdict waits for the grades to be published, as its test does
-        lines.extend(f"  failed: {r.name}" for r in failed if not r.hidden)
+        lines.extend(f"  failed: {r.name}" for r in failed if not r.hidden and r.role == GATING)
+        lines.extend(
+            f"  advice (not counted): {r.name}" for r in failed if not r.hidden and r.role == ADVICE
+        )
     hidden = sum(r.hidden for r in grade.results)
     if hidden:
         lines.append(f"  {hidden} test(s) on hidden bags: shown when grades are published")

@@ -28,6 +28,7 @@ from grader.berkeley import (
 )
 from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
 from grader.kth import ReferenceRuns
+from grader.roles import Roles, load_roles
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 
@@ -54,14 +55,16 @@ def _cache_kth_reference(reference: Path, cache: Path, bags: list[Path], limits:
 def _cache_berkeley_reference(
     reference: Path, cache: Path, bags: list[Path], limits: Limits
 ) -> None:
-    """Every run of the reference a grading compares with: the targeted scans and the bags.
-    The grader's own inputs are written afresh in the container, byte for byte the same, so
-    the runs' keys find these."""
+    """Every run of the reference a grading compares with: the targeted scans and the bags,
+    and the known mistakes' runs of them for the hints (maps of 25 x 25 and 40 x 40 voxels,
+    some 16 kB a run). The grader's own inputs are written afresh in the container, byte for
+    byte the same, so the runs' keys find these."""
     with tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-") as tmp:
         inputs = BerkeleyInputs(Path(tmp))
-        BerkeleyReference(reference, cache, limits).runs(
-            inputs.scenario_specs() + inputs.bag_specs(bags)
-        )
+        specs = inputs.scenario_specs() + inputs.bag_specs(bags)
+        runs = BerkeleyReference(reference, cache, limits)
+        runs.runs(specs)
+        runs.mistake_runs(specs)
 
 
 @dataclass(frozen=True)
@@ -172,10 +175,12 @@ def build_autograder(
     reference: Path,
     settings: Mapping[str, float] | None = None,
     limits: Limits | None = None,
+    roles: Roles | None = None,
 ) -> Autograder:
     """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
     those whose names are in `hidden` are hidden bags: their tests show once grades are
-    published) with `settings` (kth: tolerance; berkeley: tolerance, sign_tolerance)."""
+    published) with `settings` (kth: tolerance; berkeley: tolerance, sign_tolerance) and the
+    tests' `roles` (default: the kit's), which the config carries."""
     spec = LABS[lab]
     limits = limits or Limits()
     if not bags:
@@ -207,6 +212,7 @@ def build_autograder(
             "cache": CACHE,
             "bags": placed,
             **config_settings,
+            "roles": (roles or load_roles()).rules,
             "limits": {
                 k: v
                 for k, v in dataclasses.asdict(limits).items()

@@ -16,6 +16,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from grader.roles import Roles, load_roles
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 
@@ -32,6 +33,11 @@ FAILED_VERDICTS: dict[str, dict[str, Any]] = {
 def read_config(source: Path) -> dict[str, Any]:
     """The autograder's settings, as `build` wrote them into the zip."""
     return json.loads((source / CONFIG).read_text(encoding="utf-8"))
+
+
+def _roles(config: dict[str, Any]) -> Roles:
+    """The tests' roles the zip was built with (the kit's, for a zip of an older kit)."""
+    return Roles(config["roles"], CONFIG) if "roles" in config else load_roles()
 
 
 def _limits(config: dict[str, Any]) -> Limits:
@@ -56,7 +62,13 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
     bags, hidden = _bags(config, source)
     references = ReferenceRuns(source / config["reference"], source / config["cache"], limits)
     grade = grade_kth(
-        submission, bags, references, tolerance=config["tolerance"], hidden=hidden, limits=limits
+        submission,
+        bags,
+        references,
+        tolerance=config["tolerance"],
+        hidden=hidden,
+        limits=limits,
+        roles=_roles(config),
     )
     return kth_results(grade)
 
@@ -81,6 +93,7 @@ def grade_berkeley_submission(
         sign_tolerance=config["sign_tolerance"],
         hidden=hidden,
         limits=limits,
+        roles=_roles(config),
     )
     return berkeley_results(grade)
 

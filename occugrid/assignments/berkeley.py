@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from occugrid import bags, paths
+from occugrid.assignments.versions import library_version_note
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.msgs import msg_class
 from occugrid.render import AnimationFrame
@@ -366,7 +367,7 @@ def _import_module(path: Path) -> ModuleType:
         msg = f"{path}:{exc.lineno}: syntax error: {exc.msg}"
         raise SubmissionError(msg) from exc
     except Exception as exc:
-        msg = f"importing {path.name} failed: {_where(exc, [path])}"
+        msg = f"importing {path.name} failed: {_where(exc, [path])}{library_version_note(exc)}"
         raise SubmissionError(msg) from exc
     return module
 
@@ -451,7 +452,7 @@ def _run_script(script: Path, package: Package, run: BerkeleyRun) -> Any:
         return None
     except Exception as exc:
         files = [package.module, script]
-        text = f"the node crashed: {_where(exc, files)}{_hint(exc)}"
+        text = f"the node crashed: {_where(exc, files)}{_hint(exc)}{library_version_note(exc)}"
         error = NodeError(text)
         error.run = run  # type: ignore[attr-defined]
         raise error from exc

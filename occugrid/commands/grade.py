@@ -12,6 +12,7 @@ from occugrid import paths
 from occugrid.errors import OccugridError
 
 if TYPE_CHECKING:
+    from grader.roles import Roles
     from grader.sandbox import Limits
 
 HIDDEN_ENV = "OCCUGRID_HIDDEN_BAGS"
@@ -29,6 +30,26 @@ def add_run_arguments(parser: argparse.ArgumentParser, run: str) -> None:
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+
+
+def add_roles_argument(parser: argparse.ArgumentParser) -> None:
+    """--roles of the grading commands (grade, grade-all, gradescope), both labs."""
+    parser.add_argument(
+        "--roles",
+        type=Path,
+        default=None,
+        help="a JSON file of test roles read after the kit's grader/roles.json: per lab, rules "
+        '{"tests": PATTERN, "role": "gating"|"advice", "points": N} over the test ids (see '
+        "docs/instructors.md); an advice test is reported with its hint and counts for "
+        "nothing",
+    )
+
+
+def grading_roles(args: argparse.Namespace) -> Roles:
+    """The kit's test roles with those of --roles on top."""
+    from grader.roles import load_roles  # noqa: PLC0415  # keeps --help fast
+
+    return load_roles(args.roles)
 
 
 def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,6 +73,7 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
         "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
     )
     add_kth_tolerance_argument(parser)
+    add_roles_argument(parser)
     add_run_arguments(parser, "one run per bag")
 
 
@@ -165,7 +187,13 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     reference = args.reference or paths.reference_solution("kth")
     references = ReferenceRuns(reference, args.cache, limits)
     grade = grade_kth(
-        args.submission, bags, references, tolerance=args.tolerance, hidden=hidden, limits=limits
+        args.submission,
+        bags,
+        references,
+        tolerance=args.tolerance,
+        hidden=hidden,
+        limits=limits,
+        roles=grading_roles(args),
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_kth_report(grade, args.out / "report.html")
@@ -203,6 +231,7 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
     )
     add_berkeley_tolerance_arguments(parser)
+    add_roles_argument(parser)
     add_run_arguments(parser, "each checkpoint's run")
 
 
@@ -282,6 +311,7 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         sign_tolerance=sign,
         hidden=hidden,
         limits=limits,
+        roles=grading_roles(args),
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_berkeley_report(grade, args.out / "report.html")

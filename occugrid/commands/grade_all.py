@@ -25,6 +25,7 @@ from occugrid.commands.grade import (
     add_kth_grading_arguments,
     berkeley_bags,
     berkeley_tolerances,
+    grading_roles,
     kth_bags,
     kth_limits,
 )
@@ -91,6 +92,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
     references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
+    roles = grading_roles(args)
     for bag in bags:  # once, before the students share it
         references.capture(bag)
 
@@ -104,6 +106,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
                 hidden=hidden,
                 limits=limits,
                 slot=slot,
+                roles=roles,
             )
         except OccugridError as exc:
             write_json_atomically(_failed_results(str(exc)), out / "results.json")
@@ -225,6 +228,7 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("berkeley")
     references = BerkeleyReference(reference, args.cache or args.out / ".reference-cache", limits)
+    roles = grading_roles(args)
     inputs = BerkeleyInputs()
     # once, before the students share it
     references.runs(inputs.scenario_specs() + inputs.bag_specs(bags))
@@ -241,6 +245,7 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
                 hidden=hidden,
                 limits=limits,
                 slot=slot,
+                roles=roles,
             )
         except OccugridError as exc:
             results = _failed_berkeley_results(str(exc))

@@ -16,8 +16,10 @@ from occugrid.commands.grade import (
     HIDDEN_ENV,
     add_berkeley_tolerance_arguments,
     add_kth_tolerance_argument,
+    add_roles_argument,
     berkeley_bags,
     berkeley_tolerances,
+    grading_roles,
     kth_bags,
     kth_limits,
 )
@@ -122,6 +124,7 @@ def _add_arguments(parser: argparse.ArgumentParser, command: LabCommand) -> None
     )
     parser.add_argument("--reference", type=Path, default=None, help=command.reference_help)
     command.add_settings(parser)
+    add_roles_argument(parser)
     parser.add_argument(
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {command.runs}"
     )
@@ -157,6 +160,7 @@ def gradescope_command(args: argparse.Namespace) -> int:
         reference=reference,
         settings=command.settings(args),
         limits=kth_limits(args),
+        roles=grading_roles(args),
     )
     size = built.path.stat().st_size
     print(f"wrote {built.path} ({built.files} files, {size / 1e6:.1f} MB)")

@@ -132,7 +132,7 @@ def _maps_command(
     with tempfile.TemporaryDirectory(prefix="occugrid-maps-") as tmp:
         for name, job in jobs.items():
             for fresh in job(reference, Path(tmp) / name):
-                committed = out / name / fresh.name
+                committed = out / name / fresh.relative_to(Path(tmp) / name)
                 if fresh.suffix == ".npy":
                     diff, unit = _differing_values(fresh, committed), "values"
                 else:
@@ -197,10 +197,45 @@ def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
     return written
 
 
-def berkeley_maps_command(args: argparse.Namespace) -> int:
-    from grader.berkeley_check import SCENARIO_MAPS  # noqa: PLC0415  # where check reads them
+def make_mistake_maps(bags: list[Path], reference: Path, out: Path) -> list[Path]:
+    """Write, for each known mistake of the Berkeley grader's hints, the maps its variant of
+    the reference makes: `out/NAME/scenarios/SCAN.npy` and `out/NAME/BAG/map.npy`, laid out as
+    the correct maps. The self-check names a mistake from them; no code of it ships."""
+    from grader.berkeley import BerkeleyInputs, bag_name  # noqa: PLC0415
+    from grader.berkeley_check import MAP_FILE, SCENARIO_MAPS  # noqa: PLC0415
+    from grader.berkeley_hints import MISTAKES, mistake_package  # noqa: PLC0415
+    from occugrid.assignments.berkeley import resolve_package, run_berkeley  # noqa: PLC0415
 
-    return _maps_command(args, "berkeley", make_berkeley_maps, {SCENARIO_MAPS: make_scenario_maps})
+    written = []
+    module = resolve_package(reference).module
+    with tempfile.TemporaryDirectory(prefix="occugrid-mistakes-") as tmp:
+        inputs = BerkeleyInputs(Path(tmp) / "inputs")
+        runs = [(s, Path(SCENARIO_MAPS) / f"{s.name}.npy") for s in inputs.scenario_specs()]
+        runs += [(s, Path(bag_name(s.bag)) / MAP_FILE) for s in inputs.bag_specs(bags)]
+        for mistake in MISTAKES:
+            package = mistake_package(module, mistake, Path(tmp) / mistake)
+            for spec, name in runs:
+                run = run_berkeley(
+                    spec.bag, package, launch=spec.launch, overrides=spec.overrides, seed=spec.seed
+                )
+                if run.grid is None:
+                    msg = f"{mistake}, a variant of {reference}, built no map of {spec.name}"
+                    raise OccugridError(msg)
+                (out / mistake / name).parent.mkdir(parents=True, exist_ok=True)
+                np.save(out / mistake / name, run.grid, allow_pickle=False)
+                written.append(out / mistake / name)
+    return written
+
+
+def berkeley_maps_command(args: argparse.Namespace) -> int:
+    from grader.berkeley_check import MISTAKE_MAPS, SCENARIO_MAPS  # noqa: PLC0415  # check's
+
+    bags = sorted((args.bags or paths.bags_dir("berkeley")).glob("*.bag"))
+    extra = {
+        SCENARIO_MAPS: make_scenario_maps,
+        MISTAKE_MAPS: functools.partial(make_mistake_maps, bags),
+    }
+    return _maps_command(args, "berkeley", make_berkeley_maps, extra)
 
 
 def _differing_values(fresh: Path, committed: Path) -> int:
