@@ -28,6 +28,7 @@ from grader.berkeley_hints import MISTAKES
 from grader.berkeley_scenarios import SCENARIOS
 from grader.capture import BerkeleyRunCapture
 from grader.report import berkeley_bag_diff, write_berkeley_report
+from grader.roles import ADVICE
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 from occugrid.render import save_berkeley_map, save_png
@@ -36,6 +37,7 @@ SCENARIO_MAPS = "scenarios"
 MISTAKE_MAPS = "mistakes"  # one folder per known mistake, laid out as the correct maps
 MAP_FILE = "map.npy"
 CHECK_IMAGES = ("map.png", "map_diff.png")
+ADVICE_MARK = " (advice: not counted for the checkpoint)"
 
 
 class CorrectMapsError(OccugridError):
@@ -135,8 +137,8 @@ def check_berkeley(
 
 
 def check_summary(grade: BerkeleyGrade) -> str:
-    """What `occugrid check berkeley` prints: every test with its verdict, the details of those
-    that failed, the hints, and the checkpoints these inputs give."""
+    """What `occugrid check berkeley` prints: every test with its verdict (an advice test marked
+    so), the details of those that failed, the hints, and the checkpoints these inputs give."""
     lines = [f"Berkeley lab 6 self-check of {grade.submission}"]
     shown: set[str] = set()
     for checkpoint in ("1", "2"):
@@ -146,7 +148,8 @@ def check_summary(grade: BerkeleyGrade) -> str:
             if result.checkpoint != checkpoint:
                 continue
             name = result.name.removeprefix(f"Checkpoint {checkpoint}: ")
-            lines.append(f"  {'passed' if result.passed else 'FAILED'}  {name}")
+            advice = ADVICE_MARK if result.role == ADVICE else ""
+            lines.append(f"  {'passed' if result.passed else 'FAILED'}  {name}{advice}")
             # a bag's counts tell how close a passing map is; a crash repeats on every run
             if result.passed and not isinstance(result, BagResult):
                 continue

@@ -21,9 +21,10 @@ from grader.berkeley import (
     ScenarioResult,
     logit,
 )
-from grader.kth import BagGrade, KthGrade
+from grader.kth import CRITERIA, BagGrade, KthGrade
 from grader.kth_compare import Criterion, occupied_mask
 from grader.results import kth_tests
+from grader.roles import ADVICE, GATING, Role, Roles
 from occugrid.grid import KTH_CELLS
 from occugrid.render import (
     DIFF_EXTRA,
@@ -67,7 +68,13 @@ def _occupied_grid(mask: np.ndarray) -> np.ndarray:
     return np.where(mask, KTH_CELLS.occupied, KTH_CELLS.unknown).astype(np.int8)
 
 
-def _criterion_row(name: str, criterion: Criterion, stamps: np.ndarray | None) -> str:
+def _role_cell(role: Role) -> str:
+    """A test's role as the report's tables show it."""
+    worth = f" ({role.points:g} point{'s' if role.points != 1 else ''})" if role.gating else ""
+    return f"<td class='role'>{html.escape(role.role)}{worth}</td>"
+
+
+def _criterion_row(name: str, criterion: Criterion, stamps: np.ndarray | None, role: Role) -> str:
     state = (
         '<span class="pass">passed</span>'
         if criterion.passed
@@ -79,10 +86,12 @@ def _criterion_row(name: str, criterion: Criterion, stamps: np.ndarray | None) -
         if stamps is not None and criterion.first_scan < len(stamps):
             when = f" (stamp {stamps[criterion.first_scan] / 1e9:.3f} s)"
         detail += f"<br>first differs after scan {criterion.first_scan}{when}"
-    return f"<tr><td>{html.escape(name)}</td><td>{state}</td><td>{detail}</td></tr>"
+    return (
+        f"<tr><td>{html.escape(name)}</td><td>{state}</td>{_role_cell(role)}<td>{detail}</td></tr>"
+    )
 
 
-def _bag_section(bag: BagGrade) -> str:
+def _bag_section(bag: BagGrade, roles: Roles) -> str:
     title = html.escape(bag.bag) + (" (hidden bag)" if bag.hidden else "")
     parts = [f"<h2>{title}</h2>"]
     if bag.comparison is None or bag.mine is None or bag.right is None:
@@ -90,13 +99,12 @@ def _bag_section(bag: BagGrade) -> str:
         parts.append(f"<pre>{html.escape(bag.problem)}</pre>")
         return "\n".join(parts)
     c, mine, right = bag.comparison, bag.mine, bag.right
+    names = ("occupied cells (E)", "map with free space (C)", "map updates (C)", "inflated map (C)")
     rows = [
-        _criterion_row("occupied cells (E)", c.occupied, mine.stamps),
-        _criterion_row("map with free space (C)", c.c_map, mine.stamps),
-        _criterion_row("map updates (C)", c.updates, mine.stamps),
-        _criterion_row("inflated map (C)", c.inflated, mine.stamps),
+        _criterion_row(name, getattr(c, key), mine.stamps, roles.of("kth", f"{key}/{bag.bag}"))
+        for name, key in zip(names, CRITERIA, strict=True)
     ]
-    parts.append("<table><tr><th>criterion</th><th></th><th>detail</th></tr>")
+    parts.append("<table><tr><th>criterion</th><th></th><th>role</th><th>detail</th></tr>")
     parts.extend(rows)
     parts.append("</table>")
     parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in bag.hints)
@@ -140,7 +148,7 @@ def kth_report_html(grade: KthGrade) -> str:
         f"<p>Difference images: {legend}. Images have +y up, one cell per 2x2 pixels.</p>",
         f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>",
     ]
-    body.extend(_bag_section(bag) for bag in grade.bags)
+    body.extend(_bag_section(bag, grade.roles) for bag in grade.bags)
     body.append("</body></html>")
     return "\n".join(body)
 
@@ -188,8 +196,9 @@ def _verdict(passed: bool) -> str:
 
 def _result_row(result: Result) -> str:
     detail = html.escape(result.detail).replace("\n", "<br>")
+    role = _role_cell(Role(result.role, result.points))
     return (
-        f"<tr><td>{html.escape(result.name)}</td><td>{_verdict(result.passed)}</td>"
+        f"<tr><td>{html.escape(result.name)}</td><td>{_verdict(result.passed)}</td>{role}"
         f"<td>{detail}</td></tr>"
     )
 
@@ -284,7 +293,9 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
     reference, or in the self-check the shipped correct maps)."""
     right_name = grade.compared_with
     checkpoints = grade.checkpoints
-    total = sum(r.passed for r in grade.results)
+    gating = [r for r in grade.results if r.role == GATING]
+    advice = [r for r in grade.results if r.role == ADVICE]
+    total = sum(r.passed for r in gating)
     badges = " ".join(
         f"<span class='grade {'pass' if ok else 'fail'}'>Checkpoint {k} "
         f"{'passed' if ok else 'not passed'}</span><br>"
@@ -304,7 +315,9 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
         f"<h1>Berkeley lab 6: {html.escape(heading)}</h1>",
         f"<p>{html.escape(str(grade.submission))}</p>",
         f"<p>{badges}</p>",
-        f"<p>{total} of {len(grade.results)} tests passed. The node runs with the lab's own "
+        f"<p>{total} of {len(gating)} gating tests passed (they decide the checkpoints); "
+        f"{sum(r.passed for r in advice)} of {len(advice)} advice tests passed (reported with "
+        "their hints, counted for nothing). The node runs with the lab's own "
         "demo.launch. Checkpoint 1: the parameters (launch defaults, command-line overrides, "
         "Initialize() False when one is missing). Checkpoint 2: targeted scans exactly, "
         "random_downsample statistically, and the bags within tolerance (at most "
@@ -314,13 +327,13 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
     ]
     body.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in grade.hints)
     body.append("<h2>Checkpoint 1: parameters</h2>")
-    body.append("<table><tr><th>test</th><th></th><th>detail</th></tr>")
+    body.append("<table><tr><th>test</th><th></th><th>role</th><th>detail</th></tr>")
     body.extend(_result_row(r) for r in grade.results if r.checkpoint == "1")
     body.append("</table>")
     body.append("<h3>The attributes after Initialize()</h3>")
     body.append(_parameter_table(grade))
     body.append("<h2>Checkpoint 2: the map</h2>")
-    body.append("<table><tr><th>test</th><th></th><th>detail</th></tr>")
+    body.append("<table><tr><th>test</th><th></th><th>role</th><th>detail</th></tr>")
     body.extend(_result_row(r) for r in grade.results if r.checkpoint == "2")
     body.append("</table>")
     body.append("<h3>Targeted scans (40 x 40 voxels of 0.2 m, every ray kept)</h3>")

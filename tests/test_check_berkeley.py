@@ -14,7 +14,7 @@ import pytest
 from test_grade_berkeley import EXPECTED, key
 
 from grader.berkeley import BagResult, BerkeleyInputs
-from grader.berkeley_check import ShippedMaps, check_berkeley
+from grader.berkeley_check import ADVICE_MARK, ShippedMaps, check_berkeley
 from grader.berkeley_scenarios import SCENARIOS
 from grader.report import DIFF_EXTRA, DIFF_MISSING
 from occugrid.cli import main
@@ -72,7 +72,8 @@ def _failed(printed: str) -> set[str]:
         if line.startswith("Checkpoint "):
             checkpoint = line.split(":")[0]
         elif line.startswith("  FAILED  "):
-            failed.add(key(f"{checkpoint}: {line.removeprefix('  FAILED  ')}"))
+            name = line.removeprefix("  FAILED  ").removesuffix(ADVICE_MARK)
+            failed.add(key(f"{checkpoint}: {name}"))
     return failed
 
 

@@ -16,11 +16,15 @@ import numpy as np
 import pytest
 
 from grader.berkeley import (
+    HINT_CLAMPING,
+    HINT_POSE,
+    HINT_RESOLUTION,
     BerkeleyInputs,
     BerkeleyReference,
     downsampling_band,
     launch_parameters,
 )
+from grader.berkeley_hints import HINT_LOG_ODDS, HINT_ONCE_PER_RAY, HINT_TRANSLATION, MISTAKES
 from grader.berkeley_scenarios import SCENARIOS, write_launch_without
 from grader.capture import CaptureError, load_berkeley_run
 from grader.sandbox import Limits
@@ -38,15 +42,16 @@ OCCUPIED, FREE = math.log(0.7 / 0.3), math.log(0.3 / 0.7)
 HIGH, LOW = math.log(0.97 / 0.03), math.log(0.03 / 0.97)
 SCANS = {s.name for s in SCENARIOS}
 TITLES = {f"Checkpoint 2: {s.title}": s.name for s in SCENARIOS}
-CHECKPOINT_1 = {"defaults", "overrides"} | {
+MISSING = {
     f"without ~{p}"
     for p in ("x/num", "y/max", "update/free_threshold", "topics/sensor", "frames/fixed")
 }
+CHECKPOINT_1 = {"defaults", "overrides"} | MISSING
 EVERYTHING = CHECKPOINT_1 | SCANS | {"downsampling", "bag"}
 
 # student -> (checkpoint 1, checkpoint 2, the tests that fail, a hint the results must give,
 # the report's pictures: three of the bag, and yours, expected (and the difference when the
-# shapes agree) of every targeted scan that failed)
+# shapes agree) of every targeted scan that failed); the missing-parameter tests are advice
 EXPECTED = {
     "perray_walk": (True, True, set(), None, 3),
     "reference": (True, True, set(), None, 3),
@@ -79,7 +84,60 @@ EXPECTED = {
         "Your rays start at the origin of the fixed frame",
         3 * 2 + 3,
     ),
+    "bug_sin_cos_swapped": (
+        True,
+        False,
+        SCANS - {"ray_at_45_degrees"} | {"bag"},
+        MISTAKES["SinCosSwapped"],
+        3 * 7 + 3,
+    ),
+    "bug_position_not_added": (
+        True,
+        False,
+        {"ray_at_45_degrees", "rotated_robot", "bag"},
+        HINT_TRANSLATION,
+        3 * 2 + 3,
+    ),
+    "bug_free_drift": (
+        True,
+        False,
+        {"rotated_robot", "saturation", "two_rays_same_voxels", "bag"},
+        MISTAKES["FreeUpdateSubtracted"],
+        3 * 3 + 3,
+    ),
+    "bug_probabilities_not_log_odds": (
+        False,
+        False,
+        {"defaults", "overrides", *SCANS, "downsampling", "bag"},
+        HINT_LOG_ODDS,
+        3 * 8 + 3,
+    ),
+    "bug_thresholds_wrong_side": (
+        True,
+        False,
+        {*SCANS, "downsampling", "bag"},
+        MISTAKES["ThresholdsWrongSide"],
+        3 * 8 + 3,
+    ),
+    # KeyError on a missing parameter: advice only, checkpoint 1 passes
+    "get_param_without_has_param": (True, True, MISSING, None, 3),
+    # whole-voxel steps miss five staircase voxels at 45 degrees, and the bag is out of tolerance
+    "walk_whole_voxel_step": (True, False, {"ray_at_45_degrees", "bag"}, None, 3 + 3),
+    "bug_numpy1_import": (False, False, EVERYTHING, None, 0),
     "template": (False, False, EVERYTHING - {"without ~update/free_threshold"}, None, 0),
+}
+# the hints each known submission's results give, all of them
+HINTS = {
+    "bug_param_not_read": ["These kept the launch file's default under command-line overrides"],
+    "bug_resolution_num_minus_1": [HINT_RESOLUTION],
+    "bug_no_clamping": [HINT_CLAMPING],
+    "bug_not_once_per_ray": [HINT_ONCE_PER_RAY],
+    "bug_pose_ignored": [HINT_POSE["pose"]],
+    "bug_sin_cos_swapped": [MISTAKES["SinCosSwapped"]],
+    "bug_position_not_added": [MISTAKES["PositionNotAdded"]],
+    "bug_free_drift": [MISTAKES["FreeUpdateSubtracted"]],
+    "bug_probabilities_not_log_odds": [HINT_LOG_ODDS],
+    "bug_thresholds_wrong_side": [MISTAKES["ThresholdsWrongSide"]],
 }
 
 
@@ -123,7 +181,7 @@ def class_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     shutil.copytree(REFERENCE, folder / "reference")
     shutil.copytree(TEMPLATE, folder / "template")
     for name in EXPECTED:
-        if name.startswith("bug_"):
+        if name not in ("perray_walk", "reference", "template"):
             shutil.copy(KNOWN / f"{name}.py", folder / f"{name}.py")
     return folder
 
@@ -161,12 +219,18 @@ def test_each_submission_fails_exactly_its_tests(graded_class: Path, name: str) 
     assert results["extra_data"]["bags"] == {"lab_short": "fail" if "bag" in failing else "pass"}
     tests = results["tests"]
     assert sorted(key(t["name"]) for t in tests) == sorted(EVERYTHING)
+    advice = {key(t["name"]) for t in tests if t["extra_data"]["role"] == "advice"}
+    assert advice == MISSING | ({"ray_at_45_degrees"} if name == "walk_coarse_step" else set())
     for test in tests:
-        assert set(test) == {"name", "score", "max_score", "status", "output", "visibility"}
-        assert test["status"] == ("passed" if test["score"] == test["max_score"] else "failed")
+        assert set(test) == {
+            *("name", "score", "max_score", "status", "output", "visibility", "extra_data")
+        }
+        gating = key(test["name"]) not in advice
+        assert test["max_score"] == (1.0 if gating else 0.0)
+        assert test["score"] == (1.0 if gating and test["status"] == "passed" else 0.0)
         assert test["visibility"] == "visible"
     assert {key(t["name"]) for t in tests if t["status"] == "failed"} == failing
-    assert results["score"] == len(EVERYTHING) - len(failing)
+    assert results["score"] == len(EVERYTHING - advice) - len(failing - advice)
     if hint:
         assert hint in results["output"]
         assert hint in "\n".join(t["output"] for t in tests if t["status"] == "failed")
@@ -174,6 +238,60 @@ def test_each_submission_fails_exactly_its_tests(graded_class: Path, name: str) 
     for checkpoint, passed in (("1", one), ("2", two)):
         assert f"Checkpoint {checkpoint} {'passed' if passed else 'not passed'}" in report
     assert report.count("data:image/png;base64,") == images
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_each_submission_gets_the_hints_of_its_mistakes_and_no_other(
+    graded_class: Path, name: str
+) -> None:
+    results = json.loads((graded_class / name / "results.json").read_text())
+    hints = [
+        line.removeprefix("  hint: ")
+        for line in results["output"].splitlines()
+        if line.startswith("  hint: ")
+    ]
+    expected = HINTS.get(name, [])
+    assert len(hints) == len(expected)
+    assert all(hint.startswith(start) for hint, start in zip(hints, expected, strict=True))
+
+
+def test_get_param_raising_keyerror_passes_checkpoint_1_with_advice(graded_class: Path) -> None:
+    folder = graded_class / "get_param_without_has_param"
+    results = json.loads((folder / "results.json").read_text())
+    assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
+    missing = next(t for t in results["tests"] if key(t["name"]) == "without ~x/num")
+    assert (missing["score"], missing["max_score"], missing["status"]) == (0.0, 0.0, "failed")
+    assert missing["output"].splitlines() == [
+        "Initialize() raised KeyError: '/mapper/x/num' when ~x/num was not set: check "
+        "rospy.has_param('~x/num') first and return False when it is missing.",
+        "Advice, not counted for the checkpoint: the checkoff asks that demo.launch runs without "
+        "parameter errors and that each loaded parameter is right, not that Initialize() returns "
+        "False when one is missing (rospy.get_param raising KeyError does not fail a checkoff).",
+    ]
+    assert (
+        "  advice (not counted): Checkpoint 1: Initialize() returns False without ~x/num"
+        in results["output"].splitlines()
+    )
+    report = (folder / "report.html").read_text()
+    assert report.count("<td class='role'>advice</td>") == 5
+    assert report.count("<td class='role'>gating (1 point)</td>") == len(EVERYTHING) - 5
+    assert "12 of 12 gating tests passed" in report
+
+
+def test_a_name_numpy_2_removed_is_named_with_the_numpy_the_kit_runs(graded_class: Path) -> None:
+    results = json.loads((graded_class / "bug_numpy1_import" / "results.json").read_text())
+    defaults = next(t for t in results["tests"] if key(t["name"]) == "defaults")
+    line = defaults["output"].splitlines()[0]
+    assert line.startswith(
+        "Initialize() never ran: importing occupancy_grid_2d.py failed: "
+        "/solution/occupancy_grid_2d.py:17 in <module>: ImportError: cannot import name 'Tester' "
+        "from 'numpy.testing' ("
+    )
+    assert line.endswith(
+        f"); this kit runs numpy {np.__version__}, which has no numpy.testing.Tester: if your "
+        f"code was written for an older numpy, replace it with what numpy {np.__version__} "
+        "offers, expected True."
+    )
 
 
 def test_the_template_says_which_todo_is_missing(graded_class: Path) -> None:
@@ -218,7 +336,10 @@ def test_grade_all_resumes_without_redoing_finished_students(
     (graded_class / "bug_no_clamping" / "results.json").unlink()
     args = ["grade-all", "berkeley", str(class_folder), "--out", str(graded_class)]
     assert main([*args, "--bags", str(short_bag), "--cache", str(cache)]) == 0
-    assert "7 of 8 students already graded; grading the other 1" in capsys.readouterr().out
+    everyone = len(EXPECTED)
+    assert f"{everyone - 1} of {everyone} students already graded; grading the other 1" in (
+        capsys.readouterr().out
+    )
     assert (graded_class / "reference" / "results.json").stat().st_mtime_ns == stamp
     assert (graded_class / "grades.csv").read_text() == before
 

@@ -16,7 +16,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from grader.roles import Roles, load_roles
+from grader.roles import Roles
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 
@@ -36,8 +36,8 @@ def read_config(source: Path) -> dict[str, Any]:
 
 
 def _roles(config: dict[str, Any]) -> Roles:
-    """The tests' roles the zip was built with (the kit's, for a zip of an older kit)."""
-    return Roles(config["roles"], CONFIG) if "roles" in config else load_roles()
+    """The tests' roles the zip was built with (the kit's and the instructor's rules)."""
+    return Roles(config["roles"], CONFIG)
 
 
 def _limits(config: dict[str, Any]) -> Limits:

@@ -182,6 +182,7 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, summary, write_json_atomically  # noqa: PLC0415
 
+    roles = grading_roles(args)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
@@ -193,7 +194,7 @@ def grade_kth_command(args: argparse.Namespace) -> int:
         tolerance=args.tolerance,
         hidden=hidden,
         limits=limits,
-        roles=grading_roles(args),
+        roles=roles,
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_kth_report(grade, args.out / "report.html")
@@ -297,6 +298,7 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         write_json_atomically,
     )
 
+    roles = grading_roles(args)
     bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
@@ -311,7 +313,7 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         sign_tolerance=sign,
         hidden=hidden,
         limits=limits,
-        roles=grading_roles(args),
+        roles=roles,
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_berkeley_report(grade, args.out / "report.html")

@@ -87,12 +87,12 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         msg = "--jobs must be at least 1"
         raise OccugridError(msg)
+    roles = grading_roles(args)
     everyone = students(args.submissions)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
     references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
-    roles = grading_roles(args)
     for bag in bags:  # once, before the students share it
         references.capture(bag)
 
@@ -222,13 +222,13 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         msg = "--jobs must be at least 1"
         raise OccugridError(msg)
+    roles = grading_roles(args)
     everyone = students(args.submissions)
     bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("berkeley")
     references = BerkeleyReference(reference, args.cache or args.out / ".reference-cache", limits)
-    roles = grading_roles(args)
     inputs = BerkeleyInputs()
     # once, before the students share it
     references.runs(inputs.scenario_specs() + inputs.bag_specs(bags))

@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """
 The per-ray walk solution with a coarse step: numpy.arange steps of a whole voxel. The walk
-skips voxels a ray only clips at a corner (the staircase of the 45-degree targeted scan); its
-maps of the bags are within the grader's tolerance.
+skips voxels a ray only clips at a corner (five of the staircase of the 45-degree targeted
+scan) and, on the bags, enough voxels that its maps are not within the grader's tolerance.
 """
 
 import rospy
