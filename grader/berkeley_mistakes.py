@@ -45,7 +45,16 @@ class FreeUpdateSubtracted(OccupancyGrid2d):
         return value
 
 
-class ProbabilitiesNotLogOdds(OccupancyGrid2d):
+class _Unbounded(OccupancyGrid2d):
+    """A mistake whose log-odds grow without bound: their colours' exp overflows to a
+    probability of exactly 0 or 1, which is what the mistake shows."""
+
+    def Visualize(self):
+        with np.errstate(over="ignore"):
+            super().Visualize()
+
+
+class ProbabilitiesNotLogOdds(_Unbounded):
     """The four update parameters stored as the launch file's probabilities."""
 
     def LoadParameters(self):
@@ -56,7 +65,7 @@ class ProbabilitiesNotLogOdds(OccupancyGrid2d):
         return True
 
 
-class ThresholdsWrongSide(OccupancyGrid2d):
+class ThresholdsWrongSide(_Unbounded):
     """max(occupied_threshold, ...) and min(free_threshold, ...): each threshold a floor of the
     update that should stop at it."""
 

@@ -121,7 +121,9 @@ EXPECTED = {
     ),
     # KeyError on a missing parameter: advice only, checkpoint 1 passes
     "get_param_without_has_param": (True, True, MISSING, None, 3),
-    # whole-voxel steps miss five staircase voxels at 45 degrees, and the bag is out of tolerance
+    # a walk of 0.75-voxel steps misses one staircase voxel at 45 degrees, the bag within
+    # tolerance: advice; whole-voxel steps miss five, and the bag is out of tolerance
+    "walk_coarse_step": (True, True, MISSING | {"ray_at_45_degrees"}, None, 3 + 3),
     "walk_whole_voxel_step": (True, False, {"ray_at_45_degrees", "bag"}, None, 3 + 3),
     "bug_numpy1_import": (False, False, EVERYTHING, None, 0),
     "template": (False, False, EVERYTHING - {"without ~update/free_threshold"}, None, 0),
