@@ -426,13 +426,16 @@ class BerkeleyReference:
         self, specs: list[RunSpec], slot: int = 0
     ) -> dict[str, dict[str, BerkeleyRunCapture]]:
         """Each known mistake's runs, made (once, cached beside the reference's) by a package
-        of the mistake's class over this reference's module."""
+        of the mistake's class over this reference's module (in a temporary folder)."""
         with self._lock:
             if self._mistakes is None:
                 from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
 
                 module = resolve_package(self.reference).module
-                folder = self.cache_dir / f"mistakes-{self._salt}"
+                # the packages hold copies of the reference: not in the cache, which an
+                # autograder zip ships; their runs' keys depend on their bytes, not their place
+                self._packages = tempfile.TemporaryDirectory(prefix="occugrid-mistakes-")
+                folder = Path(self._packages.name)
                 self._mistakes = {
                     name: BerkeleyReference(
                         mistake_package(module, name, folder / name), self.cache_dir, self.limits

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from berkeley_bags import drive_records, write
 
+from grader.berkeley_hints import MISTAKES
 from grader.berkeley_scenarios import SCENARIOS
 from occugrid.assignments.berkeley import run_berkeley
 from occugrid.cli import main
@@ -42,10 +43,22 @@ def test_maps_are_written_and_a_changed_value_is_found(tmp_path: Path, capsys) -
     capsys.readouterr()
     check = ["maps", "berkeley", "--bags", str(bags), "--out", str(out), "--check"]
     assert main(check) == 0
+    mistakes = out / "mistakes"
     assert capsys.readouterr().out.splitlines() == [
         *(f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")),
         *(f"{out / 'scenarios' / name}.npy: same" for name in SCENARIO_NAMES),
+        *(
+            line
+            for mistake in MISTAKES
+            for line in (
+                *(f"{mistakes / mistake / 'scenarios' / n}.npy: same" for n in SCENARIO_NAMES),
+                f"{mistakes / mistake / 'drive' / 'map.npy'}: same",
+            )
+        ),
     ]
+    # the sine and cosine swapped: the drive's map differs from the correct one
+    swapped = np.load(mistakes / "SinCosSwapped" / "drive" / "map.npy", allow_pickle=False)
+    assert swapped.shape == (25, 25) and np.count_nonzero(swapped != grid) > 10
     grid[3, 4] = 1.0
     np.save(out / "drive" / "map.npy", grid, allow_pickle=False)
     assert main(check) == 1

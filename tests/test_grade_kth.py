@@ -77,7 +77,10 @@ def test_results_follow_gradescope_schema_and_carry_hints(graded_class: Path, na
     assert results["extra_data"]["grade"] == grade
     assert len(results["tests"]) == 4
     for test in results["tests"]:
-        assert set(test) == {"name", "score", "max_score", "status", "output", "visibility"}
+        assert set(test) == {
+            *("name", "score", "max_score", "status", "output", "visibility", "extra_data")
+        }
+        assert test["extra_data"]["role"] == "gating"
         assert test["status"] == ("passed" if test["score"] == test["max_score"] else "failed")
     assert results["score"] == sum(t["score"] for t in results["tests"])
     assert results["score"] == {"C": 4, "E": None, "F": None}[grade] or grade != "C"

@@ -16,6 +16,7 @@ import pytest
 from autograder_root import run_autograder, unpack
 
 import occugrid
+from grader.roles import load_roles
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,8 +109,9 @@ def test_zip_holds_the_kit_with_the_labs_package_and_the_reference_only_under_so
     assert not [n for n in names if n.startswith(("tests/", "kit/tests/", "student_template/"))]
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert not [n for n in names if n.startswith(("reference_solution/kth", "kit/bags/"))]
-    # the targeted scans' runs (8) and the bags' (2): every reference run a grading compares with
-    assert len({n.split("/")[1] for n in names if n.startswith("reference-cache/")}) == 10
+    # the targeted scans' runs (8) and the bags' (2): every reference run a grading compares
+    # with, and those of the six known mistakes for the hints (their code stays out)
+    assert len({n.split("/")[1] for n in names if n.startswith("reference-cache/")}) == 7 * 10
     assert config == {
         "lab": "berkeley",
         "kit_version": occugrid.__version__,
@@ -121,6 +123,7 @@ def test_zip_holds_the_kit_with_the_labs_package_and_the_reference_only_under_so
         ],
         "tolerance": 0.12,
         "sign_tolerance": 0.10,
+        "roles": load_roles().rules,
         "limits": {"cpu_seconds": 300, "wall_seconds": WALL, "memory_bytes": 2 * 1024**3},
         # one sandboxed run per checkpoint at its wall-clock limit, and the overhead
         "time_budget_seconds": 2 * WALL + 120,
@@ -135,10 +138,16 @@ def test_handouts_walk_passes_both_checkpoints_with_the_reference_runs_from_the_
     root = _unpack(autograder, tmp_path, (KNOWN / "perray_walk.py").read_text())
     cache_before = _cache(root)
     results = run_autograder(root)
-    assert results["score"] == 18.0
+    # the five missing-parameter tests are advice: reported, worth no points
+    assert results["score"] == 13.0
     assert [(t["name"], t["visibility"]) for t in results["tests"]] == TESTS
     assert [t["status"] for t in results["tests"]] == ["passed"] * 18
-    assert [t["score"] for t in results["tests"]] == [1.0] * 18
+    advice = ["returns False without" in name for name, _ in TESTS]
+    assert sum(advice) == 5
+    assert [t["score"] for t in results["tests"]] == [0.0 if a else 1.0 for a in advice]
+    assert [t["extra_data"]["role"] for t in results["tests"]] == [
+        "advice" if a else "gating" for a in advice
+    ]
     assert results["extra_data"]["lab"] == "berkeley"
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
     assert results["extra_data"]["bags"] == {"lab_room": "pass", HIDDEN: "pass"}

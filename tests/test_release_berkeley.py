@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from bundles import bodies_found, bundle_files, function_bodies, install
 
+from grader.berkeley_hints import MISTAKES
 from grader.berkeley_scenarios import SCENARIOS
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
@@ -69,6 +70,16 @@ def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> 
                 for name in ("fine_map.png", "map.npy", "map.png")
             ),
             *(f"correct_maps/berkeley/scenarios/{s.name}.npy" for s in SCENARIOS),
+            # the maps of the known mistakes, from which the check names them: never their code
+            *(
+                f"correct_maps/berkeley/mistakes/{mistake}/{name}"
+                for mistake in MISTAKES
+                for name in (
+                    "lab_room/map.npy",
+                    "lab_room_nodrift/map.npy",
+                    *(f"scenarios/{s.name}.npy" for s in SCENARIOS),
+                )
+            ),
         ]
     )
     readme = (ROOT / "docs" / "students_berkeley.md").read_text()
@@ -84,6 +95,8 @@ def test_bundle_leaves_out_the_reference_tests_and_the_other_lab(bundle: Path) -
     assert "kth" not in {part for f in files for part in f.split("/")[:2]}
     assert "grader/berkeley_check.py" in files
     assert not {"grader/release.py", "grader/kth_mistakes.py"} & set(files)
+    assert not {"grader/berkeley_mistakes.py"} & set(files)
+    assert {"grader/roles.py", "grader/roles.json", "grader/berkeley_hints.py"} <= set(files)
     assert not [f for f in files if f.startswith("grader/gradescope/")]
     # notebook 01 runs the reference: it cannot run in a student's kit
     assert "notebooks/01_log_odds.ipynb" not in files
@@ -149,6 +162,9 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
     assert lines[0] == f"Berkeley lab 6 self-check of {template}"
     assert "Checkpoint 1: not passed" in lines and "Checkpoint 2: not passed" in lines
     assert sum(line.startswith("  FAILED  ") for line in lines) == 17  # all but one: 6 + 11
-    assert "  passed  Initialize() returns False without ~update/free_threshold" in lines
+    assert (
+        "  passed  Initialize() returns False without ~update/free_threshold"
+        " (advice: not counted for the checkpoint)"
+    ) in lines
     # the template's node stops in RegisterCallbacks: no map, so no pictures of one
     assert sorted(p.name for p in (tmp_path / "check").iterdir()) == ["report.html"]
