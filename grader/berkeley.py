@@ -12,7 +12,8 @@ Checkpoint 1, on a tiny bag (`grader.berkeley_scenarios`), with the lab's own de
   sensor topic (2 on /scan, 3 on /scan_alt), publishes its map on its vis topic, and its `_map`
   has the shape (x_num, y_num);
 - with each of `MISSING_PARAMETERS` left out of the launch file, `Initialize()` returns False
-  (it neither raises nor returns True).
+  (it neither raises nor returns True); advice by default (`grader/roles.json`: the course's
+  checkoff does not ask it), so these tests do not decide the checkpoint.
 
 Checkpoint 2:
 - targeted scans (`SCENARIOS`, `random_downsample` 1.0): the map equals the reference's on the
@@ -26,6 +27,11 @@ Checkpoint 2:
   the voxels either map touched, at most `BAG_TOLERANCE` (12 %) differ from the reference's by
   more than one update step (|logit(0.7)| = 0.847), at most `SIGN_TOLERANCE` (10 %) differ in
   sign (occupied / unknown / free), and no voxel lies beyond the thresholds.
+
+Each test has a role (`grader.roles`): gating tests decide the checkpoints, advice tests are
+reported with their hints. Hints come from the results themselves (`find_hints`) and from the
+known mistakes' runs (`grader.berkeley_hints`, `find_mistakes`), asked for only when a targeted
+scan or a bag failed.
 
 The bag tolerance, measured (lab_room.bag, lab_room_nodrift.bag, bags of seeds 7 and 8812, a 10 s
 and a 20 s drive, at 25 x 25 and at 50 x 50 and 40 x 40 voxels): the handout's walk
