@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_grade_berkeley import EXPECTED, key
+from test_grade_berkeley import EXPECTED, HINTS, key
 
 from grader.berkeley import BagResult, BerkeleyInputs
 from grader.berkeley_check import ADVICE_MARK, ShippedMaps, check_berkeley
+from grader.berkeley_hints import MISTAKES
 from grader.berkeley_scenarios import SCENARIOS
 from grader.report import DIFF_EXTRA, DIFF_MISSING
 from occugrid.cli import main
@@ -90,6 +91,31 @@ def test_known_submissions_fail_exactly_the_tests_the_grader_fails(checked, name
     if hint is not None:
         assert hint in printed
     assert (out / "report.html").is_file()
+
+
+def _hints(printed: str) -> list[str]:
+    lines = printed.splitlines()
+    return [line.removeprefix("hint: ") for line in lines if line.startswith("hint: ")]
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_check_gives_the_graders_hints_from_the_shipped_maps(checked, name: str) -> None:
+    hints, expected = _hints(checked[name][1]), HINTS.get(name, [])
+    assert len(hints) == len(expected)
+    assert all(hint.startswith(start) for hint, start in zip(hints, expected, strict=True))
+
+
+def test_a_mistake_is_named_from_its_maps_alone(kit: Path, tmp_path: Path) -> None:
+    maps = tmp_path / "maps"
+    shutil.copytree(kit / "correct_maps" / "berkeley", maps)
+    bag = kit / "bags" / "berkeley" / f"{BAG}.bag"
+    swapped = KNOWN / "bug_sin_cos_swapped.py"
+    assert check_berkeley(swapped, [bag], maps).hints == [MISTAKES["SinCosSwapped"]]
+    # without the mistakes' maps (a bundle of an older kit) the same failures, and no name
+    shutil.rmtree(maps / "mistakes")
+    grade = check_berkeley(swapped, [bag], maps)
+    assert grade.hints == []
+    assert grade.checkpoints == {"1": True, "2": False}
 
 
 def test_repeated_failure_is_printed_once(checked) -> None:
