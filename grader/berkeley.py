@@ -973,6 +973,40 @@ def find_mistakes(
     return found
 
 
+def explain(
+    results: list[Result],
+    reference: RunSource,
+    specs: list[RunSpec],
+    run_of: Mapping[str, str],
+    slot: int = 0,
+) -> list[str]:
+    """The hints of a grading, each added to the details of the failed tests it explains: the
+    observations of `find_hints`, and the known mistakes the maps show (their runs asked of
+    `reference` only when a targeted scan or a bag failed), which replace the observations on
+    the maps when there are any."""
+    hints = find_hints(results)
+    told: dict[int, dict[str, None]] = {id(r): {} for r in results}
+    for result in results:
+        if isinstance(result, ParameterResult | BagResult) and not result.passed:
+            told[id(result)].update((h, None) for cps, h in hints if result.checkpoint in cps)
+    if any(not r.passed for r in results if isinstance(r, ScenarioResult | BagResult)):
+        mistake_runs = reference.mistake_runs(specs, slot)
+        mistakes = find_mistakes(results, mistake_runs, run_of)
+        if mistakes:
+            # a known mistake explains the maps: the observations on them would only distract
+            hints = [(cps, h) for cps, h in hints if "1" in cps]
+            kept = {h for _, h in hints}
+            for result in results:
+                told[id(result)] = {h: None for h in told[id(result)] if h in kept}
+        for mistake, explained in mistakes:
+            hints.append(("2", MISTAKES[mistake]))
+            for result in explained:
+                told[id(result)][MISTAKES[mistake]] = None
+    for result in results:
+        result.detail += "".join(f"\n{h}" for h in told[id(result)])
+    return list(dict.fromkeys(h for _, h in hints))
+
+
 def assign_roles(results: list[Result], roles: Roles) -> None:
     """Give each test its role and points; say so in an advice test's detail."""
     bags_pass = all(r.passed for r in results if isinstance(r, BagResult))
@@ -1084,32 +1118,13 @@ def grade_berkeley(
         )
         run_of[compared.name] = spec.name
         results.append(compared)
-    hints = find_hints(results)
-    told: dict[int, dict[str, None]] = {id(r): {} for r in results}
-    for result in results:
-        if isinstance(result, ParameterResult | BagResult) and not result.passed:
-            told[id(result)].update((h, None) for cps, h in hints if result.checkpoint in cps)
-    if any(not r.passed for r in results if isinstance(r, ScenarioResult | BagResult)):
-        mistake_runs = reference.mistake_runs(scenario_specs + bag_specs, slot)
-        mistakes = find_mistakes(results, mistake_runs, run_of)
-        if mistakes:
-            # a known mistake explains the maps: the observations on them would only distract
-            hints = [(cps, h) for cps, h in hints if "1" in cps]
-            kept = {h for _, h in hints}
-            for result in results:
-                told[id(result)] = {h: None for h in told[id(result)] if h in kept}
-        for mistake, explained in mistakes:
-            hints.append(("2", MISTAKES[mistake]))
-            for result in explained:
-                told[id(result)][MISTAKES[mistake]] = None
-    for result in results:
-        result.detail += "".join(f"\n{h}" for h in told[id(result)])
+    hints = explain(results, reference, scenario_specs + bag_specs, run_of, slot)
     assign_roles(results, roles)
     callback = sum(r.callback_seconds for r in second.runs.values())
     return BerkeleyGrade(
         submission=solution,
         results=results,
-        hints=list(dict.fromkeys(h for _, h in hints)),
+        hints=hints,
         tolerance=tolerance,
         sign_tolerance=sign_tolerance,
         isolation=second.sandbox.isolation,
