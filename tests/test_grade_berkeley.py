@@ -123,7 +123,7 @@ EXPECTED = {
     "get_param_without_has_param": (True, True, MISSING, None, 3),
     # a walk of 0.75-voxel steps misses one staircase voxel at 45 degrees, the bag within
     # tolerance: advice; whole-voxel steps miss five, and the bag is out of tolerance
-    "walk_coarse_step": (True, True, MISSING | {"ray_at_45_degrees"}, None, 3 + 3),
+    "walk_coarse_step": (True, True, {"ray_at_45_degrees"}, None, 3 + 3),
     "walk_whole_voxel_step": (True, False, {"ray_at_45_degrees", "bag"}, None, 3 + 3),
     "bug_numpy1_import": (False, False, EVERYTHING, None, 0),
     "template": (False, False, EVERYTHING - {"without ~update/free_threshold"}, None, 0),
