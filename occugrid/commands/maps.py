@@ -60,7 +60,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the maps already in DIR instead (map.npy value by value, the pictures pixel by "
             "pixel) and exit 1 when any differs. Also writes DIR/scenarios/NAME.npy: the "
             "reference's maps of the grader's targeted scans of checkpoint 2, which `occugrid "
-            "check berkeley` compares a student's with."
+            "check berkeley` compares a student's with, and DIR/mistakes/NAME/ (scenarios/ and "
+            "BAG/map.npy): the maps each known mistake of the grader's hints makes, from which "
+            "the check names it (maps only; the mistakes' code is never shipped)."
         ),
     )
     berkeley.add_argument(
