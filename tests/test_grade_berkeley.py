@@ -280,6 +280,24 @@ def test_get_param_raising_keyerror_passes_checkpoint_1_with_advice(graded_class
     assert "12 of 12 gating tests passed" in report
 
 
+def test_an_instructors_roles_make_the_missing_parameter_tests_gate_again(
+    short_bag: Path, cache: Path, tmp_path: Path, capsys
+) -> None:
+    roles = tmp_path / "strict.json"
+    roles.write_text(json.dumps({"berkeley": [{"tests": "missing/*", "role": "gating"}]}))
+    out = tmp_path / "graded"
+    args = ["grade", "berkeley", str(KNOWN / "get_param_without_has_param.py"), "--out", str(out)]
+    args += ["--bags", str(short_bag), "--cache", str(cache), "--roles", str(roles)]
+    assert main(args) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["extra_data"]["checkpoints"] == {"1": False, "2": True}
+    assert results["score"] == len(EVERYTHING) - 5
+    assert {t["extra_data"]["role"] for t in results["tests"]} == {"gating"}
+    assert "  failed: Checkpoint 1: Initialize() returns False without ~x/num" in (
+        capsys.readouterr().out.splitlines()
+    )
+
+
 def test_a_name_numpy_2_removed_is_named_with_the_numpy_the_kit_runs(graded_class: Path) -> None:
     results = json.loads((graded_class / "bug_numpy1_import" / "results.json").read_text())
     defaults = next(t for t in results["tests"] if key(t["name"]) == "defaults")
