@@ -119,7 +119,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Grade a Berkeley lab 6 submission (the mapping package folder, or its "
             "occupancy_grid_2d.py). Checkpoint 1: the parameters under the launch defaults and "
-            "command-line overrides, Initialize() False when one is missing. Checkpoint 2: "
+            "command-line overrides (Initialize() False when one is missing: advice, as the "
+            "kit's grader/roles.json sets it; --roles changes any test's role). Checkpoint 2: "
             "targeted scans exactly, random_downsample statistically, the map on the bags "
             "within tolerance of the reference's."
         ),
