@@ -3,7 +3,9 @@
 E when every bag's occupied cells are right; C when, on every bag, the map with free space, every
 update and the inflated map are right as well; F otherwise (design.md, "Grading rules").
 The reference's captures (and those of the known-mistake variants used for hints) are cached per
-bag and per reference, so a class is graded against one reference run per bag.
+bag and per reference, so a class is graded against one reference run per bag. The reference runs
+and the submission's share one `KthSetup` (the map geometry, topics and laser mounting), the
+reference's.
 """
 
 from __future__ import annotations
@@ -18,19 +20,29 @@ from pathlib import Path
 import numpy as np
 
 import occugrid
+from grader.berkeley_runs import tree_digest
 from grader.capture import KthCapture, load_kth_capture
-from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
+from grader.kth_compare import (
+    UPDATE_RULES,
+    BagComparison,
+    Criterion,
+    compare_kth,
+    compare_maps,
+    occupied_mask,
+)
+from grader.kth_update_hints import update_hint
 from grader.roles import Roles, load_roles
 from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
+from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import SubmissionError
-from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
+from occugrid.grid import KTH_CELLS
 
-SHAPE = (int(KTH_GEOMETRY["height"]), int(KTH_GEOMETRY["width"]))
 # the criteria of a bag's tests (their ids are CRITERION/BAG), and those E asks for
 CRITERIA = ("occupied", "c_map", "updates", "inflated")
 E_CRITERIA = ("occupied",)
 MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
+MISTAKES_DIR = "mistakes"  # beside a bag's correct maps: `<class>.png`, the map each mistake makes
 
 # Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
 MISTAKES = {
@@ -58,6 +70,27 @@ MISTAKES = {
         "inflated",
         "Your inflated map matches one made with a strict disc: a cell at distance exactly "
         "radius from an occupied cell is c-space too (distance <= radius).",
+    ),
+    "SquareInflation": (
+        "inflated",
+        "Your inflated map matches one made with a square (every cell with |dx| <= radius and "
+        "|dy| <= radius): c-space is a disc, the cells with dx * dx + dy * dy <= radius * radius.",
+    ),
+    "DiscTooSmall": (
+        "inflated",
+        "Your inflated map matches a disc one cell too small (radius - 1): c-space reaches every "
+        "cell with dx * dx + dy * dy <= radius * radius; check the loop bounds and the radius.",
+    ),
+    "DiscTooLarge": (
+        "inflated",
+        "Your inflated map matches a disc one cell too large (radius + 1): c-space reaches only "
+        "the cells with dx * dx + dy * dy <= radius * radius; check the loop bounds and the "
+        "radius.",
+    ),
+    "CSpaceOverOccupied": (
+        "inflated",
+        "Your inflated map writes c-space over occupied cells: an occupied cell stays occupied; "
+        "only the other cells within the radius become c-space.",
     ),
 }
 
@@ -93,6 +126,13 @@ class KthGrade:
     isolation: str
     isolation_note: str
     roles: Roles = field(default_factory=load_roles)
+    update_rule: str = "full"  # how the updates were checked (a key of UPDATE_RULES)
+
+    @property
+    def numpy_names(self) -> list[str]:
+        """The names numpy 2 removed that the submission used, resolved as numpy 1.x did."""
+        names = (n for b in self.bags if b.mine is not None for n in b.mine.numpy_names)
+        return list(dict.fromkeys(names))
 
     @property
     def grade(self) -> str:
@@ -131,9 +171,12 @@ class ReferenceRuns:
     """The reference's captures on each bag (and the mistake variants'), run once, cached on
     disk under a key of the reference, the variants, the kit's version and the bag's bytes."""
 
-    def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
+    def __init__(
+        self, reference: Path, cache_dir: Path | None, limits: Limits, setup: KthSetup = COURSE
+    ) -> None:
         self.reference = reference
         self.limits = limits
+        self.setup = setup
         self._tmp = None
         if cache_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-ref-")
@@ -142,7 +185,10 @@ class ReferenceRuns:
         self._memo: dict[tuple[str, str], KthCapture] = {}
         self._lock = threading.Lock()  # grade-all's workers share one cache
         self._salt = hashlib.sha256(
-            reference.read_bytes() + MISTAKES_FILE.read_bytes() + occugrid.__version__.encode()
+            reference.read_bytes()
+            + MISTAKES_FILE.read_bytes()
+            + occugrid.__version__.encode()
+            + setup.to_json().encode()
         ).hexdigest()[:16]
 
     def capture(self, bag: Path, class_name: str = "Mapping", slot: int = 0) -> KthCapture:
@@ -153,10 +199,10 @@ class ReferenceRuns:
         key = (str(bag), class_name)
         if key in self._memo:
             return self._memo[key]
-        digest = hashlib.sha256(bag.read_bytes()).hexdigest()[:16]
+        digest = tree_digest(bag)[:16]  # a ROS2 bag is a folder
         out = self.cache_dir / f"{self._salt}-{digest}" / class_name
         if (out / "complete").exists():
-            capture = load_kth_capture(out, SHAPE)
+            capture = load_kth_capture(out, self.setup.shape)
         else:
             capture = self._run(bag, class_name, out, slot)
         self._memo[key] = capture
@@ -168,7 +214,14 @@ class ReferenceRuns:
         files = {self.reference: "mapping.py", MISTAKES_FILE: "kth_mistakes.py"}
         entry = "mapping.py" if class_name in ("Mapping", "MappingE") else "kth_mistakes.py"
         outcome = run_kth_capture(
-            files, entry, bag, partial, class_name=class_name, limits=self.limits, slot=slot
+            files,
+            entry,
+            bag,
+            partial,
+            class_name=class_name,
+            limits=self.limits,
+            slot=slot,
+            setup=self.setup,
         )
         if outcome.capture is None:
             msg = f"the reference ({class_name}) failed on {bag.name}: {outcome.problem}"
@@ -177,6 +230,24 @@ class ReferenceRuns:
         shutil.rmtree(out, ignore_errors=True)
         partial.rename(out)
         return outcome.capture
+
+
+def mistake_map(capture: KthCapture, criterion: str) -> np.ndarray:
+    """The map a known mistake is recognized by, for the criterion it shows on: every cell it
+    set occupied (occupied), its final map (c_map) or its inflated map (inflated)."""
+    if criterion == "occupied":
+        occupied = occupied_mask(capture)
+        return np.where(occupied, KTH_CELLS.occupied, KTH_CELLS.unknown).astype(np.int8)
+    return capture.final if criterion == "c_map" else capture.inflated
+
+
+def mistake_maps(bag: Path, references: ReferenceRuns) -> dict[str, np.ndarray]:
+    """Per known mistake (MISTAKES), its map of `bag`: what `occugrid maps kth` ships beside the
+    correct maps so that `occugrid check` names the mistakes without the reference."""
+    return {
+        name: mistake_map(references.capture(bag, name), criterion)
+        for name, (criterion, _) in MISTAKES.items()
+    }
 
 
 def grade_kth(
@@ -190,9 +261,11 @@ def grade_kth(
     slot: int = 0,
     workdir: Path | None = None,
     roles: Roles | None = None,
+    update_rule: str = "full",
 ) -> KthGrade:
-    """Run the submission on every bag in the sandbox and grade it against the reference, each
-    test in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
+    """Run the submission on every bag in the sandbox and grade it against the reference, with
+    the reference's setup (map geometry, topics, laser mounting), the updates by `update_rule`,
+    each test in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
@@ -207,6 +280,7 @@ def grade_kth(
                 Path(tmp) / bag.stem,
                 limits=limits,
                 slot=slot,
+                setup=references.setup,
             )
             isolation = outcome.sandbox.isolation
             note = outcome.sandbox.isolation_note
@@ -219,10 +293,12 @@ def grade_kth(
                 )
             else:
                 result.mine = outcome.capture
-                result.comparison = compare_kth(outcome.capture, right, tolerance)
+                result.comparison = compare_kth(outcome.capture, right, tolerance, update_rule)
                 result.hints = hints(result, bag, references, tolerance, slot)
             results.append(result)
-    return KthGrade(solution, results, tolerance, isolation, note, roles or load_roles())
+    return KthGrade(
+        solution, results, tolerance, isolation, note, roles or load_roles(), update_rule
+    )
 
 
 def hints(
@@ -252,7 +328,29 @@ def hints(
             "raytrace(robot cell, endpoint cell) free for every beam of a scan, then the "
             "endpoints occupied."
         )
+    failing = next(
+        (u for u in (comparison.updates, comparison.updates_other_rule) if u and not u.passed),
+        None,
+    )
+    if failing is not None and failing.first_scan is not None:
+        found.extend(filter(None, [update_hint(mine, failing.first_scan)]))
     return found
+
+
+def rule_contrast(comparison: BagComparison) -> str | None:
+    """What a student is told when the updates pass one rule and not the other (shown with
+    the updates' verdict even when it passed)."""
+    graded, other = comparison.updates, comparison.updates_other_rule
+    if other is None or graded.passed == other.passed:
+        return None
+    rule = comparison.update_rule
+    other_rule = next(r for r in UPDATE_RULES if r != rule)
+    passing, failing = (rule, other_rule) if graded.passed else (other_rule, rule)
+    failed: Criterion = other if graded.passed else graded
+    return (
+        f"Your updates pass the {passing} rule ({UPDATE_RULES[passing]}) but not the {failing} "
+        f"rule ({UPDATE_RULES[failing]}): {failed.detail}. This grading used the {rule} rule."
+    )
 
 
 def _explains(

@@ -14,8 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from grader.berkeley import BagResult, BerkeleyGrade
-from grader.kth import CRITERIA, BagGrade, KthGrade
+from grader.kth import CRITERIA, BagGrade, KthGrade, rule_contrast
+from grader.kth_compare import UPDATE_RULES
 from grader.roles import ADVICE, GATING, Role, Roles
+from occugrid.numpy_compat import describe
 
 
 def _test(
@@ -51,13 +53,17 @@ def kth_tests(bag: BagGrade, roles: Roles) -> list[dict[str, Any]]:
             _test(name, False, output, bag.hidden, test_id=i, role=roles.of("kth", i))
             for name, i in zip(names, ids, strict=True)
         ]
+    c = bag.comparison
     hint = "\n".join(bag.hints)
     tests = []
     for name, test_id, key in zip(names, ids, CRITERIA, strict=True):
-        criterion = getattr(bag.comparison, key)
+        criterion = getattr(c, key)
         output = criterion.detail
         if criterion.first_scan is not None and not criterion.passed:
             output += f"\nFirst differs after scan {criterion.first_scan} of the bag's replay."
+        if criterion is c.updates:
+            output += f"\nChecked by the {c.update_rule} rule: {UPDATE_RULES[c.update_rule]}."
+            output += "".join(f"\n{note}" for note in filter(None, [rule_contrast(c)]))
         if hint and not criterion.passed:
             output += "\n" + hint
         role = roles.of("kth", test_id)
@@ -76,6 +82,8 @@ def summary(grade: KthGrade) -> str:
         else:
             state = "C" if bag.c_passed else "E" if bag.e_passed else "F"
         lines.append(f"  {bag.bag}: {state}")
+    if grade.numpy_names:
+        lines.append(describe(grade.numpy_names))
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
     return "\n".join(lines)
@@ -93,6 +101,8 @@ def kth_results(grade: KthGrade) -> dict[str, Any]:
             "lab": "kth",
             "grade": grade.grade,
             "tolerance": grade.tolerance,
+            "update_check": grade.update_rule,
+            "numpy_1x_names": grade.numpy_names,
             "isolation": grade.isolation,
             # time the submission spent in its own update_map and inflate_map, all bags
             "callback_seconds": round(

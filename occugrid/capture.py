@@ -1,9 +1,10 @@
 """What a solution's process hands back to the grader: its outputs as plain arrays, never code.
 
-`python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR` runs inside the
-sandbox. It replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays
-only, so `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution
-fails, `DIR/error.json` says how. The grader validates all of it before it compares anything:
+`python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR [--setup JSON]`
+runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay). It
+replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
+`np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution fails,
+`DIR/error.json` says how. The grader validates all of it before it compares anything:
 this module runs next to untrusted code and decides nothing.
 
 `python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
@@ -29,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from occugrid import numpy_compat
 from occugrid.errors import OccugridError
 from occugrid.grid import KTH_CELLS, GridMap, written_cells
 
@@ -97,12 +99,16 @@ def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarra
     return offsets, flat
 
 
-def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping") -> None:
-    """Replay `bag` through `solution` and write what it produced into `out`."""
-    from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # after argument checks
+def capture_kth(
+    bag: Path, solution: Path, out: Path, class_name: str = "Mapping", setup: str | None = None
+) -> None:
+    """Replay `bag` through `solution` and write what it produced into `out`; `setup` is a
+    `KthSetup` as JSON (None: the course's)."""
+    from occugrid.assignments.kth import COURSE, KthSetup, run_kth  # noqa: PLC0415
 
     recorder = KthRecorder()
-    run = run_kth(bag, solution, class_name, recorder=recorder)
+    chosen = COURSE if setup is None else KthSetup.from_json(setup)
+    run = run_kth(bag, solution, class_name, recorder=recorder, setup=chosen)
     diff_offsets, diff_cells = _ragged(recorder.diff_cells, np.int32)
     _, diff_values = _ragged(recorder.diff_values, np.int8)
     occ_offsets, occ_cells = _ragged(recorder.occupied_cells, np.int32)
@@ -124,7 +130,8 @@ def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping
         "occupied_cells": occ_cells,
     }
     np.savez(out / CAPTURE_FILE, allow_pickle=False, **arrays)
-    (out / STATS_FILE).write_text(json.dumps(run.stats()))
+    stats = run.stats() | {"numpy_names": numpy_compat.used()}
+    (out / STATS_FILE).write_text(json.dumps(stats))
 
 
 def describe_value(value: Any) -> dict[str, Any]:
@@ -209,8 +216,8 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         )
     except OccugridError as exc:
         record.update(failure="error", message=str(exc)[:TEXT_LIMIT], exit_status=None)
-    except BaseException:  # the solution's own failure, even a SystemExit at import
-        record.update(failure="error", message=traceback.format_exc()[-TEXT_LIMIT:])
+    except BaseException as exc:  # the solution's own failure, even a SystemExit at import
+        record.update(failure="error", message=_failure_text(exc)[-TEXT_LIMIT:])
         record["exit_status"] = None
     grid = None if run is None else run.grid
     if grid is not None:
@@ -225,6 +232,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         first_callback_error=errors[0][-TEXT_LIMIT:] if errors else "",
         marker_topic=None if run is None or run.marker is None else run.marker.topic[:200],
         notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
+        numpy_names=numpy_compat.used(),
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
@@ -247,6 +255,12 @@ def capture_berkeley(
         _berkeley_run(located, solution, folder)
 
 
+def _failure_text(exc: BaseException) -> str:
+    """The traceback of the solution's failure, with a line naming a numpy name it lacks."""
+    note = numpy_compat.explain(exc)
+    return traceback.format_exc() + (f"{note}\n" if note else "")
+
+
 def _write_error(out: Path, kind: str, message: str) -> None:
     (out / ERROR_FILE).write_text(json.dumps({"kind": kind, "message": message[-4000:]}))
 
@@ -259,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     kth.add_argument("--bag", type=Path, required=True)
     kth.add_argument("--out", type=Path, required=True)
     kth.add_argument("--class", dest="class_name", default="Mapping")
+    kth.add_argument("--setup", default=None)
     berkeley = labs.add_parser("berkeley")
     berkeley.add_argument("--solution", type=Path, required=True)
     berkeley.add_argument("--plan", type=Path, required=True)
@@ -266,9 +281,10 @@ def main(argv: list[str] | None = None) -> int:
     berkeley.add_argument("--out", type=Path, required=True)
     berkeley.add_argument("--file", action="append", default=[], metavar="NAME=PATH")
     args = parser.parse_args(argv)
+    numpy_compat.install()  # here only: this process runs the solution, in the sandbox
     try:
         if args.lab == "kth":
-            capture_kth(args.bag, args.solution, args.out, args.class_name)
+            capture_kth(args.bag, args.solution, args.out, args.class_name, args.setup)
         else:
             files = dict(entry.split("=", 1) for entry in args.file)
             located = {name: Path(path) for name, path in files.items()}
@@ -276,8 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     except OccugridError as exc:
         _write_error(args.out, type(exc).__name__, str(exc))
         return 3
-    except Exception:  # the solution's own failure: its traceback is the student's feedback
-        _write_error(args.out, "exception", traceback.format_exc())
+    except Exception as exc:  # the solution's own failure: its traceback is the student's feedback
+        _write_error(args.out, "exception", _failure_text(exc))
         return 4
     return 0
 

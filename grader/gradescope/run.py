@@ -69,6 +69,7 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
         hidden=hidden,
         limits=limits,
         roles=_roles(config),
+        update_rule=config["update_check"],
     )
     return kth_results(grade)
 

@@ -28,6 +28,7 @@ from occugrid.commands.grade import (
     grading_roles,
     kth_bags,
     kth_limits,
+    kth_setup,
 )
 from occugrid.errors import OccugridError
 
@@ -92,7 +93,8 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
-    references = ReferenceRuns(reference, args.cache or args.out / ".reference-cache", limits)
+    cache = args.cache or args.out / ".reference-cache"
+    references = ReferenceRuns(reference, cache, limits, kth_setup(args))
     for bag in bags:  # once, before the students share it
         references.capture(bag)
 
@@ -107,6 +109,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
                 limits=limits,
                 slot=slot,
                 roles=roles,
+                update_rule=args.update_check,
             )
         except OccugridError as exc:
             write_json_atomically(_failed_results(str(exc)), out / "results.json")

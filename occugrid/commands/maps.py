@@ -11,12 +11,17 @@ import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from occugrid import paths
+from occugrid.commands.grade import add_kth_map_arguments, berkeley_bag_files, kth_setup
 from occugrid.errors import OccugridError
 from occugrid.render import load_png, save_berkeley_map, save_kth_map
+
+if TYPE_CHECKING:
+    from occugrid.assignments.kth import KthSetup
 
 KTH_MAPS = ("e_map", "c_map", "c_inflated_map")
 BERKELEY_RUNS = {
@@ -39,7 +44,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
     kth = labs.add_parser("kth", help="DD2410 Mapping correct maps")
-    kth.add_argument("--bags", type=Path, default=None, help="folder of *.bag (default: bags/kth)")
+    kth.add_argument(
+        "--bags",
+        type=Path,
+        default=None,
+        help="a bag, a ROS2 bag folder, or a folder of them (default: bags/kth/*.bag)",
+    )
     kth.add_argument(
         "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
     )
@@ -49,6 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument(
         "--check", action="store_true", help="compare with the maps in --out, write nothing"
     )
+    add_kth_map_arguments(kth)
     kth.set_defaults(func=kth_maps_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -66,7 +77,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     berkeley.add_argument(
-        "--bags", type=Path, default=None, help="folder of *.bag (default: bags/berkeley)"
+        "--bags",
+        type=Path,
+        default=None,
+        help="a bag, a ROS2 bag folder, or a folder of them (default: bags/berkeley/*.bag)",
     )
     berkeley.add_argument(
         "--reference", type=Path, default=None, help="reference package (default: the kit's)"
@@ -80,24 +94,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     berkeley.set_defaults(func=berkeley_maps_command)
 
 
-def make_kth_maps(bag: Path, reference: Path, out: Path) -> list[Path]:
-    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out`."""
-    from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
+def make_kth_maps(
+    bag: Path, reference: Path, out: Path, setup: KthSetup | None = None, *, mistakes: bool = True
+) -> list[Path]:
+    """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out` (with `setup`'s
+    map, topics and laser mounting; None: the course's) and, with `mistakes`, the map of each
+    known mistake (grader.kth.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what lets
+    `occugrid check` name a student's mistake without the reference; a hidden stage, which no
+    student checks on, needs none)."""
+    from grader.kth import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
+    from grader.sandbox import Limits  # noqa: PLC0415
+    from occugrid.assignments.kth import COURSE, run_kth  # noqa: PLC0415  # keeps --help fast
 
-    e_run = run_kth(bag, reference, "MappingE")
-    c_run = run_kth(bag, reference, "Mapping")
+    setup = setup or COURSE
+    e_run = run_kth(bag, reference, "MappingE", setup=setup)
+    c_run = run_kth(bag, reference, "Mapping", setup=setup)
     if c_run.inflated is None:
         msg = f"{reference}: inflate_map returned no map"
         raise OccugridError(msg)
-    return [
+    written = [
         save_kth_map(e_run.grid, out / "e_map.png"),
         save_kth_map(c_run.grid, out / "c_map.png"),
         save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
     ]
+    if mistakes:
+        for name, grid in mistake_maps(
+            bag, ReferenceRuns(reference, None, Limits(), setup)
+        ).items():
+            written.append(save_kth_map(grid, out / MISTAKES_DIR / f"{name}.png"))
+    return written
 
 
 def kth_maps_command(args: argparse.Namespace) -> int:
-    return _maps_command(args, "kth", make_kth_maps)
+    return _maps_command(args, "kth", functools.partial(make_kth_maps, setup=kth_setup(args)))
 
 
 # makes the maps of one job (a bag, or the grader's scenarios) into a folder: (reference, out)
@@ -116,11 +145,14 @@ def _maps_command(
     bag_dir = args.bags or paths.bags_dir(lab)
     reference = args.reference or paths.reference_solution(lab)
     out = args.out or paths.correct_maps_dir(lab)
-    bag_files = sorted(bag_dir.glob("*.bag"))
+    # the kit's own maps are of its .bag files; given bags may be ROS2 bag folders too
+    bag_files = berkeley_bag_files(args.bags) if args.bags else sorted(bag_dir.glob("*.bag"))
     if not bag_files:
         msg = f"{bag_dir}: no .bag files"
         raise OccugridError(msg)
-    jobs: dict[str, Job] = {bag.stem: functools.partial(make, bag) for bag in bag_files}
+    jobs: dict[str, Job] = {
+        (bag.stem if bag.is_file() else bag.name): functools.partial(make, bag) for bag in bag_files
+    }
     for name in set(jobs) & set(extra or {}):
         msg = f"{bag_dir / name}.bag: its maps would share the folder {name}/ with the kit's own"
         raise OccugridError(msg)

@@ -361,6 +361,15 @@ def snapshot(value: Any) -> Any:
     return copy.deepcopy(value)
 
 
+def type_name(msg: Any) -> str:
+    """A message's type as rospy names it (`pkg/Name`), for ROS 1 and ROS 2 classes alike (a ROS 2
+    class cannot carry `_type`: Marker has a field `type`, stored in the slot `_type`)."""
+    msgtype = getattr(type(msg), "__msgtype__", None)
+    if isinstance(msgtype, str):
+        return msgtype.replace("/msg/", "/")
+    return str(getattr(msg, "_type", ""))
+
+
 def _namespace(ns: str) -> str:
     """A namespace as rospy keeps it: global, with a trailing slash ('/' for none)."""
     ns = canonicalize(SEP + ns.strip(SEP))
@@ -720,7 +729,7 @@ class Master:
         self._flush()
         if stamp is not None:
             self.set_time(stamp)
-        self.topic_types.setdefault(topic, getattr(msg, "_type", type(msg).__name__))
+        self.topic_types.setdefault(topic, type_name(msg) or type(msg).__name__)
         if latch:
             self._latched.setdefault(topic, []).append(msg)
         ran = self._dispatch(None, topic, msg)
@@ -740,7 +749,7 @@ class Master:
         for sub in subs:
             if not sub.active or self._closed:
                 continue
-            msgtype = getattr(msg, "_type", "")
+            msgtype = type_name(msg)
             if msgtype != sub.msgtype:
                 if not sub.type_error_logged:
                     sub.type_error_logged = True
@@ -789,12 +798,14 @@ class Master:
 
     # -- log ---------------------------------------------------------------------------------------
 
-    def write_log(self, level: int, text: str, print_key: Any = None) -> None:
-        """Keep one rospy.log* call and print it to stderr; identical warnings and errors past
-        REPEATS_PRINTED are counted instead of printed."""
+    def write_log(
+        self, level: int, text: str, print_key: Any = None, logger: str | None = None
+    ) -> None:
+        """Keep one rospy.log* call (or one of the named `logger`'s) and print it to stderr;
+        identical warnings and errors past REPEATS_PRINTED are counted instead of printed."""
         name = LEVEL_NAMES[level]
         if len(self.log) < LOG_RECORDS_KEPT:
-            self.log.append(LogRecord(name, self.now, self.caller_id, text))
+            self.log.append(LogRecord(name, self.now, logger or self.caller_id, text))
         else:
             self.log_dropped += 1
         self.log_counts[(name, text)] += 1
@@ -808,8 +819,11 @@ class Master:
                 return
             if seen == REPEATS_PRINTED:
                 text += "\n(occugrid: further repeats of this message are counted, not printed)"
-        secs = self.now / 1e9
-        print(f"[{name}] [{secs:.6f}]: {text}", file=sys.stderr, flush=True)
+        print(self.console_line(name, text, logger), file=sys.stderr, flush=True)
+
+    def console_line(self, level_name: str, text: str, logger: str | None) -> str:
+        """How the client library prints a log call (rospy: level and time in seconds)."""
+        return f"[{level_name}] [{self.now / 1e9:.6f}]: {text}"
 
     def suppressed(self) -> int:
         """How many warnings and errors were counted without being printed."""
