@@ -7,7 +7,8 @@ not have) a table of the removed names that have one faithful numpy-1.x meaning 
 `np.inf`, `np.float_` is `np.float64`, `np.int` is Python's `int`, `np.product` is `np.prod`, ...);
 each name used is logged once on stderr and remembered for the run's report (`used()`).
 A removed name without a faithful meaning (a helper `numpy.testing` no longer has) still fails,
-and `explain(exc)` words the failure with the name and the numpy version the kit runs.
+and `explain(exc)` words the failure with the name and the numpy version the kit runs (both
+labs' runners word a numpy failure with it: `occugrid.assignments.versions` defers to it).
 
 Only the sandboxed capture process installs it (`occugrid.capture`), never the grader.
 """

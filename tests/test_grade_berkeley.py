@@ -308,9 +308,9 @@ def test_a_name_numpy_2_removed_is_named_with_the_numpy_the_kit_runs(graded_clas
         "from 'numpy.testing' ("
     )
     assert line.endswith(
-        f"); this kit runs numpy {np.__version__}, which has no numpy.testing.Tester: if your "
-        f"code was written for an older numpy, replace it with what numpy {np.__version__} "
-        "offers, expected True."
+        f"); numpy.testing.Tester does not exist in numpy {np.__version__}, which the kit runs "
+        "(code written for numpy 1.x may use names numpy 2 removed): use its numpy 2 "
+        "replacement, expected True."
     )
 
 

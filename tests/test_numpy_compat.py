@@ -110,3 +110,14 @@ def test_the_berkeley_node_runs_with_numpy_1x_names_and_the_grade_says_so(tmp_pa
         f"{np.__version__}) resolved them as numpy 1.x meant them; write the numpy 2 spelling "
         "to run anywhere."
     ]
+
+
+def test_the_berkeley_runners_version_note_words_numpy_failures_as_explain_does():
+    from occugrid.assignments.versions import library_version_note  # noqa: PLC0415
+
+    tester = ImportError("cannot import name 'Tester' from 'numpy.testing' (/x/__init__.py)")
+    assert library_version_note(tester) == f"; {explain(tester)}"
+    assert library_version_note(tester).startswith(
+        f"; numpy.testing.Tester does not exist in numpy {np.__version__}, which the kit runs"
+    )
+    assert library_version_note(AttributeError("'Mapping' object has no attribute 'x'")) == ""

@@ -2,9 +2,11 @@
 kit runs, for the message a student reads.
 
 Code written for the numpy the courses ran (1.x) imports or uses names numpy 2 removed
-(`from numpy.testing import Tester`, `np.PINF`); the bare ImportError or AttributeError does not
-say that the library's version is the cause. It only reads the exception; it never imports
-anything of the student's.
+(`from numpy.testing import Tester`); the bare ImportError or AttributeError does not say that
+the library's version is the cause. What numpy 2 removed is `occugrid.numpy_compat`'s to know:
+the names it resolves (`np.PINF`) never fail in the student's process, and a numpy failure is
+worded by its `explain`; this module adds the same note for any other installed library. It only
+reads the exception; it never imports anything of the student's.
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ from __future__ import annotations
 import importlib.metadata
 import re
 
-# "`np.PINF` was removed in the NumPy 2.0 release. Use `np.inf` instead."
-_REMOVED = re.compile(r"`(?P<name>[\w.]+)` was removed in the NumPy (?P<release>[\w.]+) release")
+from occugrid import numpy_compat
+
 # "cannot import name 'Tester' from 'numpy.testing' (...)", "module 'numpy' has no attribute 'x'"
 _CANNOT_IMPORT = re.compile(r"cannot import name '(?P<name>\w+)' from '(?P<module>[\w.]+)'")
 _NO_ATTRIBUTE = re.compile(r"module '(?P<module>[\w.]+)' has no attribute '(?P<name>\w+)'")
@@ -29,17 +31,13 @@ def _installed(module: str) -> str | None:
 
 
 def library_version_note(exc: BaseException) -> str:
-    """'; this kit runs numpy 2.4.6, which has no numpy.testing.Tester: ...' when `exc` says
-    that an installed library lacks a name, else ''."""
+    """'; numpy.testing.Tester does not exist in numpy 2.4.6, ...' (numpy_compat's line) or
+    '; this kit runs scipy 1.16.0, which has no ...' when `exc` says that an installed library
+    lacks a name, else ''."""
+    numpy_note = numpy_compat.explain(exc)
+    if numpy_note:
+        return f"; {numpy_note}"
     text = str(exc)
-    removed = _REMOVED.search(text)
-    if removed:
-        version = _installed("numpy")
-        advice = text.split(". ", 1)[1].rstrip(".") if ". " in text else ""
-        return (
-            f"; this kit runs numpy {version}, which removed {removed['name']} in "
-            f"{removed['release']}" + (f": {advice[:1].lower()}{advice[1:]}" if advice else "")
-        )
     kind = ""
     if isinstance(exc, ModuleNotFoundError) and exc.name and "." in exc.name:
         module, name = exc.name.rsplit(".", 1)
