@@ -213,7 +213,7 @@ def check_kth(
                 shipped = ShippedMistakes(maps_dir, scans, setup.shape)
                 result.hints = hints(result, bag, shipped, tolerance, 0)  # type: ignore[arg-type]
             graded.append(result)
-    return KthGrade(entry, graded, tolerance, isolation, note, update_rule)
+    return KthGrade(entry, graded, tolerance, isolation, note, update_rule=update_rule)
 
 
 def bag_verdict(bag: BagGrade) -> str:

@@ -31,12 +31,16 @@ from grader.kth_compare import (
     occupied_mask,
 )
 from grader.kth_update_hints import update_hint
+from grader.roles import Roles, load_roles
 from grader.runs import pick_submission_file, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS
 
+# the criteria of a bag's tests (their ids are CRITERION/BAG), and those E asks for
+CRITERIA = ("occupied", "c_map", "updates", "inflated")
+E_CRITERIA = ("occupied",)
 MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
 MISTAKES_DIR = "mistakes"  # beside a bag's correct maps: `<class>.png`, the map each mistake makes
 
@@ -121,6 +125,7 @@ class KthGrade:
     tolerance: int
     isolation: str
     isolation_note: str
+    roles: Roles = field(default_factory=load_roles)
     update_rule: str = "full"  # how the updates were checked (a key of UPDATE_RULES)
 
     @property
@@ -131,11 +136,21 @@ class KthGrade:
 
     @property
     def grade(self) -> str:
-        if self.bags and all(b.c_passed for b in self.bags):
+        """C when every gating test passes, E when every gating test of the occupied cells
+        does (all tests gate by default), F otherwise."""
+        if self._gating_pass(CRITERIA):
             return "C"
-        if self.bags and all(b.e_passed for b in self.bags):
+        if self._gating_pass(E_CRITERIA):
             return "E"
         return "F"
+
+    def _gating_pass(self, criteria: tuple[str, ...]) -> bool:
+        return bool(self.bags) and all(
+            bag.comparison is not None and getattr(bag.comparison, criterion).passed
+            for bag in self.bags
+            for criterion in criteria
+            if self.roles.of("kth", f"{criterion}/{bag.bag}").gating
+        )
 
 
 def find_submission(path: Path) -> Path:
@@ -245,10 +260,12 @@ def grade_kth(
     limits: Limits | None = None,
     slot: int = 0,
     workdir: Path | None = None,
+    roles: Roles | None = None,
     update_rule: str = "full",
 ) -> KthGrade:
     """Run the submission on every bag in the sandbox and grade it against the reference, with
-    the reference's setup (map geometry, topics, laser mounting), the updates by `update_rule`."""
+    the reference's setup (map geometry, topics, laser mounting), the updates by `update_rule`,
+    each test in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
@@ -279,7 +296,9 @@ def grade_kth(
                 result.comparison = compare_kth(outcome.capture, right, tolerance, update_rule)
                 result.hints = hints(result, bag, references, tolerance, slot)
             results.append(result)
-    return KthGrade(solution, results, tolerance, isolation, note, update_rule)
+    return KthGrade(
+        solution, results, tolerance, isolation, note, roles or load_roles(), update_rule
+    )
 
 
 def hints(

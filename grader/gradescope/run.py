@@ -16,6 +16,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from grader.roles import Roles
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError
 
@@ -32,6 +33,11 @@ FAILED_VERDICTS: dict[str, dict[str, Any]] = {
 def read_config(source: Path) -> dict[str, Any]:
     """The autograder's settings, as `build` wrote them into the zip."""
     return json.loads((source / CONFIG).read_text(encoding="utf-8"))
+
+
+def _roles(config: dict[str, Any]) -> Roles:
+    """The tests' roles the zip was built with (the kit's and the instructor's rules)."""
+    return Roles(config["roles"], CONFIG)
 
 
 def _limits(config: dict[str, Any]) -> Limits:
@@ -62,6 +68,7 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
         tolerance=config["tolerance"],
         hidden=hidden,
         limits=limits,
+        roles=_roles(config),
         update_rule=config["update_check"],
     )
     return kth_results(grade)
@@ -87,6 +94,7 @@ def grade_berkeley_submission(
         sign_tolerance=config["sign_tolerance"],
         hidden=hidden,
         limits=limits,
+        roles=_roles(config),
     )
     return berkeley_results(grade)
 

@@ -12,6 +12,7 @@ from occugrid import paths
 from occugrid.errors import OccugridError
 
 if TYPE_CHECKING:
+    from grader.roles import Roles
     from grader.sandbox import Limits
     from occugrid.assignments.kth import KthSetup
 
@@ -30,6 +31,26 @@ def add_run_arguments(parser: argparse.ArgumentParser, run: str) -> None:
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+
+
+def add_roles_argument(parser: argparse.ArgumentParser) -> None:
+    """--roles of the grading commands (grade, grade-all, gradescope), both labs."""
+    parser.add_argument(
+        "--roles",
+        type=Path,
+        default=None,
+        help="a JSON file of test roles read after the kit's grader/roles.json: per lab, rules "
+        '{"tests": PATTERN, "role": "gating"|"advice", "points": N} over the test ids (see '
+        "docs/instructors.md); an advice test is reported with its hint and counts for "
+        "nothing",
+    )
+
+
+def grading_roles(args: argparse.Namespace) -> Roles:
+    """The kit's test roles with those of --roles on top."""
+    from grader.roles import load_roles  # noqa: PLC0415  # keeps --help fast
+
+    return load_roles(args.roles)
 
 
 def add_kth_map_arguments(parser: argparse.ArgumentParser, *, topics: bool = True) -> None:
@@ -122,6 +143,7 @@ def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
         "--reference", type=Path, default=None, help="reference mapping.py (default: the kit's)"
     )
     add_kth_tolerance_argument(parser)
+    add_roles_argument(parser)
     add_run_arguments(parser, "one run per bag")
     add_kth_map_arguments(parser)
 
@@ -182,7 +204,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Grade a Berkeley lab 6 submission (the mapping package folder, or its "
             "occupancy_grid_2d.py). Checkpoint 1: the parameters under the launch defaults and "
-            "command-line overrides, Initialize() False when one is missing. Checkpoint 2: "
+            "command-line overrides (Initialize() False when one is missing: advice, as the "
+            "kit's grader/roles.json sets it; --roles changes any test's role). Checkpoint 2: "
             "targeted scans exactly, random_downsample statistically, the map on the bags "
             "within tolerance of the reference's."
         ),
@@ -233,6 +256,7 @@ def grade_kth_command(args: argparse.Namespace) -> int:
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, summary, write_json_atomically  # noqa: PLC0415
 
+    roles = grading_roles(args)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
@@ -244,6 +268,7 @@ def grade_kth_command(args: argparse.Namespace) -> int:
         tolerance=args.tolerance,
         hidden=hidden,
         limits=limits,
+        roles=roles,
         update_rule=args.update_check,
     )
     args.out.mkdir(parents=True, exist_ok=True)
@@ -282,6 +307,7 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
     )
     add_berkeley_tolerance_arguments(parser)
+    add_roles_argument(parser)
     add_run_arguments(parser, "each checkpoint's run")
 
 
@@ -347,6 +373,7 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         write_json_atomically,
     )
 
+    roles = grading_roles(args)
     bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
@@ -361,6 +388,7 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         sign_tolerance=sign,
         hidden=hidden,
         limits=limits,
+        roles=roles,
     )
     args.out.mkdir(parents=True, exist_ok=True)
     report = write_berkeley_report(grade, args.out / "report.html")

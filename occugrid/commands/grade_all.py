@@ -25,6 +25,7 @@ from occugrid.commands.grade import (
     add_kth_grading_arguments,
     berkeley_bags,
     berkeley_tolerances,
+    grading_roles,
     kth_bags,
     kth_limits,
     kth_setup,
@@ -117,6 +118,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         msg = "--jobs must be at least 1"
         raise OccugridError(msg)
+    roles = grading_roles(args)
     everyone = students(args.submissions)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
@@ -136,6 +138,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
                 hidden=hidden,
                 limits=limits,
                 slot=slot,
+                roles=roles,
                 update_rule=args.update_check,
             )
         except OccugridError as exc:
@@ -254,6 +257,7 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         msg = "--jobs must be at least 1"
         raise OccugridError(msg)
+    roles = grading_roles(args)
     everyone = students(args.submissions)
     bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
@@ -276,6 +280,7 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
                 hidden=hidden,
                 limits=limits,
                 slot=slot,
+                roles=roles,
             )
         except OccugridError as exc:
             results = _failed_berkeley_results(str(exc))
