@@ -32,6 +32,7 @@ from occugrid.ros.tfbuffer import TransformBuffer, TransformException, rotate
 ODOM_TYPE = "nav_msgs/msg/Odometry"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 BERKELEY_MAX_VOXELS = 200
+KTH_MAX_CELLS = 2000 * 2000  # a map of your own the runner fills in seconds, not minutes
 """Voxels along the longer side of the grid `info` proposes: the lab's Visualize publishes one
 cube per voxel after every scan, so a finer grid makes a run slow."""
 _NICE_RESOLUTIONS = (0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 5.0)
@@ -237,6 +238,7 @@ def _kth_verdict(path: Path, info: BagInfo, records: list[Any]) -> LabVerdict:
     xy = _xy([odom for _, odom in pairs])
     inside = (xy[:, 0] >= x0) & (xy[:, 0] < x1) & (xy[:, 1] >= y0) & (xy[:, 1] < y1)
     where = f"x {x0:g}..{x1:g}, y {y0:g}..{y1:g} m of {KTH_GEOMETRY['frame_id']}"
+    map_options = ""  # the course's map, unless the robot leaves it
     if xy.size and inside.all():
         verdict.notes.append(f"the robot stays inside the DD2410 map ({where})")
     elif xy.size:
@@ -245,13 +247,37 @@ def _kth_verdict(path: Path, info: BagInfo, records: list[Any]) -> LabVerdict:
             f"the robot leaves the DD2410 map ({where}) at {int((~inside).sum())} of "
             f"{len(xy)} scans: its path spans x {ex[0]:g}..{ex[1]:g}, y {ex[2]:g}..{ex[3]:g}"
         )
+        map_options = _kth_map_covering(xy, info)
     mounting = _laser_mounting(records, info)
     if mounting:
         verdict.notes.append(mounting)
     verdict.can_run = paired > 0
     if verdict.can_run:
-        verdict.command = f"occugrid run kth {path} --out OUT"
+        verdict.command = f"occugrid run kth {path} --out OUT{map_options}"
     return verdict
+
+
+def _kth_map_covering(xy: np.ndarray, info: BagInfo) -> str:
+    """The `run kth` map options of a map of your own that covers the robot's path plus the
+    laser's reach, at the course's 2.5 cm or the finest nice resolution that keeps it within
+    KTH_MAX_CELLS cells."""
+    scan = next((s for s in info.scans if s.topic == SCAN_TOPIC), None)
+    reach = 0.0
+    if scan is not None:
+        largest = float(scan.no_returns["largest_range"])
+        reach = min(largest, scan.range_max) if largest else scan.range_max
+    lo = np.floor(xy.min(axis=0) - reach)
+    hi = np.ceil(xy.max(axis=0) + reach)
+    resolutions = (float(KTH_GEOMETRY["resolution"]), *_NICE_RESOLUTIONS)
+    resolution = next(
+        (r for r in resolutions if np.prod(np.ceil((hi - lo) / r)) <= KTH_MAX_CELLS),
+        resolutions[-1],
+    )
+    width, height = np.ceil((hi - lo) / resolution).astype(int)
+    return (
+        f" --resolution {resolution:g} --width {width} --height {height} "
+        f"--origin {lo[0]:g} {lo[1]:g}"
+    )
 
 
 def _laser_mounting(records: list[Any], info: BagInfo) -> str | None:

@@ -175,10 +175,16 @@ def test_a_robot_beyond_the_dd2410_map(tmp_path: Path) -> None:
     for topic, _, msg in records:
         if topic == "/odom":
             msg.pose.pose.position.x += 3.5
-    notes = describe(write_ros1(tmp_path / "far.bag", records)).labs[0].notes
-    assert notes[1] == (
+    far = write_ros1(tmp_path / "far.bag", records)
+    kth = describe(far).labs[0]
+    assert kth.notes[1] == (
         "the robot leaves the DD2410 map (x -3.75..3.75, y -3.75..3.75 m of odom) at 2 of 10 "
         "scans: its path spans x 2.583..3.965, y -0.487..0.561"
+    )
+    # a map of your own covering the path plus the laser's reach, at the course's 2.5 cm
+    assert kth.command == (
+        f"occugrid run kth {far} --out OUT "
+        "--resolution 0.025 --width 360 --height 360 --origin -1 -4"
     )
 
 
