@@ -61,17 +61,23 @@ MISTAKES = {
 }
 
 
+RAY_UPDATES = "ray_updates.py"
+
+
 def mistake_package(reference_module: Path, mistake: str, into: Path) -> Path:
     """A package folder (`into/mapping`) whose node is the mistake's class: `src/` holds the
-    reference's module as `reference_occupancy_grid_2d.py`, berkeley_mistakes.py and an
-    occupancy_grid_2d.py that names the class. The same inputs give the same bytes, so the
-    runs' cache finds the runs of an earlier grading."""
+    reference's module as `reference_occupancy_grid_2d.py` (and the ray_updates.py it imports),
+    berkeley_mistakes.py and an occupancy_grid_2d.py that names the class. The same inputs give
+    the same bytes, so the runs' cache finds the runs of an earlier grading."""
     if mistake not in MISTAKES:
         msg = f"unknown mistake {mistake!r}"
         raise ValueError(msg)
     src = into / "mapping" / "src"
     src.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(reference_module, src / f"{REFERENCE_MODULE}.py")
+    core = reference_module.with_name(RAY_UPDATES)  # the vectorized core the reference imports
+    if core.is_file():
+        shutil.copyfile(core, src / RAY_UPDATES)
     shutil.copyfile(MISTAKES_FILE, src / MISTAKES_FILE.name)
     (src / "occupancy_grid_2d.py").write_text(
         f"from berkeley_mistakes import {mistake} as OccupancyGrid2d  # noqa: F401\n"

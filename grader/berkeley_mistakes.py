@@ -21,24 +21,24 @@ from reference_occupancy_grid_2d import _PROBABILITY_PARAMS, OccupancyGrid2d
 class SinCosSwapped(OccupancyGrid2d):
     """x from sin and y from cos: the ray at angle a goes where the ray at pi/2 - a should."""
 
-    def _TraceKeys(self, sensor_x, sensor_y, angles, ranges):
-        return super()._TraceKeys(sensor_x, sensor_y, np.pi / 2 - angles, ranges)
+    def _trace_keys(self, sensor_x, sensor_y, angles, ranges):
+        return super()._trace_keys(sensor_x, sensor_y, np.pi / 2 - angles, ranges)
 
 
 class PositionNotAdded(OccupancyGrid2d):
     """The ray turns with the robot but starts at the fixed frame's origin."""
 
-    def _TraceKeys(self, sensor_x, sensor_y, angles, ranges):
-        return super()._TraceKeys(0.0, 0.0, angles, ranges)
+    def _trace_keys(self, sensor_x, sensor_y, angles, ranges):
+        return super()._trace_keys(0.0, 0.0, angles, ranges)
 
 
 class FreeUpdateSubtracted(OccupancyGrid2d):
     """A free voxel that is already negative gets the (negative) free update subtracted: it
     steps back towards occupied instead of further towards free."""
 
-    def _RunEnd(self, value, hit, count):
+    def _run_end(self, value, hit, count):
         if hit:
-            return super()._RunEnd(value, hit, count)
+            return super()._run_end(value, hit, count)
         free, bound = float(self._free_update), float(self._free_threshold)
         for _ in range(count):
             value = max(bound, value - free if value < 0 else value + free)
@@ -69,7 +69,7 @@ class ThresholdsWrongSide(_Unbounded):
     """max(occupied_threshold, ...) and min(free_threshold, ...): each threshold a floor of the
     update that should stop at it."""
 
-    def _RunEnd(self, value, hit, count):
+    def _run_end(self, value, hit, count):
         if hit:
             clamp, bound, update = max, self._occupied_threshold, self._occupied_update
         else:
@@ -111,5 +111,5 @@ class UpdatedEveryStep(OccupancyGrid2d):
             cells.append((ii * self._y_num + jj)[inside])
             hits.append((dist == ranges[idx])[inside])
         if rays:
-            self.ApplyUpdates(np.concatenate(rays), np.concatenate(cells), np.concatenate(hits))
+            self.apply_updates(np.concatenate(rays), np.concatenate(cells), np.concatenate(hits))
         self.Visualize()
