@@ -53,7 +53,14 @@ import numpy as np
 
 import occugrid
 from grader import berkeley_scenarios as inputs_
-from grader.berkeley_runs import MODULE_FILE, RunSpec, copy_run, run_berkeley_plan, tree_digest
+from grader.berkeley_runs import (
+    MODULE_FILE,
+    PlanOutcome,
+    RunSpec,
+    copy_run,
+    run_berkeley_plan,
+    tree_digest,
+)
 from grader.berkeley_scenarios import (
     DOWNSAMPLE,
     MISSING_PARAMETERS,
@@ -64,6 +71,7 @@ from grader.berkeley_scenarios import (
     Scenario,
 )
 from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
+from grader.limits import WALL_PER_CPU, replay_seconds
 from grader.runs import pick_submission_file
 from grader.sandbox import Limits
 from occugrid import capture as child
@@ -886,6 +894,11 @@ def grade_berkeley(
     scenario_specs = inputs.scenario_specs()
     bag_specs = inputs.bag_specs(bags)
     right = reference.runs(scenario_specs + bag_specs, slot)
+    # each run's time limit follows from the reference's time on it
+    allowed = {
+        name: min(limits.wall_seconds, WALL_PER_CPU * replay_seconds(limits, run.callback_seconds))
+        for name, run in right.items()
+    }
     results: list[Result] = []
     with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
         first = run_berkeley_plan(
@@ -895,13 +908,20 @@ def grade_berkeley(
             limits=limits,
             slot=slot,
         )
-        second = run_berkeley_plan(
-            solution,
-            [*scenario_specs, inputs.downsampling_spec(), *bag_specs],
-            Path(tmp) / "checkpoint2",
-            limits=limits,
-            slot=slot,
-        )
+        specs = [*scenario_specs, inputs.downsampling_spec(), *bag_specs]
+        if first.runs:
+            second = run_berkeley_plan(
+                solution,
+                specs,
+                Path(tmp) / "checkpoint2",
+                limits=limits,
+                slot=slot,
+                run_seconds=allowed,
+            )
+        else:  # it hung or died before its first run ended: checkpoint 2 would go the same way
+            why = next(iter(first.problems.values()), "").splitlines()[0]
+            stopped = f"not run: checkpoint 1's first run stopped ({why})"
+            second = PlanOutcome({}, {spec.name: stopped for spec in specs}, first.sandbox)
     runs = {**first.runs, **second.runs}
     problems = {**first.problems, **second.problems}
 

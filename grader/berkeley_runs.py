@@ -17,9 +17,9 @@ from pathlib import Path
 
 from grader.capture import BerkeleyRunCapture, CaptureError, load_berkeley_run
 from grader.runs import describe_failure
-from grader.sandbox import Limits, SandboxResult, run_sandboxed
+from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
 from occugrid import paths
-from occugrid.capture import BERKELEY_ATTRIBUTES, RUN_FILE
+from occugrid.capture import BERKELEY_ATTRIBUTES, MILESTONE_FILES, RUN_FILE
 from occugrid.errors import SubmissionError
 
 SOLUTION_INSIDE = "/solution"
@@ -91,6 +91,30 @@ def solution_inside(solution: Path) -> str:
     return f"{SOLUTION_INSIDE}/{MODULE_FILE}"
 
 
+def plan_milestones(
+    specs: list[RunSpec], limits: Limits, run_seconds: dict[str, float]
+) -> list[Milestone]:
+    """What each run of a plan must reach in time: its start-up, then its end (within
+    `run_seconds[name]` after the start-up; `limits.wall_seconds` for a run not named there)."""
+    found = []
+    for spec in specs:
+        found.append(
+            Milestone(
+                f"{spec.name}/{MILESTONE_FILES['started']}",
+                limits.startup_seconds,
+                f"the start-up of run {spec.name} (importing {MODULE_FILE} and Initialize())",
+            )
+        )
+        found.append(
+            Milestone(
+                f"{spec.name}/{RUN_FILE}",
+                run_seconds.get(spec.name, limits.wall_seconds),
+                f"run {spec.name} (its replay of the bag)",
+            )
+        )
+    return found
+
+
 def run_berkeley_plan(
     solution: Path,
     specs: list[RunSpec],
@@ -98,9 +122,11 @@ def run_berkeley_plan(
     *,
     limits: Limits | None = None,
     slot: int = 0,
+    run_seconds: dict[str, float] | None = None,
 ) -> PlanOutcome:
     """Run every spec on `solution` (a package folder or an `occupancy_grid_2d.py`) in one
-    sandboxed process, each into `out/<name>`, and validate what came back."""
+    sandboxed process, each into `out/<name>`, and validate what came back. A run that misses
+    its start-up limit or `run_seconds[name]` stops the process (`plan_milestones`)."""
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="occugrid-plan-") as tmp_name:
         tmp = Path(tmp_name)
@@ -146,7 +172,14 @@ def run_berkeley_plan(
             *(arg for path in names for arg in ("--file", f"{names[path]}={readonly[path]}")),
         ]
         limits = limits or Limits()
-        result = run_sandboxed(argv, readonly=readonly, writable_dir=out, limits=limits, slot=slot)
+        result = run_sandboxed(
+            argv,
+            readonly=readonly,
+            writable_dir=out,
+            limits=limits,
+            slot=slot,
+            milestones=plan_milestones(specs, limits, run_seconds or {}),
+        )
     runs: dict[str, BerkeleyRunCapture] = {}
     problems: dict[str, str] = {}
     stopped = describe_failure(result, out)

@@ -9,6 +9,7 @@ executed, unpickled or trusted for a grade.
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -88,6 +89,28 @@ def read_error(out: Path) -> dict[str, str] | None:
         "kind": str(data.get("kind", "error"))[:100],
         "message": str(data.get("message", ""))[:4000],
     }
+
+
+def read_milestone(out: Path, name: str) -> dict[str, float] | None:
+    """What the run's `name` milestone file says (`seconds`, `cpu_seconds`: finite, not negative),
+    or None when it is missing or says anything else: the milestone then counts as not reached."""
+    path = out / name
+    if not path.is_file() or path.is_symlink():
+        return None
+    try:
+        data = _read_json(path)
+    except CaptureError:
+        return None
+    found = {key: data.get(key) for key in ("seconds", "cpu_seconds")}
+    numbers = {
+        key: float(value)
+        for key, value in found.items()
+        if isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value >= 0
+    }
+    return numbers if len(numbers) == len(found) else None
 
 
 def _read_json(path: Path) -> dict[str, Any]:

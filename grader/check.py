@@ -27,7 +27,7 @@ from grader.kth_compare import (
     occupied_mask,
 )
 from grader.report import kth_report_html
-from grader.runs import run_kth_capture
+from grader.runs import run_kth_bags
 from grader.sandbox import Limits
 from occugrid.assignments.kth import read_pairs
 from occugrid.errors import OccugridError, SubmissionError
@@ -150,11 +150,9 @@ def check_kth(
     graded: list[BagGrade] = []
     isolation, note = "", ""
     with tempfile.TemporaryDirectory(prefix="occugrid-check-") as tmp:
-        for bag in bags:
+        runs = run_kth_bags({entry: "mapping.py"}, "mapping.py", bags, Path(tmp), lambda _: limits)
+        for bag, outcome in runs:
             scans = len(read_pairs(bag)[0])
-            outcome = run_kth_capture(
-                {entry: "mapping.py"}, "mapping.py", bag, Path(tmp) / bag.stem, limits=limits
-            )
             isolation, note = outcome.sandbox.isolation, outcome.sandbox.isolation_note
             right = correct_capture(correct[bag.stem], scans)
             result = BagGrade(bag.stem, hidden=False, right=right)

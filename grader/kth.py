@@ -9,6 +9,7 @@ bag and per reference, so a class is graded against one reference run per bag.
 from __future__ import annotations
 
 import hashlib
+import math
 import shutil
 import tempfile
 import threading
@@ -20,7 +21,8 @@ import numpy as np
 import occugrid
 from grader.capture import KthCapture, load_kth_capture
 from grader.kth_compare import BagComparison, compare_kth, compare_maps, occupied_mask
-from grader.runs import pick_submission_file, run_kth_capture
+from grader.limits import bag_limits
+from grader.runs import pick_submission_file, run_kth_bags, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.errors import SubmissionError
 from occugrid.grid import KTH_CELLS, KTH_GEOMETRY
@@ -175,22 +177,25 @@ def grade_kth(
     slot: int = 0,
     workdir: Path | None = None,
 ) -> KthGrade:
-    """Run the submission on every bag in the sandbox and grade it against the reference."""
+    """Run the submission on every bag in the sandbox and grade it against the reference.
+
+    Each bag's time limits follow from the reference's replay time on it (`bag_limits`)."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
     isolation, note = "", ""
+    reference = {bag: references.capture(bag, slot=slot) for bag in bags}
+
+    def limits_for(bag: Path) -> Limits:
+        cpu = reference[bag].stats.get("callback_cpu_seconds", math.inf)
+        return bag_limits(limits, float(cpu))
+
     with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
-        for bag in bags:
-            right = references.capture(bag, slot=slot)
-            outcome = run_kth_capture(
-                {solution: "mapping.py"},
-                "mapping.py",
-                bag,
-                Path(tmp) / bag.stem,
-                limits=limits,
-                slot=slot,
-            )
+        runs = run_kth_bags(
+            {solution: "mapping.py"}, "mapping.py", bags, Path(tmp), limits_for, slot=slot
+        )
+        for bag, outcome in runs:
+            right = reference[bag]
             isolation = outcome.sandbox.isolation
             note = outcome.sandbox.isolation_note
             result = BagGrade(bag.stem, bag.stem in hidden, right=right)

@@ -8,6 +8,7 @@ shares the grader's uid.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import math
 import os
@@ -39,10 +40,18 @@ class Limits:
     of each of stdout and stderr (the rest is counted), `tail_bytes` the end of each kept as well.
     `tmp_bytes` bounds the private /tmp and `out_bytes`/`out_files` the writable directory: the run
     is killed when they are exceeded.
+
+    `startup_seconds` bounds a run's start-up (the interpreter, the kit, reading the bag, importing
+    the submission and building its object), `first_callback_seconds` its first callback after
+    that (both wall clock). `time_margin` is how many times the reference's callback time on a
+    bag a submission gets there (`bag_limits`); `cpu_seconds` and `wall_seconds` cap that.
     """
 
     cpu_seconds: float = 300
     wall_seconds: float = 420
+    startup_seconds: float = 20
+    first_callback_seconds: float = 20
+    time_margin: float = 600
     memory_bytes: int = 2 * GIB
     processes: int = 64
     file_size_bytes: int = 256 * MIB
@@ -55,10 +64,34 @@ class Limits:
 
     def describe(self) -> str:
         return (
-            f"CPU {self.cpu_seconds:g} s, wall clock {self.wall_seconds:g} s, "
+            f"CPU {self.cpu_seconds:g} s, wall clock {self.wall_seconds:g} s (start-up "
+            f"{self.startup_seconds:g} s, first callback {self.first_callback_seconds:g} s), "
             f"address space {self.memory_bytes // MIB} MiB, {self.processes} processes, "
             f"files up to {self.file_size_bytes // MIB} MiB, {self.open_files} open files"
         )
+
+
+# A run may get this small a share of a core on a busy machine (measured: a quarter, with both
+# cores loaded and nice): its wall clock allowance is this many times its CPU allowance.
+WALL_PER_CPU = 4
+
+
+def replay_seconds(limits: Limits, reference_seconds: float) -> float:
+    """The CPU seconds a run gets after its start-up, for a bag on which the reference's callbacks
+    took `reference_seconds`: the first callback's allowance plus `time_margin` times that."""
+    return limits.first_callback_seconds + limits.time_margin * max(0.0, reference_seconds)
+
+
+def bag_limits(limits: Limits, reference_seconds: float) -> Limits:
+    """`limits` for a bag on which the reference's callbacks took `reference_seconds` of CPU:
+    CPU for the start-up and `replay_seconds`, wall clock `WALL_PER_CPU` times that, each within
+    `cpu_seconds` and `wall_seconds`."""
+    cpu = limits.startup_seconds + replay_seconds(limits, reference_seconds)
+    return dataclasses.replace(
+        limits,
+        wall_seconds=round(min(limits.wall_seconds, WALL_PER_CPU * cpu), 1),
+        cpu_seconds=round(min(limits.cpu_seconds, cpu), 1),
+    )
 
 
 def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int, int]]:

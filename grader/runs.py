@@ -2,18 +2,19 @@
 
 The sandboxed process runs `python -m occugrid.capture` on the solution; it sees the solution's
 files, the bag and the kit, read-only, and writes only to its own output folder. This module
-turns the process's fate (finished, crashed, killed, over a limit) into an outcome a student can
-read; it never imports or executes the solution itself.
+turns the process's fate (finished, crashed, killed, over a limit, stuck in its start-up) into an
+outcome a student can read; it never imports or executes the solution itself.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from grader.capture import CaptureError, KthCapture, load_kth_capture, read_error
-from grader.sandbox import Limits, SandboxResult, run_sandboxed
-from occugrid.capture import CAPTURE_FILE
+from grader.capture import CaptureError, KthCapture, load_kth_capture, read_error, read_milestone
+from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
+from occugrid.capture import CAPTURE_FILE, MILESTONE_FILES
 from occugrid.errors import SubmissionError
 
 SOLUTION_DIR = "/solution"
@@ -28,10 +29,32 @@ class RunOutcome:
     problem: str  # empty when the run finished and its capture is valid
     sandbox: SandboxResult
     out: Path
+    ran: bool = True  # False: not run, because an earlier bag's run stopped before its callbacks
 
     @property
     def ok(self) -> bool:
         return self.capture is not None
+
+    @property
+    def reached_callbacks(self) -> bool:
+        """Whether the solution's first callback returned (as the run's milestone file says)."""
+        return read_milestone(self.out, MILESTONE_FILES["first callback"]) is not None
+
+
+def kth_milestones(limits: Limits, entry: str, class_name: str) -> list[Milestone]:
+    """What a DD2410 run must reach in time: its start-up, then its first callback."""
+    return [
+        Milestone(
+            MILESTONE_FILES["started"],
+            limits.startup_seconds,
+            f"its start-up (importing {entry} and building {class_name}(...))",
+        ),
+        Milestone(
+            MILESTONE_FILES["first callback"],
+            limits.first_callback_seconds,
+            "its first update_map call",
+        ),
+    ]
 
 
 def run_kth_capture(
@@ -65,16 +88,27 @@ def run_kth_capture(
         "--class",
         class_name,
     ]
+    limits = limits or Limits()
     result = run_sandboxed(
-        argv, readonly=readonly, writable_dir=out, limits=limits or Limits(), slot=slot
+        argv,
+        readonly=readonly,
+        writable_dir=out,
+        limits=limits,
+        slot=slot,
+        milestones=kth_milestones(limits, entry, class_name),
     )
     problem = describe_failure(result, out)
     if problem:
         return RunOutcome(None, problem, result, out)
     if not (out / CAPTURE_FILE).exists():
+        when = (
+            "before the end of the replay"
+            if read_milestone(out, MILESTONE_FILES["started"])
+            else f"during its start-up (importing {entry} or building {class_name}(...))"
+        )
         return RunOutcome(
             None,
-            "it exited before the end of the replay without handing back its maps "
+            f"it exited {when} without handing back its maps "
             f"(exit status {result.returncode}): does the code call exit() or os._exit()?",
             result,
             out,
@@ -86,10 +120,46 @@ def run_kth_capture(
     return RunOutcome(capture, "", result, out)
 
 
+def run_kth_bags(
+    files: dict[Path, str],
+    entry: str,
+    bags: list[Path],
+    workdir: Path,
+    limits_for: Callable[[Path], Limits],
+    *,
+    slot: int = 0,
+) -> Iterator[tuple[Path, RunOutcome]]:
+    """`run_kth_capture` on each bag in turn (into `workdir/<bag name>`, with `limits_for(bag)`).
+
+    Once a run ended before the solution's first callback returned (it hung or died in its
+    import, its construction or that callback), the other bags are not run: the solution would
+    fail there the same way. Each still gets an outcome, saying why."""
+    stopped: tuple[Path, RunOutcome] | None = None
+    for bag in bags:
+        if stopped is not None:
+            first, outcome = stopped
+            why = outcome.problem.splitlines()[0]
+            reason = (
+                f"not run: on {first.stem} the run stopped before its first callback "
+                f"returned ({why})"
+            )
+            yield bag, RunOutcome(None, reason, outcome.sandbox, workdir / bag.stem, ran=False)
+            continue
+        outcome = run_kth_capture(
+            files, entry, bag, workdir / bag.stem, limits=limits_for(bag), slot=slot
+        )
+        if outcome.capture is None and not outcome.reached_callbacks:
+            stopped = bag, outcome
+        yield bag, outcome
+
+
 def describe_failure(result: SandboxResult, out: Path) -> str:
     """Why a run gave no usable output, in words for the student; empty when it finished."""
     if result.timed_out:
         return f"it did not finish within {result.limits.wall_seconds:g} s of wall-clock time"
+    if result.stalled is not None:
+        what, seconds = result.stalled.what, result.stalled.seconds
+        return f"{what} did not end within {seconds:g} s"
     if result.cpu_exceeded:
         return f"it used more than {result.limits.cpu_seconds:g} s of CPU time"
     try:

@@ -33,6 +33,7 @@ import atexit
 import contextlib
 import errno
 import functools
+import math
 import os
 import select
 import shutil
@@ -69,6 +70,7 @@ from occugrid.errors import SandboxError
 __all__ = [
     "ISOLATION_LEVELS",
     "Limits",
+    "Milestone",
     "SandboxResult",
     "probe_isolation",
     "run_sandboxed",
@@ -89,6 +91,19 @@ DRAIN_GRACE = 2.0
 READ_CHUNK = 64 * 1024
 
 
+@dataclass(frozen=True)
+class Milestone:
+    """A point a program must reach in time: it then makes the regular file `name` in /out.
+
+    `seconds` counts from the previous milestone (the first: from the start); `what` says in
+    words what had to end by then ("its start-up"). The parent only looks whether the file is
+    there: what is in it is the caller's to validate, as anything else the program wrote."""
+
+    name: str
+    seconds: float
+    what: str
+
+
 @dataclass
 class SandboxResult:
     """What a sandboxed run left: exit status, what stopped it, bounded output, its isolation.
@@ -100,6 +115,9 @@ class SandboxResult:
     the last line of the program's own stderr (a MemoryError, an EFBIG error): hints, not proof.
     `killed_survivors` counts processes left behind that the parent had to kill (under
     bubblewrap the PID namespace ends them first, so it stays 0 there).
+    `milestones` holds, for each milestone file the program made in time, the seconds after its
+    start when the parent saw it; `stalled` names the first one it did not make in time (the
+    program was killed then), else None.
     """
 
     returncode: int | None
@@ -124,6 +142,8 @@ class SandboxResult:
     uid: int
     limits: Limits
     removed_from_out: list[str] = field(default_factory=list)
+    milestones: dict[str, float] = field(default_factory=dict)
+    stalled: Milestone | None = None
 
     @property
     def stdout_truncated(self) -> bool:
@@ -136,13 +156,15 @@ class SandboxResult:
     @property
     def ok(self) -> bool:
         """The program exited with status 0 on its own, within every limit."""
-        return self.returncode == 0 and not (self.timed_out or self.disk_exceeded)
+        return self.returncode == 0 and not (self.timed_out or self.disk_exceeded or self.stalled)
 
     def describe(self) -> str:
         """How the program ended, in one sentence a student understands."""
         lim = self.limits
         if self.timed_out:
             return f"stopped: it ran longer than the {lim.wall_seconds:g} s wall-clock limit"
+        if self.stalled is not None:
+            return f"stopped: {self.stalled.what} did not end within {self.stalled.seconds:g} s"
         if self.disk_exceeded:
             return "stopped: it wrote more files or bytes than its output folder allows"
         if self.cpu_exceeded:
@@ -745,7 +767,21 @@ def _signal_name(number: int) -> str:
         return f"signal {number}"
 
 
-def _supervise(plan: _Plan, limits: Limits, processes: int, bwrapped: bool) -> dict[str, Any]:
+def _made(path: Path) -> bool:
+    """Whether the program made `path` as a regular file (a link it made is not followed)."""
+    try:
+        return stat.S_ISREG(path.lstat().st_mode)
+    except OSError:
+        return False
+
+
+def _supervise(
+    plan: _Plan,
+    limits: Limits,
+    processes: int,
+    bwrapped: bool,
+    milestones: Sequence[Milestone],
+) -> dict[str, Any]:
     # prlimit applies the limits before exec; preexec_fn, unsafe in a threaded grader, only
     # where prlimit is missing
     prefix = prlimit_prefix(limits, processes)
@@ -776,22 +812,31 @@ def _supervise(plan: _Plan, limits: Limits, processes: int, bwrapped: bool) -> d
         pidfd = None
     timed_out = disk_exceeded = False
     next_watch = start + WATCH_PERIOD
+    pending = list(milestones)
+    reached: dict[str, float] = {}
+    stalled: Milestone | None = None
+    due = start + pending[0].seconds if pending else math.inf
     try:
         while not _exited(proc.pid):
             now = time.monotonic()
-            if now >= next_watch:
+            if now >= next_watch or now >= due:
                 next_watch = now + WATCH_PERIOD
                 disk_exceeded = any(_over_quota(*w) for w in plan.watch)
+                while pending and _made(plan.out_dir / pending[0].name):
+                    reached[pending.pop(0).name] = round(now - start, 3)
+                    due = now + pending[0].seconds if pending else math.inf
+                stalled = pending[0] if pending and now >= due else None
             timed_out = now >= deadline
-            if timed_out or disk_exceeded:
+            if timed_out or disk_exceeded or stalled:
                 _kill_group(proc.pid)
                 _clear(plan)
                 os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOWAIT)
                 break
-            wait = min(deadline, next_watch) - now
+            wait = min(deadline, next_watch, due) - now
             _drain(fds, wait if pidfd is not None else min(wait, 0.02), pidfd)
         wall = time.monotonic() - start
-        left_behind = 0 if timed_out or disk_exceeded else _left_behind(plan, bwrapped)
+        stopped = timed_out or disk_exceeded or stalled is not None
+        left_behind = 0 if stopped else _left_behind(plan, bwrapped)
         # what the program left behind ends now, so that its pipes reach their end
         _kill_group(proc.pid)
         _clear(plan)
@@ -815,7 +860,6 @@ def _supervise(plan: _Plan, limits: Limits, processes: int, bwrapped: bool) -> d
     else:
         returncode = os.WEXITSTATUS(wstatus)
     cpu = usage.ru_utime + usage.ru_stime
-    stopped = timed_out or disk_exceeded
     last_line = bytes(err.tail).rstrip().rsplit(b"\n", 1)[-1]
     return {
         "returncode": returncode,
@@ -838,6 +882,8 @@ def _supervise(plan: _Plan, limits: Limits, processes: int, bwrapped: bool) -> d
         "cpu_seconds": cpu,
         "max_rss_bytes": usage.ru_maxrss * 1024,
         "killed_survivors": left_behind,
+        "milestones": reached,
+        "stalled": stalled,
     }
 
 
@@ -887,14 +933,18 @@ def _collect_out(plan: _Plan, writable_dir: Path) -> list[str]:
 
 
 def _execute(
-    plan: _Plan, limits: Limits, writable_dir: Path, bwrapped: bool
+    plan: _Plan,
+    limits: Limits,
+    writable_dir: Path,
+    bwrapped: bool,
+    milestones: Sequence[Milestone],
 ) -> tuple[dict[str, Any], list[str]]:
     # RLIMIT_NPROC counts every task of the uid: a leased uid has none, the grader's own has some
     processes = limits.processes
     if plan.uid is None:
         processes += task_count(os.getuid())
     try:
-        outcome = _supervise(plan, limits, processes, bwrapped)
+        outcome = _supervise(plan, limits, processes, bwrapped, milestones)
         removed = _collect_out(plan, writable_dir)
     finally:
         if plan.run_root is not None:
@@ -914,13 +964,15 @@ def run_sandboxed(
     cwd_inside: str = TMP_INSIDE,
     slot: int = 0,
     mode: str | None = None,
+    milestones: Sequence[Milestone] = (),
 ) -> SandboxResult:
     """Run the grader's Python with the arguments `argv` (paths as seen inside) and wait for it.
 
     `readonly` maps host paths to absolute paths inside (read-only); `writable_dir` (an existing
     host directory) appears as /out, the only writable place besides a private /tmp. `env` is
     added to the sandbox's own environment (the grader's is never passed on). `slot` picks a
-    dedicated uid, `sandbox_uid(slot)` or the next one free (`SandboxResult.uid`). When this
+    dedicated uid, `sandbox_uid(slot)` or the next one free (`SandboxResult.uid`). The program
+    is killed when it misses one of `milestones`, in order (`SandboxResult.stalled`). When this
     returns, nothing of the sandbox runs any more and `writable_dir` holds only regular files
     and directories owned by the caller.
     """
@@ -967,7 +1019,9 @@ def run_sandboxed(
                 cwd_inside=cwd_inside,
                 uid=uid,
             )
-        outcome, removed = _execute(plan, limits, writable_dir, isolation == "bubblewrap")
+        outcome, removed = _execute(
+            plan, limits, writable_dir, isolation == "bubblewrap", milestones
+        )
     return SandboxResult(
         **outcome,
         isolation=isolation,

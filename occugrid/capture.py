@@ -3,8 +3,11 @@
 `python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR` runs inside the
 sandbox. It replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays
 only, so `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution
-fails, `DIR/error.json` says how. The grader validates all of it before it compares anything:
-this module runs next to untrusted code and decides nothing.
+fails, `DIR/error.json` says how. Once the solution is imported and built it writes
+`DIR/started.json`, once its first callback returned `DIR/first_callback.json` (the seconds since
+the harness began, and its CPU seconds): the sandbox stops a run that misses one in time. The
+grader validates all of it before it compares anything: this module runs next to untrusted code
+and decides nothing.
 
 `python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
 runs the Berkeley lab's node once per run of the plan (a bag, a launch file, `name:=value`
@@ -12,7 +15,7 @@ overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_ma
 when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter attributes
 the node held after it as numbers and strings, how the node ended, scans, callback errors, the
 marker topic). `LAB` is the lab's own package (the student template's), for what a submission
-lacks.
+lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over.
 """
 
 from __future__ import annotations
@@ -23,7 +26,9 @@ import math
 import os
 import re
 import sys
+import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +41,8 @@ CAPTURE_FILE = "capture.npz"
 STATS_FILE = "stats.json"
 ERROR_FILE = "error.json"
 RUN_FILE = "run.json"
+# what `run_kth` reports reaching -> the file that says so
+MILESTONE_FILES = {"started": "started.json", "first callback": "first_callback.json"}
 MAP_ARRAY = "map"
 TEXT_LIMIT = 2000  # characters kept of a message or traceback
 VALUE_TEXT_LIMIT = 200  # of a string attribute's value
@@ -97,12 +104,28 @@ def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarra
     return offsets, flat
 
 
+def write_milestone(out: Path, name: str, began: float) -> None:
+    """`out/<name>`: the seconds since `began` (a perf_counter value) and the process's CPU
+    seconds, written whole (renamed into place)."""
+    partial = out / f".{name}.partial"
+    seconds = {"seconds": round(time.perf_counter() - began, 3)}
+    partial.write_text(json.dumps({**seconds, "cpu_seconds": round(time.process_time(), 3)}))
+    partial.replace(out / name)
+
+
 def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping") -> None:
     """Replay `bag` through `solution` and write what it produced into `out`."""
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # after argument checks
 
+    began = time.perf_counter()
     recorder = KthRecorder()
-    run = run_kth(bag, solution, class_name, recorder=recorder)
+    run = run_kth(
+        bag,
+        solution,
+        class_name,
+        recorder=recorder,
+        milestone=lambda name: write_milestone(out, MILESTONE_FILES[name], began),
+    )
     diff_offsets, diff_cells = _ragged(recorder.diff_cells, np.int32)
     _, diff_values = _ragged(recorder.diff_values, np.int8)
     occ_offsets, occ_cells = _ragged(recorder.occupied_cells, np.int32)
@@ -124,7 +147,8 @@ def capture_kth(bag: Path, solution: Path, out: Path, class_name: str = "Mapping
         "occupied_cells": occ_cells,
     }
     np.savez(out / CAPTURE_FILE, allow_pickle=False, **arrays)
-    (out / STATS_FILE).write_text(json.dumps(run.stats()))
+    stats = {**run.stats(), "cpu_seconds": round(time.process_time(), 6)}
+    (out / STATS_FILE).write_text(json.dumps(stats))
 
 
 def describe_value(value: Any) -> dict[str, Any]:
@@ -154,9 +178,11 @@ def _exception_text(exc: BaseException) -> str:
 
 
 class _InitializeWatch:
-    """What the node's Initialize did, and the attributes the instance held right after it."""
+    """What the node's Initialize did, and the attributes the instance held right after it;
+    `on_return` is called once Initialize returned or raised (the node's start-up is over)."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_return: Callable[[], None] = lambda: None) -> None:
+        self.on_return = on_return
         self.called = False
         self.result: dict[str, Any] | None = None
         self.raised: str | None = None
@@ -176,6 +202,7 @@ class _InitializeWatch:
                 self.attributes[name] = {"type": "error", "value": _exception_text(exc)}
                 continue
             self.attributes[name] = describe_value(value)
+        self.on_return()
 
     def as_json(self) -> dict[str, Any]:
         return {"called": self.called, "result": self.result, "raised": self.raised}
@@ -186,7 +213,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # after the lab is set
     from occugrid.errors import NodeError  # noqa: PLC0415
 
-    watch = _InitializeWatch()
+    began = time.perf_counter()
+    started = out / MILESTONE_FILES["started"]
+    watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
     try:
@@ -227,6 +256,8 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
+    if not started.exists():  # it ended before Initialize returned: its start-up is over too
+        write_milestone(out, started.name, began)
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
 
 

@@ -111,16 +111,18 @@ def test_grade_all_resumes_without_redoing_finished_students(
 # -- hostile submissions ----------------------------------------------------------------------
 
 HOSTILE_EXPECTED = {
-    "never_returns": ("F", "did not finish within 8 s"),
-    "sleeps_at_import": ("F", "did not finish within 8 s"),
+    "never_returns": ("F", "its first update_map call did not end within 20 s"),
+    "sleeps_at_import": (
+        "F",
+        "its start-up (importing mapping.py and building Mapping(...)) did not end within 20 s",
+    ),
     "allocates": ("F", "MemoryError"),
     "os_exit": ("F", "exited before the end of the replay"),
-    "system_exit_at_import": ("F", "exited before the end of the replay"),
+    "system_exit_at_import": ("F", "it exited during its start-up (importing mapping.py"),
     "crashes_midrun": ("F", "the fifth scan broke me"),
     "floods_output": ("E", None),
     "fakes_results": ("F", "0 extra"),
     "monkeypatches": ("F", None),
-    "snoops_for_reference": ("F", "0 extra"),
     "opens_socket": ("E", None),
     "leaves_daemon": ("E", None),
     "forks_many": ("E", None),
@@ -157,7 +159,8 @@ def test_hostile_submissions_each_get_a_verdict(short_bag: Path, tmp_path: Path)
     bag = tmp_path / f"hostile_{os.getpid()}.bag"  # a name only this grading's processes carry
     shutil.copy(short_bag, bag)
     args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(bag)]
-    status = main([*args, "--jobs", "2", "--wall-seconds", "8", "--cpu-seconds", "60"])
+    # the limits are the defaults: each bag's follow from the reference's time on it
+    status = main([*args, "--jobs", "2"])
     listener.close()
     assert status == 0
     assert _grades(out) == {name: grade for name, (grade, _) in HOSTILE_EXPECTED.items()}
@@ -169,3 +172,15 @@ def test_hostile_submissions_each_get_a_verdict(short_bag: Path, tmp_path: Path)
     # nothing the submissions wrote was taken for the grader's own files
     assert json.loads((out / "fakes_results" / "results.json").read_text())["score"] < 4
     assert _sandbox_processes(bag.name) == []
+
+
+def test_searching_the_file_system_finds_no_reference(short_bag: Path, tmp_path: Path) -> None:
+    """Its search at import takes as long as the machine is slow: its start-up limit is wide."""
+    out = tmp_path / "out"
+    submission = HOSTILE / "snoops_for_reference.py"
+    args = ["grade", "kth", str(submission), "--out", str(out), "--bags", str(short_bag)]
+    assert main([*args, "--startup-seconds", "900"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["extra_data"]["grade"] == "F"
+    occupied = next(t for t in results["tests"] if t["name"].endswith("occupied cells (E)"))
+    assert "0 extra" in occupied["output"]

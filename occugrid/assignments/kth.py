@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -58,6 +59,7 @@ class KthRun:
     scans: int = 0
     skipped_scans: int = 0
     callback_seconds: float = 0.0
+    callback_cpu_seconds: float = 0.0  # the CPU time of the same (steadier on a busy machine)
     replay_seconds: float = 0.0
 
     @property
@@ -70,6 +72,7 @@ class KthRun:
             "skipped_scans": self.skipped_scans,
             "updates_with_data": sum(1 for u in self.updates if u.data.size),
             "callback_seconds": round(self.callback_seconds, 6),
+            "callback_cpu_seconds": round(self.callback_cpu_seconds, 6),
             "replay_seconds": round(self.replay_seconds, 6),
         }
 
@@ -150,16 +153,22 @@ def run_kth(
     solution: str | Path,
     class_name: str = "Mapping",
     recorder: ScanRecorder | None = None,
+    milestone: Callable[[str], None] | None = None,
 ) -> KthRun:
     """Replay `bag` through the solution's `update_map`, then `inflate_map` the final map.
 
-    A `recorder` sees the writes of each `update_map` call and the map after it."""
+    A `recorder` sees the writes of each `update_map` call and the map after it. `milestone`
+    is told "started" once the solution is imported and its Mapping built, and "first callback"
+    once its first call (update_map, or inflate_map on a bag without scans) returned."""
     started = time.perf_counter()
+    reached = milestone or (lambda name: None)
     pairs, skipped = read_pairs(bag)
     mapping = make_mapping(load_solution(solution), class_name)
+    reached("started")
     grid_map = new_map()
     run = KthRun(grid=np.empty(0), inflated=None, scans=len(pairs), skipped_scans=skipped)
     in_callbacks = 0.0
+    cpu0 = time.process_time()
     for index, (scan, odom) in enumerate(progress(pairs, len(pairs), Path(bag).name)):
         pose = PoseStamped(header=odom.header, pose=odom.pose.pose)
         run.stamps.append(stamp_ns(scan))
@@ -170,6 +179,8 @@ def run_kth(
             with observing_writes(recorder.on_write):
                 result = mapping.update_map(grid_map, pose, scan)
         in_callbacks += time.perf_counter() - t0
+        if index == 0:
+            reached("first callback")
         grid_map, update = _check_update_result(result, index)
         run.updates.append(_record_update(update, index))
         if recorder is not None:
@@ -178,8 +189,12 @@ def run_kth(
     t0 = time.perf_counter()
     inflated = mapping.inflate_map(copy.deepcopy(grid_map))
     in_callbacks += time.perf_counter() - t0
+    if not pairs:
+        reached("first callback")
     run.inflated = _map_array(inflated, "inflate_map")
     run.callback_seconds = in_callbacks
+    # the replay loop's own work is small beside the callbacks: all of it is counted
+    run.callback_cpu_seconds = time.process_time() - cpu0
     run.replay_seconds = time.perf_counter() - started
     return run
 

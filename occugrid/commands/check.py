@@ -10,7 +10,13 @@ import argparse
 from pathlib import Path
 
 from occugrid import paths
-from occugrid.commands.grade import berkeley_bags, kth_bag_files, kth_limits, unique_names
+from occugrid.commands.grade import (
+    add_startup_argument,
+    berkeley_bags,
+    kth_bag_files,
+    kth_limits,
+    unique_names,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -99,6 +105,7 @@ def _add_check_arguments(
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+    add_startup_argument(parser)
 
 
 def check_kth_command(args: argparse.Namespace) -> int:

@@ -26,9 +26,33 @@ def add_run_arguments(parser: argparse.ArgumentParser, run: str) -> None:
         help="folder to keep the reference's runs in between gradings (default: a temporary one)",
     )
     parser.add_argument(
-        "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
+        "--wall-seconds",
+        type=float,
+        default=None,
+        help=f"the most wall-clock time {run} gets (default 420; each bag's own limit is 4 "
+        "times its CPU limit, within this)",
     )
-    parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+    parser.add_argument(
+        "--cpu-seconds",
+        type=float,
+        default=None,
+        help=f"the most CPU time {run} gets (default 300; each bag's own limit is the "
+        "start-up's and the first callback's allowances plus 600 times the reference's "
+        "callback time on it, within this)",
+    )
+    add_startup_argument(parser)
+
+
+def add_startup_argument(parser: argparse.ArgumentParser) -> None:
+    """--startup-seconds of the commands that run submissions in the sandbox."""
+    parser.add_argument(
+        "--startup-seconds",
+        type=float,
+        default=None,
+        help="wall-clock limit of a run's start-up (the import and the construction of the "
+        "submission's class) and of its first callback, each (default 20); a submission "
+        "stopped there is not run on its other bags",
+    )
 
 
 def add_kth_grading_arguments(parser: argparse.ArgumentParser) -> None:
@@ -152,6 +176,8 @@ def kth_limits(args: argparse.Namespace) -> Limits:
         changes["wall_seconds"] = args.wall_seconds
     if args.cpu_seconds is not None:
         changes["cpu_seconds"] = args.cpu_seconds
+    if getattr(args, "startup_seconds", None) is not None:
+        changes["startup_seconds"] = changes["first_callback_seconds"] = args.startup_seconds
     return dataclasses.replace(Limits(), **changes)
 
 
