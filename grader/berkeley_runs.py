@@ -94,8 +94,8 @@ def solution_inside(solution: Path) -> str:
 def plan_milestones(
     specs: list[RunSpec], limits: Limits, run_seconds: dict[str, float]
 ) -> list[Milestone]:
-    """What each run of a plan must reach in time: its start-up, then its end (within
-    `run_seconds[name]` after the start-up; `limits.wall_seconds` for a run not named there)."""
+    """What each run of a plan must reach in time: its start-up, its first callback, then its
+    end (within `run_seconds[name]` after that; `limits.wall_seconds` for a run not named)."""
     found = []
     for spec in specs:
         found.append(
@@ -103,6 +103,13 @@ def plan_milestones(
                 f"{spec.name}/{MILESTONE_FILES['started']}",
                 limits.startup_seconds,
                 f"the start-up of run {spec.name} (importing {MODULE_FILE} and Initialize())",
+            )
+        )
+        found.append(
+            Milestone(
+                f"{spec.name}/{MILESTONE_FILES['first callback']}",
+                limits.first_callback_seconds,
+                f"the first SensorCallback of run {spec.name}",
             )
         )
         found.append(
@@ -183,6 +190,8 @@ def run_berkeley_plan(
     runs: dict[str, BerkeleyRunCapture] = {}
     problems: dict[str, str] = {}
     stopped = describe_failure(result, out)
+    # the run the process was in when it stopped: the first without its run.json
+    current = next((s.name for s in specs if not (out / s.name / RUN_FILE).is_file()), None)
     for spec in specs:
         folder = out / spec.name
         if not (folder / RUN_FILE).is_file():
@@ -190,6 +199,8 @@ def run_berkeley_plan(
                 f"it ended before this run (exit status {result.returncode}): does the code "
                 "call exit() or os._exit()?"
             )
+            if stopped and spec.name != current:  # the runs after the one that stopped
+                problems[spec.name] = f"not run: {stopped}"
             continue
         try:
             runs[spec.name] = load_berkeley_run(folder, BERKELEY_ATTRIBUTES)

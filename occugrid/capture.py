@@ -15,7 +15,8 @@ overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_ma
 when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter attributes
 the node held after it as numbers and strings, how the node ended, scans, callback errors, the
 marker topic). `LAB` is the lab's own package (the student template's), for what a submission
-lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over.
+lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over,
+its `first_callback.json` that its first SensorCallback returned.
 """
 
 from __future__ import annotations
@@ -215,6 +216,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
 
     began = time.perf_counter()
     started = out / MILESTONE_FILES["started"]
+    first = out / MILESTONE_FILES["first callback"]
     watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
@@ -226,6 +228,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
             overrides=spec.get("overrides") or {},
             seed=spec.get("seed", 0),
             on_initialize=watch,
+            on_first_callback=lambda: write_milestone(out, first.name, began),
         )
     except NodeError as exc:
         run = getattr(exc, "run", None)
@@ -256,8 +259,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         notes=[] if run is None else [n[:TEXT_LIMIT] for n in run.notes[:10]],
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
-    if not started.exists():  # it ended before Initialize returned: its start-up is over too
-        write_milestone(out, started.name, began)
+    for milestone in (started, first):  # a run that ended before them is past them too
+        if not milestone.exists():
+            write_milestone(out, milestone.name, began)
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
 
 

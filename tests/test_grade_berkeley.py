@@ -396,7 +396,7 @@ def test_hostile_submissions_each_get_a_verdict(
     shutil.copy(short_bag, tmp_path / "hidden" / "hidden_lab.bag")
     args = ["grade-all", "berkeley", str(folder), "--out", str(out), "--bags", str(bag)]
     args += ["--hidden", str(tmp_path / "hidden"), "--cache", str(cache)]
-    assert main([*args, "--jobs", "2", "--wall-seconds", "5"]) == 0
+    assert main([*args, "--jobs", "2"]) == 0  # the default limits, each run's its own
     assert _gradebook(out) == {"never_returns": ("no", "no"), "crashes_in_callback": ("yes", "no")}
     never = json.loads((out / "never_returns" / "results.json").read_text())
     outputs = {key(t["name"]): t for t in never["tests"]}
@@ -405,8 +405,15 @@ def test_hostile_submissions_each_get_a_verdict(
         "defaults",
         "overrides",
     }
+    # each checkpoint's process stops at its first hanging callback, and runs nothing after it
+    hung = {
+        "defaults": "the first SensorCallback of run parameters_defaults did not end within 20 s",
+        "ray_along_x": "the first SensorCallback of run ray_along_x did not end within 20 s",
+    }
     for name in EVERYTHING - CHECKPOINT_1 | {"defaults", "overrides"}:
-        assert "did not finish within 5 s of wall-clock time" in outputs[name]["output"], name
+        first = "defaults" if name in CHECKPOINT_1 else "ray_along_x"
+        said = hung[first] if name == first else f"not run: {hung[first]}"
+        assert outputs[name]["output"].endswith(said), name
     crash = json.loads((out / "crashes_in_callback" / "results.json").read_text())
     visibility = {t["name"].split(": ")[1]: t["visibility"] for t in crash["tests"]}
     assert visibility[bag.stem] == "visible" and visibility["hidden_lab"] == "after_published"

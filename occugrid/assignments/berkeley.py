@@ -224,6 +224,7 @@ class _Probe:
     visualize_depth: int = 0
     after_scan: Callable[[Any, Any], None] | None = None
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None
+    on_first_callback: Callable[[], None] | None = None
 
 
 def run_berkeley(
@@ -236,13 +237,15 @@ def run_berkeley(
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
+    on_first_callback: Callable[[], None] | None = None,
 ) -> BerkeleyRun:
     """Run the lab's node on `bag` as `roslaunch mapping demo.launch name:=value ...` would.
 
     `seed` seeds numpy's global generator first (the lab's random_downsample draws from it;
     None leaves it alone). With `animate`, up to `max_frames` frames of the map building are
     kept. `on_initialize(instance, result, error)` is called when the class's `Initialize`
-    returns (`error` None) or raises (`result` None), before the node goes on. Raises
+    returns (`error` None) or raises (`result` None), before the node goes on;
+    `on_first_callback()` when the first SensorCallback returned or raised. Raises
     `NodeError` when the node crashes or exits with an error status (the partial run is its
     `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input.
     """
@@ -271,7 +274,7 @@ def run_berkeley(
             markers[topic] = (stamp, msg, list(msg.points), list(msg.colors))
 
     master.add_publish_listener(on_publish)
-    probe = _Probe(on_initialize=on_initialize)
+    probe = _Probe(on_initialize=on_initialize, on_first_callback=on_first_callback)
     if animate:
         probe.after_scan = _frame_recorder(
             master, run=run, config=config, launch_node=launch_node, records=records,
@@ -420,6 +423,8 @@ def _instrument(module: ModuleType, path: Path, probe: _Probe) -> None:
             finally:
                 probe.callback_seconds += time.perf_counter() - t0
                 probe.callback_cpu_seconds += time.thread_time() - c0
+                if probe.scans == 1 and probe.on_first_callback is not None:
+                    probe.on_first_callback()
                 if probe.after_scan is not None:
                     probe.after_scan(self, msg)
 
