@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.capture import CaptureError, load_kth_capture, read_error
+from grader.capture import CaptureError, load_kth_capture, read_error, read_milestone
 from grader.kth_compare import check_updates, compare_kth
-from occugrid.capture import CAPTURE_FILE, capture_kth, main
+from occugrid.capture import CAPTURE_FILE, MILESTONE_FILES, capture_kth, main
 from occugrid.grid import GridMap, observing_writes, written_cells
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,6 +51,42 @@ def test_capture_rebuilds_the_final_map_scan_by_scan(reference_capture: Path) ->
     assert set(cap.occupied_writes.part(1).tolist()) <= set(np.flatnonzero(cap.final == -2))
     assert check_updates(cap).passed
     assert cap.stats["scans"] == 2
+
+
+def test_a_capture_says_when_its_start_up_and_first_callback_ended(
+    reference_capture: Path,
+) -> None:
+    started = read_milestone(reference_capture, MILESTONE_FILES["started"])
+    first = read_milestone(reference_capture, MILESTONE_FILES["first callback"])
+    assert started is not None and first is not None
+    assert set(started) == set(first) == {"seconds", "cpu_seconds"}
+    assert started["seconds"] <= first["seconds"]
+    assert started["cpu_seconds"] <= first["cpu_seconds"]
+    stats = load_kth_capture(reference_capture, (300, 300)).stats
+    assert 0 < stats["callback_cpu_seconds"] <= stats["cpu_seconds"]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "[1.0, 2.0]",
+        '{"seconds": 1.5}',
+        '{"seconds": -1, "cpu_seconds": 0.5}',
+        '{"seconds": true, "cpu_seconds": 0.5}',
+        '{"seconds": "1.5", "cpu_seconds": 0.5}',
+        '{"seconds": 1e999, "cpu_seconds": 0.5}',
+    ],
+)
+def test_a_malformed_milestone_counts_as_not_reached(tmp_path: Path, text: str) -> None:
+    (tmp_path / "started.json").write_text(text)
+    assert read_milestone(tmp_path, "started.json") is None
+
+
+def test_a_milestone_reads_back_its_numbers_and_a_missing_one_is_none(tmp_path: Path) -> None:
+    (tmp_path / "started.json").write_text('{"seconds": 2, "cpu_seconds": 0.25}')
+    assert read_milestone(tmp_path, "started.json") == {"seconds": 2.0, "cpu_seconds": 0.25}
+    assert read_milestone(tmp_path, "first_callback.json") is None
 
 
 def test_reference_against_itself_passes_everything(reference_capture: Path) -> None:

@@ -184,3 +184,40 @@ def test_searching_the_file_system_finds_no_reference(short_bag: Path, tmp_path:
     assert results["extra_data"]["grade"] == "F"
     occupied = next(t for t in results["tests"] if t["name"].endswith("occupied cells (E)"))
     assert "0 extra" in occupied["output"]
+
+
+STUCK = {
+    "sleeps_at_import": (
+        "its start-up (importing mapping.py and building Mapping(...)) did not end within 20 s"
+    ),
+    "never_returns": "its first update_map call did not end within 20 s",
+    "system_exit_at_import": (
+        "it exited during its start-up (importing mapping.py or building Mapping(...)) without "
+        "handing back its maps (exit status 0): does the code call exit() or os._exit()?"
+    ),
+}
+
+
+def test_a_submission_stuck_before_its_first_callback_skips_its_other_bags(
+    short_bag: Path, tmp_path: Path
+) -> None:
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    for name in ("a", "b", "c"):
+        shutil.copy(short_bag, bags / f"{name}.bag")
+    folder = tmp_path / "class"
+    folder.mkdir()
+    for name in STUCK:
+        shutil.copy(HOSTILE / f"{name}.py", folder / f"{name}.py")
+    out = tmp_path / "out"
+    args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(bags)]
+    assert main([*args, "--jobs", "2"]) == 0
+    for name, reason in STUCK.items():
+        results = json.loads((out / name / "results.json").read_text())
+        said = {t["name"].split(": ")[0]: t["output"] for t in results["tests"]}
+        skipped = f"not run: on a the run stopped before its first callback returned ({reason})"
+        assert said == {
+            "a": f"The run gave nothing to compare: {reason}",
+            "b": f"The run gave nothing to compare: {skipped}",
+            "c": f"The run gave nothing to compare: {skipped}",
+        }, name

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from grader import sandbox
-from grader.limits import KIB, MIB, Limits, survivors
-from grader.sandbox import SandboxResult, probe_isolation, run_sandboxed, sandbox_uid
+from grader.limits import KIB, MIB, Limits, bag_limits, survivors
+from grader.sandbox import Milestone, SandboxResult, probe_isolation, run_sandboxed, sandbox_uid
 from occugrid.errors import SandboxError
 
 HOSTILE = Path(__file__).parent / "hostile"
@@ -73,6 +73,7 @@ def run(
     *args: str,
     limits: Limits = FAST,
     slot: int = 0,
+    milestones: list[Milestone] | None = None,
 ) -> SandboxResult:
     out = tmp_path / "out"
     out.mkdir(exist_ok=True)
@@ -83,6 +84,7 @@ def run(
         limits=limits,
         slot=slot,
         mode="bubblewrap" if level == "bubblewrap" else "limits",
+        milestones=milestones or [],
     )
     assert result.isolation == level
     if level != "limits":
@@ -128,6 +130,51 @@ def test_sleeping_forever_is_killed_at_the_wall_clock(level: str, tmp_path: Path
     assert result.stdout == b"sleeping\n"
     assert result.wall_seconds >= 1.5
     assert result.describe() == "stopped: it ran longer than the 1.5 s wall-clock limit"
+
+
+@pytest.mark.parametrize(
+    ("reference_cpu", "cpu", "wall"),
+    [(0.0, 40, 160), (0.1, 100, 400), (0.25, 190, 420), (1.0, 300, 420)],
+)
+def test_a_bags_limits_follow_from_the_references_callback_time(
+    reference_cpu: float, cpu: float, wall: float
+) -> None:
+    # 20 s start-up + 20 s first callback + 600 x the reference, wall clock 4 x the CPU, capped
+    limits = bag_limits(Limits(), reference_cpu)
+    assert (limits.cpu_seconds, limits.wall_seconds) == (cpu, wall)
+    assert (limits.startup_seconds, limits.memory_bytes) == (20, Limits().memory_bytes)
+
+
+def test_a_missed_milestone_stops_the_program_at_its_time(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    started = Milestone("started.json", 1.0, "its start-up")
+    result = run(level, tmp_path, "sleep_forever.py", limits=limits, milestones=[started])
+    assert (result.stalled, result.milestones, result.timed_out) == (started, {}, False)
+    assert (result.returncode, result.signal, result.ok) == (None, "SIGKILL", False)
+    assert 1.0 <= result.wall_seconds < 60
+    assert result.describe() == "stopped: its start-up did not end within 1 s"
+
+
+def test_milestones_made_in_time_are_noted_in_order(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    # the program sleeps after the last one: the third, never made, stops it
+    steps = [Milestone(name, 60, name) for name in ("a", "b")] + [Milestone("c", 1, "c")]
+    result = run(
+        level, tmp_path, "milestones.py", "/out/a", "/out/b", limits=limits, milestones=steps
+    )
+    assert list(result.milestones) == ["a", "b"]
+    assert result.milestones["a"] <= result.milestones["b"] < 60
+    assert (result.stalled, result.stdout) == (steps[2], b"a\nb\n")
+
+
+def test_a_link_is_no_milestone(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    steps = [Milestone("a", 60, "a"), Milestone("b", 1, "b")]
+    result = run(
+        level, tmp_path, "milestones.py", "/out/a", "/out/b@", limits=limits, milestones=steps
+    )
+    assert (list(result.milestones), result.stalled, result.stdout) == (["a"], steps[1], b"a\nb@\n")
+    assert result.removed_from_out == ["b"]
 
 
 def test_fork_bomb_is_contained_and_leaves_nothing(level: str, tmp_path: Path) -> None:
