@@ -2,12 +2,16 @@
 
     python bench/bench_grade.py overhead [--submission tests/submissions/kth/percell_c.py]
     python bench/bench_grade.py batch [--copies 40] [--submission tests/submissions/kth/e_only.py]
+    python bench/bench_grade.py stuck
 
 `overhead` grades one submission on the four shipped stages with the reference's runs cached
 beforehand, and prints the grading's wall time over the submission's own callback time (the
 issue asks <= 1.3 for a per-cell Python C submission). `batch` grades COPIES copies of a
 submission with `grade-all --jobs 1` and `--jobs 2` (each from scratch, the reference cached) and
-prints the speed-up (asked: >= 1.7x). Measurements, not tests: nothing here asserts.
+prints the speed-up (asked: >= 1.7x). `stuck` grades the hostile submissions that never
+return from update_map, sleep at import and allocate without bound on the four stages, the
+reference cached, and prints each grading's wall time (asked: under a minute for a hung one).
+Measurements, not tests: nothing here asserts.
 """
 
 from __future__ import annotations
@@ -53,6 +57,23 @@ def overhead(submission: Path) -> None:
         print(f"ratio: {wall / callbacks:.2f}")
 
 
+def stuck() -> None:
+    hostile = ROOT / "tests" / "submissions" / "kth_hostile"
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "cache"
+        _warm_cache(cache, Path(tmp) / "warm")
+        bags = [a for bag in BAGS for a in ("--bags", str(bag))]
+        for name in ("never_returns", "sleeps_at_import", "allocates"):
+            out = Path(tmp) / name
+            t0 = time.perf_counter()
+            submission = str(hostile / f"{name}.py")
+            occugrid(["grade", "kth", submission, "--out", str(out), "--cache", str(cache), *bags])
+            wall = time.perf_counter() - t0
+            results = json.loads((out / "results.json").read_text())
+            first = results["tests"][0]["output"].splitlines()[0]
+            print(f"{name}: grade {results['extra_data']['grade']} in {wall:.1f} s ({first})")
+
+
 def batch(submission: Path, copies: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         cache = Path(tmp) / "cache"
@@ -95,9 +116,12 @@ def cli() -> None:
         "--submission", type=Path, default=ROOT / "tests" / "submissions" / "kth" / "e_only.py"
     )
     b.add_argument("--copies", type=int, default=40)
+    sub.add_parser("stuck")
     args = parser.parse_args()
     if args.what == "overhead":
         overhead(args.submission)
+    elif args.what == "stuck":
+        stuck()
     else:
         batch(args.submission, args.copies)
 

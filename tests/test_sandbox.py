@@ -27,9 +27,11 @@ from occugrid.errors import SandboxError
 
 HOSTILE = Path(__file__).parent / "hostile"
 REPO = Path(__file__).resolve().parents[1]
+# wide time limits: a run that is not about time must end the same on a busy machine (the
+# tests about time set their own, with the other limit far off)
 FAST = Limits(
-    cpu_seconds=2,
-    wall_seconds=3,
+    cpu_seconds=30,
+    wall_seconds=60,
     memory_bytes=1024 * MIB,
     processes=32,
     output_bytes=64 * KIB,
@@ -115,7 +117,7 @@ def outside_json(result: SandboxResult) -> dict:
 
 
 def test_busy_loop_is_stopped_by_the_cpu_limit(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, cpu_seconds=1, wall_seconds=10)
+    limits = dataclasses.replace(FAST, cpu_seconds=1, wall_seconds=60)
     result = run(level, tmp_path, "busy_loop.py", limits=limits)
     assert (result.returncode, result.signal) == (None, "SIGXCPU")
     assert (result.cpu_exceeded, result.timed_out) == (True, False)
@@ -123,13 +125,13 @@ def test_busy_loop_is_stopped_by_the_cpu_limit(level: str, tmp_path: Path) -> No
 
 
 def test_sleeping_forever_is_killed_at_the_wall_clock(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, wall_seconds=1.5)
+    limits = dataclasses.replace(FAST, wall_seconds=10)
     result = run(level, tmp_path, "sleep_forever.py", limits=limits)
     assert (result.returncode, result.signal) == (None, "SIGKILL")
     assert (result.timed_out, result.cpu_exceeded) == (True, False)
     assert result.stdout == b"sleeping\n"
-    assert result.wall_seconds >= 1.5
-    assert result.describe() == "stopped: it ran longer than the 1.5 s wall-clock limit"
+    assert result.wall_seconds >= 10
+    assert result.describe() == "stopped: it ran longer than the 10 s wall-clock limit"
 
 
 @pytest.mark.parametrize(
@@ -226,8 +228,7 @@ def test_crash_keeps_output_and_traceback(level: str, tmp_path: Path) -> None:
 
 def test_flood_is_capped_and_counted(level: str, tmp_path: Path) -> None:
     peak_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    limits = dataclasses.replace(FAST, wall_seconds=30)
-    result = run(level, tmp_path, "flood.py", limits=limits)
+    result = run(level, tmp_path, "flood.py")
     peak_after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     assert result.returncode == 0
     for kept, tail, total in (
@@ -248,7 +249,7 @@ def test_file_size_limit_stops_a_big_write(level: str, tmp_path: Path) -> None:
 
 
 def test_filling_the_output_folder_is_stopped(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, out_files=300, wall_seconds=10)
+    limits = dataclasses.replace(FAST, out_files=300)
     result = run(level, tmp_path, "fill_disk.py", "/out", limits=limits)
     assert (result.disk_exceeded, result.timed_out, result.signal) == (True, False, "SIGKILL")
     assert (
@@ -383,7 +384,7 @@ def test_program_runs_the_grader_python_with_the_kit_and_limits(
     assert seen["capabilities"] == "0000000000000000" or os.geteuid() != 0
     gib = 1024 * MIB
     expected_limits = {
-        "RLIMIT_CPU": [2, 3],
+        "RLIMIT_CPU": [30, 31],
         "RLIMIT_AS": [gib, gib],
         "RLIMIT_FSIZE": [256 * MIB, 256 * MIB],
         "RLIMIT_NOFILE": [256, 256],
@@ -439,7 +440,10 @@ def test_isolation_note_says_what_was_not_in_force(level: str, tmp_path: Path) -
         assert "network isolation and a PID namespace" in note
     if level == "limits":
         assert "could read and write whatever the grader can" in note
-    assert "limits: CPU 2 s, wall clock 3 s, address space 1024 MiB, 32 processes" in note
+    assert (
+        "limits: CPU 30 s, wall clock 60 s (start-up 20 s, first callback 20 s), address space "
+        "1024 MiB, 32 processes"
+    ) in note
 
 
 def test_auto_mode_reports_the_best_level_available(
