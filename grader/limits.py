@@ -2,17 +2,17 @@
 
 It leases each run a dedicated unprivileged uid, and never signals a process that is not the
 sandbox's own: it finds them by that uid, or by a marker in their environment when the child
-shares the grader's uid.
+shares the grader's uid. The per-process limits are set with `prlimit`, or else with Python's
+`resource` module; where neither exists (Windows) only the wall-clock limits hold
+(`rlimits_available`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
 import math
 import os
-import resource
 import shutil
 import signal
 import stat
@@ -23,6 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from occugrid.errors import SandboxError
+
+try:
+    import resource
+except ImportError:  # Windows
+    resource = None  # type: ignore[assignment]
 
 BASE_UID = 61000
 SLOTS = 4000
@@ -94,19 +99,35 @@ def bag_limits(limits: Limits, reference_seconds: float) -> Limits:
     )
 
 
-def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int, int]]:
-    """(prlimit option, resource, soft, hard) for every limit a sandboxed process gets."""
+# prlimit option -> the name of the resource module's constant
+_RLIMIT_NAMES = {
+    "--cpu": "RLIMIT_CPU",
+    "--as": "RLIMIT_AS",
+    "--nproc": "RLIMIT_NPROC",
+    "--fsize": "RLIMIT_FSIZE",
+    "--nofile": "RLIMIT_NOFILE",
+    "--core": "RLIMIT_CORE",
+}
+
+
+def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int]]:
+    """(prlimit option, soft, hard) for every limit a sandboxed process gets."""
     cpu = max(1, math.ceil(limits.cpu_seconds))
     mem, size, files = limits.memory_bytes, limits.file_size_bytes, limits.open_files
     # the soft CPU limit sends SIGXCPU; a second later the hard one kills a program ignoring it
     return [
-        ("--cpu", resource.RLIMIT_CPU, cpu, cpu + 1),
-        ("--as", resource.RLIMIT_AS, mem, mem),
-        ("--nproc", resource.RLIMIT_NPROC, processes, processes),
-        ("--fsize", resource.RLIMIT_FSIZE, size, size),
-        ("--nofile", resource.RLIMIT_NOFILE, files, files),
-        ("--core", resource.RLIMIT_CORE, 0, 0),
+        ("--cpu", cpu, cpu + 1),
+        ("--as", mem, mem),
+        ("--nproc", processes, processes),
+        ("--fsize", size, size),
+        ("--nofile", files, files),
+        ("--core", 0, 0),
     ]
+
+
+def rlimits_available() -> bool:
+    """Whether the per-process limits can be set here (prlimit, or Python's resource module)."""
+    return shutil.which("prlimit") is not None or resource is not None
 
 
 def prlimit_prefix(limits: Limits, processes: int) -> list[str] | None:
@@ -114,16 +135,20 @@ def prlimit_prefix(limits: Limits, processes: int) -> list[str] | None:
     prlimit = shutil.which("prlimit")
     if prlimit is None:
         return None
-    return [prlimit] + [
-        f"{opt}={soft}:{hard}" for opt, _, soft, hard in _rlimits(limits, processes)
-    ]
+    return [prlimit] + [f"{opt}={soft}:{hard}" for opt, soft, hard in _rlimits(limits, processes)]
 
 
-def rlimit_setter(limits: Limits, processes: int) -> Callable[[], None]:
-    """A preexec function applying the limits, for machines without prlimit.
+def rlimit_setter(limits: Limits, processes: int) -> Callable[[], None] | None:
+    """A preexec function applying the limits, for machines without prlimit; None where Python
+    has no resource module either.
 
     Everything is computed before the fork; it calls only setrlimit in the child."""
-    pairs = [(which, (soft, hard)) for _, which, soft, hard in _rlimits(limits, processes)]
+    if resource is None:
+        return None
+    pairs = [
+        (getattr(resource, _RLIMIT_NAMES[opt]), (soft, hard))
+        for opt, soft, hard in _rlimits(limits, processes)
+    ]
     setrlimit = resource.setrlimit
 
     def apply() -> None:
@@ -249,6 +274,8 @@ def _lock_dir() -> Path:
 
 def _lock(path: Path) -> int | None:
     """An fd holding an exclusive flock on `path`, or None when another holds it."""
+    import fcntl  # noqa: PLC0415  # only a root grader leases uids; Windows has none
+
     fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -60,6 +60,7 @@ from grader.limits import (
     marked_survivors,
     prlimit_prefix,
     rlimit_setter,
+    rlimits_available,
     sandbox_uid,
     survivors,
     task_count,
@@ -247,8 +248,10 @@ def _unused_site_dirs() -> list[str]:
 
 
 def _setpriv_args(uid: int) -> list[str]:
+    found = shutil.which("setpriv")
     return [
-        shutil.which("setpriv") or "setpriv",
+        # its real path: under bubblewrap a link outside the system directories is not there
+        os.path.realpath(found) if found else "setpriv",
         f"--reuid={uid}",
         f"--regid={uid}",
         "--clear-groups",
@@ -452,6 +455,13 @@ def probe_isolation(mode: str | None = None) -> str:
 
 def _note(isolation: str, why: str, uid: int, limits: Limits) -> str:
     lim = limits.describe()
+    if not rlimits_available():
+        lim = (
+            f"wall clock {limits.wall_seconds:g} s (start-up {limits.startup_seconds:g} s, first "
+            f"callback {limits.first_callback_seconds:g} s) only; not in force: the CPU, "
+            "address-space, process, file-size and open-file limits (neither prlimit nor "
+            "Python's resource module is available here)"
+        )
     if isolation == "bubblewrap":
         who = (
             f"as unprivileged uid {uid} without capabilities"

@@ -28,7 +28,8 @@ def autograder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     assert main(["sim", "kth", "--stage", "4", "--duration", "3", "--out", str(bag)]) == 0
     out = tmp_path_factory.mktemp("zip") / "autograder.zip"
     args = ["gradescope", "kth", "--out", str(out), "--hidden", str(hidden), "--only-hidden"]
-    assert main([*args, "--wall-seconds", "60"]) == 0
+    # wide: percell_c's run on the bag takes 30 s of wall clock with both cores busy
+    assert main([*args, "--wall-seconds", "240"]) == 0
     return out
 
 
@@ -61,11 +62,11 @@ def test_zip_has_the_scripts_at_its_root_and_the_graders_files(autograder: Path)
     cached = {n.split("/")[2] for n in names if n.startswith("reference-cache/")}
     assert cached == {"Mapping"}
     assert config["bags"] == [{"path": f"hidden/{BAG}.bag", "hidden": True}]
-    assert config["limits"]["wall_seconds"] == 60
-    assert config["time_budget_seconds"] == 60 + 120
+    assert config["limits"]["wall_seconds"] == 240
+    assert config["time_budget_seconds"] == 240 + 120
     with zipfile.ZipFile(autograder) as archive:
         assert "@TIME_BUDGET@" not in archive.read("run_autograder").decode()
-        assert 'BUDGET="${OCCUGRID_TIME_BUDGET:-180}"' in archive.read("run_autograder").decode()
+        assert 'BUDGET="${OCCUGRID_TIME_BUDGET:-360}"' in archive.read("run_autograder").decode()
 
 
 def test_correct_submission_gets_c_with_the_reference_runs_from_the_zip(

@@ -23,7 +23,7 @@ KNOWN = ROOT / "tests" / "submissions" / "berkeley"
 REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping"
 MODULE = "occupancy_grid_2d.py"
 HIDDEN = "hidden_1"
-WALL = 120
+WALL = 300  # wide: a checkpoint's process must end the same with both cores busy
 
 OVERRIDES = (
     "random_downsample:=0.5 x_num:=50 y_num:=40 x_min:=-5.0 x_max:=7.5 y_min:=-6.0 y_max:=4.0 "
@@ -125,7 +125,7 @@ def test_zip_holds_the_kit_with_the_labs_package_and_the_reference_only_under_so
         # one sandboxed run per checkpoint at its wall-clock limit, and the overhead
         "time_budget_seconds": 2 * WALL + 120,
     }
-    assert 'BUDGET="${OCCUGRID_TIME_BUDGET:-360}"' in script
+    assert f'BUDGET="${{OCCUGRID_TIME_BUDGET:-{2 * WALL + 120}}}"' in script
     assert '"extra_data": {"checkpoints": {"1": false, "2": false}, "autograder_error"' in script
 
 
