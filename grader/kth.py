@@ -179,7 +179,7 @@ def grade_kth(
 ) -> KthGrade:
     """Run the submission on every bag in the sandbox and grade it against the reference.
 
-    Each bag's time limits follow from the reference's replay time on it (`bag_limits`)."""
+    Each bag's time limits follow from the reference's callback CPU time on it (`bag_limits`)."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []

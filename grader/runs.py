@@ -29,16 +29,20 @@ class RunOutcome:
     problem: str  # empty when the run finished and its capture is valid
     sandbox: SandboxResult
     out: Path
-    ran: bool = True  # False: not run, because an earlier bag's run stopped before its callbacks
 
     @property
     def ok(self) -> bool:
         return self.capture is not None
 
     @property
-    def reached_callbacks(self) -> bool:
-        """Whether the solution's first callback returned (as the run's milestone file says)."""
-        return read_milestone(self.out, MILESTONE_FILES["first callback"]) is not None
+    def stuck_before_callbacks(self) -> bool:
+        """Whether the run gave nothing because it hung or died before the solution's first
+        callback began (in its import or construction, as the run's milestone files say), or
+        hung in that first callback."""
+        if self.capture is not None:
+            return False
+        started = read_milestone(self.out, MILESTONE_FILES["started"]) is not None
+        return self.sandbox.stalled is not None or not started
 
 
 def kth_milestones(limits: Limits, entry: str, class_name: str) -> list[Milestone]:
@@ -131,9 +135,9 @@ def run_kth_bags(
 ) -> Iterator[tuple[Path, RunOutcome]]:
     """`run_kth_capture` on each bag in turn (into `workdir/<bag name>`, with `limits_for(bag)`).
 
-    Once a run ended before the solution's first callback returned (it hung or died in its
-    import, its construction or that callback), the other bags are not run: the solution would
-    fail there the same way. Each still gets an outcome, saying why."""
+    Once a run is `stuck_before_callbacks` (it hung or died in its import or its construction,
+    or hung in its first callback), the other bags are not run: the solution would fail there
+    the same way. Each still gets an outcome, saying why."""
     stopped: tuple[Path, RunOutcome] | None = None
     for bag in bags:
         if stopped is not None:
@@ -143,12 +147,12 @@ def run_kth_bags(
                 f"not run: on {first.stem} the run stopped before its first callback "
                 f"returned ({why})"
             )
-            yield bag, RunOutcome(None, reason, outcome.sandbox, workdir / bag.stem, ran=False)
+            yield bag, RunOutcome(None, reason, outcome.sandbox, workdir / bag.stem)
             continue
         outcome = run_kth_capture(
             files, entry, bag, workdir / bag.stem, limits=limits_for(bag), slot=slot
         )
-        if outcome.capture is None and not outcome.reached_callbacks:
+        if outcome.stuck_before_callbacks:
             stopped = bag, outcome
         yield bag, outcome
 

@@ -207,11 +207,18 @@ def test_a_submission_stuck_before_its_first_callback_skips_its_other_bags(
         shutil.copy(short_bag, bags / f"{name}.bag")
     folder = tmp_path / "class"
     folder.mkdir()
-    for name in STUCK:
+    for name in [*STUCK, "nonsense_types"]:
         shutil.copy(HOSTILE / f"{name}.py", folder / f"{name}.py")
     out = tmp_path / "out"
     args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(bags)]
     assert main([*args, "--jobs", "2"]) == 0
+    # a first callback that returns nonsense returned: every bag is run, and says so itself
+    results = json.loads((out / "nonsense_types" / "results.json").read_text())
+    said = {t["name"].split(": ")[0]: t["output"] for t in results["tests"]}
+    assert set(said) == {"a", "b", "c"}
+    for output in said.values():
+        assert "update_map returned a str as the map on scan 0" in output
+        assert "not run" not in output
     for name, reason in STUCK.items():
         results = json.loads((out / name / "results.json").read_text())
         said = {t["name"].split(": ")[0]: t["output"] for t in results["tests"]}
