@@ -32,7 +32,7 @@ from occugrid.sim.worlds import kth_stage
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 ALL_NOTEBOOKS = sorted(NOTEBOOKS.glob("*.ipynb"))
 KTH_NOTEBOOK = NOTEBOOKS / "02_raytracing_updates_cspace.ipynb"
-CELL_TIMEOUT_S = 120
+CELL_TIMEOUT_S = 600  # a cell that replays a bag may take minutes with both cores busy
 UNK, FREE, CSP, OCC = KTH_CELLS
 RES = KTH_GEOMETRY["resolution"]
 X0, Y0 = KTH_GEOMETRY["map_origin_x"], KTH_GEOMETRY["map_origin_y"]

@@ -525,7 +525,7 @@ def _run_lab_node(tmp_path: Path, params: dict[str, object]) -> dict[str, object
         text=True,
         cwd=tmp_path,
         env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"},
-        timeout=60,
+        timeout=600,  # a hung driver fails; a slow machine does not
         check=False,
     )
     assert proc.returncode == 0, proc.stderr

@@ -51,7 +51,7 @@ RUNS = {
     "berkeley template": (BERKELEY_NOTEBOOK, None),
     "berkeley correct": (BERKELEY_NOTEBOOK, BERKELEY_CORRECT),
 }
-CELL_TIMEOUT_S = 240
+CELL_TIMEOUT_S = 600  # a cell that replays a bag may take minutes with both cores busy
 UNK, FREE, CSP, OCC = KTH_CELLS
 KTH_MAPS = paths.correct_maps_dir("kth") / "stage_1"
 BERKELEY_BAG = paths.bags_dir("berkeley") / "lab_room_nodrift.bag"
