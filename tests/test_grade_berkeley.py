@@ -423,3 +423,24 @@ def test_hostile_submissions_each_get_a_verdict(
         "SensorCallback raised on 1 scans: RuntimeError: the sensor callback broke"
     )
     assert _sandbox_processes(bag.name) == []
+
+
+def test_a_node_that_sleeps_at_import_is_stopped_and_checkpoint_2_not_run(
+    short_bag: Path, cache: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    submission = HOSTILE / "sleeps_at_import.py"
+    args = ["grade", "berkeley", str(submission), "--out", str(out), "--bags", str(short_bag)]
+    assert main([*args, "--cache", str(cache)]) == 0
+    tests = json.loads((out / "results.json").read_text())["tests"]
+    first = (
+        "the start-up of run without_x_num (importing occupancy_grid_2d.py and Initialize()) "
+        "did not end within 20 s"
+    )
+    said = {key(t["name"]): t["output"] for t in tests}
+    assert said["without ~x/num"].endswith(first)
+    for name in CHECKPOINT_1 - {"without ~x/num"}:
+        assert said[name].endswith(f"not run: {first}"), name
+    for name in EVERYTHING - CHECKPOINT_1:
+        assert said[name].endswith(f"not run: checkpoint 1's first run stopped ({first})"), name
+    assert all(t["status"] == "failed" for t in tests)
