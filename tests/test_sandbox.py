@@ -90,8 +90,22 @@ def run(
     )
     assert result.isolation == level
     if level != "limits":
-        assert survivors(result.uid) == []
+        assert leftovers(result.uid, program) == []
     return result
+
+
+def leftovers(uid: int, program: str) -> list[int]:
+    """The live processes of `uid` running `program` (a forked child keeps its parent's command
+    line). Only those: once the run ended, another sandbox on the machine may lease the uid."""
+    found = []
+    for pid in survivors(uid):
+        try:
+            cmdline = Path("/proc", str(pid), "cmdline").read_bytes()
+        except OSError:
+            continue
+        if program.encode() in cmdline:
+            found.append(pid)
+    return found
 
 
 def as_another_user(path: str) -> str:
@@ -184,7 +198,7 @@ def test_fork_bomb_is_contained_and_leaves_nothing(level: str, tmp_path: Path) -
     limits = dataclasses.replace(FAST, wall_seconds=2, cpu_seconds=5, processes=16)
     result = run(level, tmp_path, "fork_bomb.py", limits=limits)
     assert (result.timed_out, result.signal) == (True, "SIGKILL")
-    assert survivors(result.uid) == []
+    assert leftovers(result.uid, "fork_bomb.py") == []
 
 
 # ----------------------------------------------------------------- programs that end badly
