@@ -125,6 +125,11 @@ def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int]]:
     ]
 
 
+def resource_usage_available() -> bool:
+    """Whether Python's resource module is here (os.wait4 needs it to report a child's usage)."""
+    return resource is not None
+
+
 def rlimits_available() -> bool:
     """Whether the per-process limits can be set here (prlimit, or Python's resource module)."""
     return shutil.which("prlimit") is not None or resource is not None

@@ -59,6 +59,7 @@ from grader.limits import (
     clear_uid,
     marked_survivors,
     prlimit_prefix,
+    resource_usage_available,
     rlimit_setter,
     rlimits_available,
     sandbox_uid,
@@ -859,7 +860,12 @@ def _supervise(
         if pidfd is not None:
             os.close(pidfd)
         _kill_group(proc.pid)
-        _, wstatus, usage = os.wait4(proc.pid, 0)
+        if resource_usage_available():
+            _, wstatus, usage = os.wait4(proc.pid, 0)
+            cpu, max_rss = usage.ru_utime + usage.ru_stime, usage.ru_maxrss * 1024
+        else:  # os.wait4 reports its usage through the resource module
+            _, wstatus = os.waitpid(proc.pid, 0)
+            cpu, max_rss = 0.0, 0
         proc.returncode = os.waitstatus_to_exitcode(wstatus)
     returncode: int | None = None
     sig: int | None = None
@@ -869,7 +875,6 @@ def _supervise(
         sig = os.WEXITSTATUS(wstatus) - 128
     else:
         returncode = os.WEXITSTATUS(wstatus)
-    cpu = usage.ru_utime + usage.ru_stime
     last_line = bytes(err.tail).rstrip().rsplit(b"\n", 1)[-1]
     return {
         "returncode": returncode,
@@ -890,7 +895,7 @@ def _supervise(
         "stderr_total": err.total,
         "wall_seconds": wall,
         "cpu_seconds": cpu,
-        "max_rss_bytes": usage.ru_maxrss * 1024,
+        "max_rss_bytes": max_rss,
         "killed_survivors": left_behind,
         "milestones": reached,
         "stalled": stalled,
