@@ -11,6 +11,7 @@ reference's.
 from __future__ import annotations
 
 import hashlib
+import math
 import shutil
 import tempfile
 import threading
@@ -31,8 +32,9 @@ from grader.kth_compare import (
     occupied_mask,
 )
 from grader.kth_update_hints import update_hint
+from grader.limits import bag_limits
 from grader.roles import Roles, load_roles
-from grader.runs import pick_submission_file, run_kth_capture
+from grader.runs import pick_submission_file, run_kth_bags, run_kth_capture
 from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import SubmissionError
@@ -265,23 +267,31 @@ def grade_kth(
 ) -> KthGrade:
     """Run the submission on every bag in the sandbox and grade it against the reference, with
     the reference's setup (map geometry, topics, laser mounting), the updates by `update_rule`,
-    each test in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
+    each test in the role `roles` (default: the kit's, `grader/roles.json`) gives it.
+
+    Each bag's time limits follow from the reference's callback CPU time on it (`bag_limits`)."""
     solution = find_submission(submission)
     limits = limits or Limits()
     results: list[BagGrade] = []
     isolation, note = "", ""
+    reference = {bag: references.capture(bag, slot=slot) for bag in bags}
+
+    def limits_for(bag: Path) -> Limits:
+        cpu = reference[bag].stats.get("callback_cpu_seconds", math.inf)
+        return bag_limits(limits, float(cpu))
+
     with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
-        for bag in bags:
-            right = references.capture(bag, slot=slot)
-            outcome = run_kth_capture(
-                {solution: "mapping.py"},
-                "mapping.py",
-                bag,
-                Path(tmp) / bag.stem,
-                limits=limits,
-                slot=slot,
-                setup=references.setup,
-            )
+        runs = run_kth_bags(
+            {solution: "mapping.py"},
+            "mapping.py",
+            bags,
+            Path(tmp),
+            limits_for,
+            slot=slot,
+            setup=references.setup,
+        )
+        for bag, outcome in runs:
+            right = reference[bag]
             isolation = outcome.sandbox.isolation
             note = outcome.sandbox.isolation_note
             result = BagGrade(bag.stem, bag.stem in hidden, right=right)

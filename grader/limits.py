@@ -2,16 +2,17 @@
 
 It leases each run a dedicated unprivileged uid, and never signals a process that is not the
 sandbox's own: it finds them by that uid, or by a marker in their environment when the child
-shares the grader's uid.
+shares the grader's uid. The per-process limits are set with `prlimit`, or else with Python's
+`resource` module; where neither exists (Windows) only the wall-clock limits hold
+(`rlimits_available`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
+import dataclasses
 import math
 import os
-import resource
 import shutil
 import signal
 import stat
@@ -22,6 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from occugrid.errors import SandboxError
+
+try:
+    import resource
+except ImportError:  # Windows
+    resource = None  # type: ignore[assignment]
 
 BASE_UID = 61000
 SLOTS = 4000
@@ -39,10 +45,18 @@ class Limits:
     of each of stdout and stderr (the rest is counted), `tail_bytes` the end of each kept as well.
     `tmp_bytes` bounds the private /tmp and `out_bytes`/`out_files` the writable directory: the run
     is killed when they are exceeded.
+
+    `startup_seconds` bounds a run's start-up (the interpreter, the kit, reading the bag, importing
+    the submission and building its object), `first_callback_seconds` its first callback after
+    that (both wall clock). `time_margin` is how many times the reference's callback time on a
+    bag a submission gets there (`bag_limits`); `cpu_seconds` and `wall_seconds` cap that.
     """
 
     cpu_seconds: float = 300
     wall_seconds: float = 420
+    startup_seconds: float = 20
+    first_callback_seconds: float = 20
+    time_margin: float = 600
     memory_bytes: int = 2 * GIB
     processes: int = 64
     file_size_bytes: int = 256 * MIB
@@ -55,25 +69,70 @@ class Limits:
 
     def describe(self) -> str:
         return (
-            f"CPU {self.cpu_seconds:g} s, wall clock {self.wall_seconds:g} s, "
+            f"CPU {self.cpu_seconds:g} s, wall clock {self.wall_seconds:g} s (start-up "
+            f"{self.startup_seconds:g} s, first callback {self.first_callback_seconds:g} s), "
             f"address space {self.memory_bytes // MIB} MiB, {self.processes} processes, "
             f"files up to {self.file_size_bytes // MIB} MiB, {self.open_files} open files"
         )
 
 
-def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int, int]]:
-    """(prlimit option, resource, soft, hard) for every limit a sandboxed process gets."""
+# A run may get this small a share of a core on a busy machine (measured: a quarter, with both
+# cores loaded and nice): its wall clock allowance is this many times its CPU allowance.
+WALL_PER_CPU = 4
+
+
+def replay_seconds(limits: Limits, reference_seconds: float) -> float:
+    """The CPU seconds a run gets after its start-up, for a bag on which the reference's callbacks
+    took `reference_seconds`: the first callback's allowance plus `time_margin` times that."""
+    return limits.first_callback_seconds + limits.time_margin * max(0.0, reference_seconds)
+
+
+def bag_limits(limits: Limits, reference_seconds: float) -> Limits:
+    """`limits` for a bag on which the reference's callbacks took `reference_seconds` of CPU:
+    CPU for the start-up and `replay_seconds`, wall clock `WALL_PER_CPU` times that, each within
+    `cpu_seconds` and `wall_seconds`."""
+    cpu = limits.startup_seconds + replay_seconds(limits, reference_seconds)
+    return dataclasses.replace(
+        limits,
+        wall_seconds=round(min(limits.wall_seconds, WALL_PER_CPU * cpu), 1),
+        cpu_seconds=round(min(limits.cpu_seconds, cpu), 1),
+    )
+
+
+# prlimit option -> the name of the resource module's constant
+_RLIMIT_NAMES = {
+    "--cpu": "RLIMIT_CPU",
+    "--as": "RLIMIT_AS",
+    "--nproc": "RLIMIT_NPROC",
+    "--fsize": "RLIMIT_FSIZE",
+    "--nofile": "RLIMIT_NOFILE",
+    "--core": "RLIMIT_CORE",
+}
+
+
+def _rlimits(limits: Limits, processes: int) -> list[tuple[str, int, int]]:
+    """(prlimit option, soft, hard) for every limit a sandboxed process gets."""
     cpu = max(1, math.ceil(limits.cpu_seconds))
     mem, size, files = limits.memory_bytes, limits.file_size_bytes, limits.open_files
     # the soft CPU limit sends SIGXCPU; a second later the hard one kills a program ignoring it
     return [
-        ("--cpu", resource.RLIMIT_CPU, cpu, cpu + 1),
-        ("--as", resource.RLIMIT_AS, mem, mem),
-        ("--nproc", resource.RLIMIT_NPROC, processes, processes),
-        ("--fsize", resource.RLIMIT_FSIZE, size, size),
-        ("--nofile", resource.RLIMIT_NOFILE, files, files),
-        ("--core", resource.RLIMIT_CORE, 0, 0),
+        ("--cpu", cpu, cpu + 1),
+        ("--as", mem, mem),
+        ("--nproc", processes, processes),
+        ("--fsize", size, size),
+        ("--nofile", files, files),
+        ("--core", 0, 0),
     ]
+
+
+def resource_usage_available() -> bool:
+    """Whether Python's resource module is here (os.wait4 needs it to report a child's usage)."""
+    return resource is not None
+
+
+def rlimits_available() -> bool:
+    """Whether the per-process limits can be set here (prlimit, or Python's resource module)."""
+    return shutil.which("prlimit") is not None or resource is not None
 
 
 def prlimit_prefix(limits: Limits, processes: int) -> list[str] | None:
@@ -81,16 +140,20 @@ def prlimit_prefix(limits: Limits, processes: int) -> list[str] | None:
     prlimit = shutil.which("prlimit")
     if prlimit is None:
         return None
-    return [prlimit] + [
-        f"{opt}={soft}:{hard}" for opt, _, soft, hard in _rlimits(limits, processes)
-    ]
+    return [prlimit] + [f"{opt}={soft}:{hard}" for opt, soft, hard in _rlimits(limits, processes)]
 
 
-def rlimit_setter(limits: Limits, processes: int) -> Callable[[], None]:
-    """A preexec function applying the limits, for machines without prlimit.
+def rlimit_setter(limits: Limits, processes: int) -> Callable[[], None] | None:
+    """A preexec function applying the limits, for machines without prlimit; None where Python
+    has no resource module either.
 
     Everything is computed before the fork; it calls only setrlimit in the child."""
-    pairs = [(which, (soft, hard)) for _, which, soft, hard in _rlimits(limits, processes)]
+    if resource is None:
+        return None
+    pairs = [
+        (getattr(resource, _RLIMIT_NAMES[opt]), (soft, hard))
+        for opt, soft, hard in _rlimits(limits, processes)
+    ]
     setrlimit = resource.setrlimit
 
     def apply() -> None:
@@ -216,6 +279,8 @@ def _lock_dir() -> Path:
 
 def _lock(path: Path) -> int | None:
     """An fd holding an exclusive flock on `path`, or None when another holds it."""
+    import fcntl  # noqa: PLC0415  # only a root grader leases uids; Windows has none
+
     fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -4,8 +4,11 @@
 runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay). It
 replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
 `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution fails,
-`DIR/error.json` says how. The grader validates all of it before it compares anything:
-this module runs next to untrusted code and decides nothing.
+`DIR/error.json` says how. Once the solution is imported and built it writes
+`DIR/started.json`, once its first callback returned `DIR/first_callback.json` (the seconds since
+the harness began, and its CPU seconds): the sandbox stops a run that misses one in time. The
+grader validates all of it before it compares anything: this module runs next to untrusted code
+and decides nothing.
 
 `python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
 runs the Berkeley lab's node once per run of the plan (a bag, a launch file, `name:=value`
@@ -13,7 +16,8 @@ overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_ma
 when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter attributes
 the node held after it as numbers and strings, how the node ended, scans, callback errors, the
 marker topic). `LAB` is the lab's own package (the student template's), for what a submission
-lacks.
+lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over,
+its `first_callback.json` that its first SensorCallback returned.
 """
 
 from __future__ import annotations
@@ -24,7 +28,9 @@ import math
 import os
 import re
 import sys
+import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +44,8 @@ CAPTURE_FILE = "capture.npz"
 STATS_FILE = "stats.json"
 ERROR_FILE = "error.json"
 RUN_FILE = "run.json"
+# what `run_kth` reports reaching -> the file that says so
+MILESTONE_FILES = {"started": "started.json", "first callback": "first_callback.json"}
 MAP_ARRAY = "map"
 TEXT_LIMIT = 2000  # characters kept of a message or traceback
 VALUE_TEXT_LIMIT = 200  # of a string attribute's value
@@ -99,6 +107,15 @@ def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarra
     return offsets, flat
 
 
+def write_milestone(out: Path, name: str, began: float) -> None:
+    """`out/<name>`: the seconds since `began` (a perf_counter value) and the process's CPU
+    seconds, written whole (renamed into place)."""
+    partial = out / f".{name}.partial"
+    seconds = {"seconds": round(time.perf_counter() - began, 3)}
+    partial.write_text(json.dumps({**seconds, "cpu_seconds": round(time.process_time(), 3)}))
+    partial.replace(out / name)
+
+
 def capture_kth(
     bag: Path, solution: Path, out: Path, class_name: str = "Mapping", setup: str | None = None
 ) -> None:
@@ -106,9 +123,17 @@ def capture_kth(
     `KthSetup` as JSON (None: the course's)."""
     from occugrid.assignments.kth import COURSE, KthSetup, run_kth  # noqa: PLC0415
 
+    began = time.perf_counter()
     recorder = KthRecorder()
     chosen = COURSE if setup is None else KthSetup.from_json(setup)
-    run = run_kth(bag, solution, class_name, recorder=recorder, setup=chosen)
+    run = run_kth(
+        bag,
+        solution,
+        class_name,
+        recorder=recorder,
+        setup=chosen,
+        milestone=lambda name: write_milestone(out, MILESTONE_FILES[name], began),
+    )
     diff_offsets, diff_cells = _ragged(recorder.diff_cells, np.int32)
     _, diff_values = _ragged(recorder.diff_values, np.int8)
     occ_offsets, occ_cells = _ragged(recorder.occupied_cells, np.int32)
@@ -130,7 +155,10 @@ def capture_kth(
         "occupied_cells": occ_cells,
     }
     np.savez(out / CAPTURE_FILE, allow_pickle=False, **arrays)
-    stats = run.stats() | {"numpy_names": numpy_compat.used()}
+    stats = run.stats() | {
+        "numpy_names": numpy_compat.used(),
+        "cpu_seconds": round(time.process_time(), 6),
+    }
     (out / STATS_FILE).write_text(json.dumps(stats))
 
 
@@ -161,9 +189,11 @@ def _exception_text(exc: BaseException) -> str:
 
 
 class _InitializeWatch:
-    """What the node's Initialize did, and the attributes the instance held right after it."""
+    """What the node's Initialize did, and the attributes the instance held right after it;
+    `on_return` is called once Initialize returned or raised (the node's start-up is over)."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_return: Callable[[], None] = lambda: None) -> None:
+        self.on_return = on_return
         self.called = False
         self.result: dict[str, Any] | None = None
         self.raised: str | None = None
@@ -183,6 +213,7 @@ class _InitializeWatch:
                 self.attributes[name] = {"type": "error", "value": _exception_text(exc)}
                 continue
             self.attributes[name] = describe_value(value)
+        self.on_return()
 
     def as_json(self) -> dict[str, Any]:
         return {"called": self.called, "result": self.result, "raised": self.raised}
@@ -193,7 +224,10 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # after the lab is set
     from occugrid.errors import NodeError  # noqa: PLC0415
 
-    watch = _InitializeWatch()
+    began = time.perf_counter()
+    started = out / MILESTONE_FILES["started"]
+    first = out / MILESTONE_FILES["first callback"]
+    watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
     try:
@@ -204,6 +238,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
             overrides=spec.get("overrides") or {},
             seed=spec.get("seed", 0),
             on_initialize=watch,
+            on_first_callback=lambda: write_milestone(out, first.name, began),
         )
     except NodeError as exc:
         run = getattr(exc, "run", None)
@@ -235,6 +270,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         numpy_names=numpy_compat.used(),
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
+    for milestone in (started, first):  # a run that ended before them is past them too
+        if not milestone.exists():
+            write_milestone(out, milestone.name, began)
     (out / RUN_FILE).write_text(json.dumps(record, allow_nan=False))
 
 

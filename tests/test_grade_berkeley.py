@@ -538,7 +538,7 @@ def test_hostile_submissions_each_get_a_verdict(
     shutil.copy(short_bag, tmp_path / "hidden" / "hidden_lab.bag")
     args = ["grade-all", "berkeley", str(folder), "--out", str(out), "--bags", str(bag)]
     args += ["--hidden", str(tmp_path / "hidden"), "--cache", str(cache)]
-    assert main([*args, "--jobs", "2", "--wall-seconds", "5"]) == 0
+    assert main([*args, "--jobs", "2"]) == 0  # the default limits, each run's its own
     assert _gradebook(out) == {"never_returns": ("no", "no"), "crashes_in_callback": ("yes", "no")}
     never = json.loads((out / "never_returns" / "results.json").read_text())
     outputs = {key(t["name"]): t for t in never["tests"]}
@@ -547,8 +547,15 @@ def test_hostile_submissions_each_get_a_verdict(
         "defaults",
         "overrides",
     }
+    # each checkpoint's process stops at its first hanging callback, and runs nothing after it
+    hung = {
+        "defaults": "the first SensorCallback of run parameters_defaults did not end within 20 s",
+        "ray_along_x": "the first SensorCallback of run ray_along_x did not end within 20 s",
+    }
     for name in EVERYTHING - CHECKPOINT_1 | {"defaults", "overrides"}:
-        assert "did not finish within 5 s of wall-clock time" in outputs[name]["output"], name
+        first = "defaults" if name in CHECKPOINT_1 else "ray_along_x"
+        said = hung[first] if name == first else f"not run: {hung[first]}"
+        assert outputs[name]["output"].endswith(said), name
     crash = json.loads((out / "crashes_in_callback" / "results.json").read_text())
     visibility = {t["name"].split(": ")[1]: t["visibility"] for t in crash["tests"]}
     assert visibility[bag.stem] == "visible" and visibility["hidden_lab"] == "after_published"
@@ -591,3 +598,24 @@ def test_similarity_flags_the_walks_lineage_never_the_reference_or_the_template(
         pairs = {frozenset((r["student_a"], r["student_b"])) for r in csv.DictReader(handle)}
     walks = [name for name in EXPECTED if name not in ("reference", "template")]
     assert pairs == {frozenset((a, b)) for k, a in enumerate(walks) for b in walks[k + 1 :]}
+
+
+def test_a_node_that_sleeps_at_import_is_stopped_and_checkpoint_2_not_run(
+    short_bag: Path, cache: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    submission = HOSTILE / "sleeps_at_import.py"
+    args = ["grade", "berkeley", str(submission), "--out", str(out), "--bags", str(short_bag)]
+    assert main([*args, "--cache", str(cache)]) == 0
+    tests = json.loads((out / "results.json").read_text())["tests"]
+    first = (
+        "the start-up of run without_x_num (importing occupancy_grid_2d.py and Initialize()) "
+        "did not end within 20 s"
+    )
+    said = {key(t["name"]): t["output"] for t in tests}
+    assert said["without ~x/num"].endswith(first)
+    for name in CHECKPOINT_1 - {"without ~x/num"}:
+        assert said[name].endswith(f"not run: {first}"), name
+    for name in EVERYTHING - CHECKPOINT_1:
+        assert said[name].endswith(f"not run: checkpoint 1's first run stopped ({first})"), name
+    assert all(t["status"] == "failed" for t in tests)

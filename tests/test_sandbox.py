@@ -21,15 +21,17 @@ import numpy as np
 import pytest
 
 from grader import sandbox
-from grader.limits import KIB, MIB, Limits, survivors
-from grader.sandbox import SandboxResult, probe_isolation, run_sandboxed, sandbox_uid
+from grader.limits import KIB, MIB, Limits, bag_limits, survivors
+from grader.sandbox import Milestone, SandboxResult, probe_isolation, run_sandboxed, sandbox_uid
 from occugrid.errors import SandboxError
 
 HOSTILE = Path(__file__).parent / "hostile"
 REPO = Path(__file__).resolve().parents[1]
+# wide time limits: a run that is not about time must end the same on a busy machine (the
+# tests about time set their own, with the other limit far off)
 FAST = Limits(
-    cpu_seconds=2,
-    wall_seconds=3,
+    cpu_seconds=30,
+    wall_seconds=60,
     memory_bytes=1024 * MIB,
     processes=32,
     output_bytes=64 * KIB,
@@ -73,6 +75,7 @@ def run(
     *args: str,
     limits: Limits = FAST,
     slot: int = 0,
+    milestones: list[Milestone] | None = None,
 ) -> SandboxResult:
     out = tmp_path / "out"
     out.mkdir(exist_ok=True)
@@ -83,11 +86,26 @@ def run(
         limits=limits,
         slot=slot,
         mode="bubblewrap" if level == "bubblewrap" else "limits",
+        milestones=milestones or [],
     )
     assert result.isolation == level
     if level != "limits":
-        assert survivors(result.uid) == []
+        assert leftovers(result.uid, program) == []
     return result
+
+
+def leftovers(uid: int, program: str) -> list[int]:
+    """The live processes of `uid` running `program` (a forked child keeps its parent's command
+    line). Only those: once the run ended, another sandbox on the machine may lease the uid."""
+    found = []
+    for pid in survivors(uid):
+        try:
+            cmdline = Path("/proc", str(pid), "cmdline").read_bytes()
+        except OSError:
+            continue
+        if program.encode() in cmdline:
+            found.append(pid)
+    return found
 
 
 def as_another_user(path: str) -> str:
@@ -113,7 +131,7 @@ def outside_json(result: SandboxResult) -> dict:
 
 
 def test_busy_loop_is_stopped_by_the_cpu_limit(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, cpu_seconds=1, wall_seconds=10)
+    limits = dataclasses.replace(FAST, cpu_seconds=1, wall_seconds=60)
     result = run(level, tmp_path, "busy_loop.py", limits=limits)
     assert (result.returncode, result.signal) == (None, "SIGXCPU")
     assert (result.cpu_exceeded, result.timed_out) == (True, False)
@@ -121,13 +139,58 @@ def test_busy_loop_is_stopped_by_the_cpu_limit(level: str, tmp_path: Path) -> No
 
 
 def test_sleeping_forever_is_killed_at_the_wall_clock(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, wall_seconds=1.5)
+    limits = dataclasses.replace(FAST, wall_seconds=10)
     result = run(level, tmp_path, "sleep_forever.py", limits=limits)
     assert (result.returncode, result.signal) == (None, "SIGKILL")
     assert (result.timed_out, result.cpu_exceeded) == (True, False)
     assert result.stdout == b"sleeping\n"
-    assert result.wall_seconds >= 1.5
-    assert result.describe() == "stopped: it ran longer than the 1.5 s wall-clock limit"
+    assert result.wall_seconds >= 10
+    assert result.describe() == "stopped: it ran longer than the 10 s wall-clock limit"
+
+
+@pytest.mark.parametrize(
+    ("reference_cpu", "cpu", "wall"),
+    [(0.0, 40, 160), (0.1, 100, 400), (0.25, 190, 420), (1.0, 300, 420)],
+)
+def test_a_bags_limits_follow_from_the_references_callback_time(
+    reference_cpu: float, cpu: float, wall: float
+) -> None:
+    # 20 s start-up + 20 s first callback + 600 x the reference, wall clock 4 x the CPU, capped
+    limits = bag_limits(Limits(), reference_cpu)
+    assert (limits.cpu_seconds, limits.wall_seconds) == (cpu, wall)
+    assert (limits.startup_seconds, limits.memory_bytes) == (20, Limits().memory_bytes)
+
+
+def test_a_missed_milestone_stops_the_program_at_its_time(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    started = Milestone("started.json", 1.0, "its start-up")
+    result = run(level, tmp_path, "sleep_forever.py", limits=limits, milestones=[started])
+    assert (result.stalled, result.milestones, result.timed_out) == (started, {}, False)
+    assert (result.returncode, result.signal, result.ok) == (None, "SIGKILL", False)
+    assert 1.0 <= result.wall_seconds < 60
+    assert result.describe() == "stopped: its start-up did not end within 1 s"
+
+
+def test_milestones_made_in_time_are_noted_in_order(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    # the program sleeps after the last one: the third, never made, stops it
+    steps = [Milestone(name, 60, name) for name in ("a", "b")] + [Milestone("c", 1, "c")]
+    result = run(
+        level, tmp_path, "milestones.py", "/out/a", "/out/b", limits=limits, milestones=steps
+    )
+    assert list(result.milestones) == ["a", "b"]
+    assert result.milestones["a"] <= result.milestones["b"] < 60
+    assert (result.stalled, result.stdout) == (steps[2], b"a\nb\n")
+
+
+def test_a_link_is_no_milestone(level: str, tmp_path: Path) -> None:
+    limits = dataclasses.replace(FAST, wall_seconds=120)
+    steps = [Milestone("a", 60, "a"), Milestone("b", 1, "b")]
+    result = run(
+        level, tmp_path, "milestones.py", "/out/a", "/out/b@", limits=limits, milestones=steps
+    )
+    assert (list(result.milestones), result.stalled, result.stdout) == (["a"], steps[1], b"a\nb@\n")
+    assert result.removed_from_out == ["b"]
 
 
 def test_fork_bomb_is_contained_and_leaves_nothing(level: str, tmp_path: Path) -> None:
@@ -135,7 +198,7 @@ def test_fork_bomb_is_contained_and_leaves_nothing(level: str, tmp_path: Path) -
     limits = dataclasses.replace(FAST, wall_seconds=2, cpu_seconds=5, processes=16)
     result = run(level, tmp_path, "fork_bomb.py", limits=limits)
     assert (result.timed_out, result.signal) == (True, "SIGKILL")
-    assert survivors(result.uid) == []
+    assert leftovers(result.uid, "fork_bomb.py") == []
 
 
 # ----------------------------------------------------------------- programs that end badly
@@ -179,8 +242,7 @@ def test_crash_keeps_output_and_traceback(level: str, tmp_path: Path) -> None:
 
 def test_flood_is_capped_and_counted(level: str, tmp_path: Path) -> None:
     peak_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    limits = dataclasses.replace(FAST, wall_seconds=30)
-    result = run(level, tmp_path, "flood.py", limits=limits)
+    result = run(level, tmp_path, "flood.py")
     peak_after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     assert result.returncode == 0
     for kept, tail, total in (
@@ -201,7 +263,7 @@ def test_file_size_limit_stops_a_big_write(level: str, tmp_path: Path) -> None:
 
 
 def test_filling_the_output_folder_is_stopped(level: str, tmp_path: Path) -> None:
-    limits = dataclasses.replace(FAST, out_files=300, wall_seconds=10)
+    limits = dataclasses.replace(FAST, out_files=300)
     result = run(level, tmp_path, "fill_disk.py", "/out", limits=limits)
     assert (result.disk_exceeded, result.timed_out, result.signal) == (True, False, "SIGKILL")
     assert (
@@ -336,7 +398,7 @@ def test_program_runs_the_grader_python_with_the_kit_and_limits(
     assert seen["capabilities"] == "0000000000000000" or os.geteuid() != 0
     gib = 1024 * MIB
     expected_limits = {
-        "RLIMIT_CPU": [2, 3],
+        "RLIMIT_CPU": [30, 31],
         "RLIMIT_AS": [gib, gib],
         "RLIMIT_FSIZE": [256 * MIB, 256 * MIB],
         "RLIMIT_NOFILE": [256, 256],
@@ -392,7 +454,10 @@ def test_isolation_note_says_what_was_not_in_force(level: str, tmp_path: Path) -
         assert "network isolation and a PID namespace" in note
     if level == "limits":
         assert "could read and write whatever the grader can" in note
-    assert "limits: CPU 2 s, wall clock 3 s, address space 1024 MiB, 32 processes" in note
+    assert (
+        "limits: CPU 30 s, wall clock 60 s (start-up 20 s, first callback 20 s), address space "
+        "1024 MiB, 32 processes"
+    ) in note
 
 
 def test_auto_mode_reports_the_best_level_available(

@@ -12,6 +12,7 @@ from pathlib import Path
 from occugrid import paths
 from occugrid.commands.grade import (
     add_kth_map_arguments,
+    add_startup_argument,
     add_update_check_argument,
     berkeley_bags,
     kth_bag_files,
@@ -110,6 +111,7 @@ def _add_check_arguments(
         "--wall-seconds", type=float, default=None, help=f"wall-clock limit of {run}"
     )
     parser.add_argument("--cpu-seconds", type=float, default=None, help=f"CPU limit of {run}")
+    add_startup_argument(parser)
 
 
 def check_kth_command(args: argparse.Namespace) -> int:
