@@ -596,8 +596,15 @@ def test_similarity_flags_the_walks_lineage_never_the_reference_or_the_template(
     and the template wrote nothing of its own."""
     with (graded_class / "similarity.csv").open() as handle:
         pairs = {frozenset((r["student_a"], r["student_b"])) for r in csv.DictReader(handle)}
-    walks = [name for name in EXPECTED if name not in ("reference", "template")]
-    assert pairs == {frozenset((a, b)) for k, a in enumerate(walks) for b in walks[k + 1 :]}
+    # get_param_without_has_param rewrites LoadParameters whole: it scores 0.72 to 0.86 against
+    # the others, at the 0.75 threshold, where copydetect's per-process hashing may tip a pair
+    # either way, so only its pairs are not pinned
+    borderline = "get_param_without_has_param"
+    walks = [name for name in EXPECTED if name not in ("reference", "template", borderline)]
+    assert {p for p in pairs if borderline not in p} == {
+        frozenset((a, b)) for k, a in enumerate(walks) for b in walks[k + 1 :]
+    }
+    assert all(p <= {borderline, *walks} for p in pairs)
 
 
 def test_a_node_that_sleeps_at_import_is_stopped_and_checkpoint_2_not_run(
@@ -613,9 +620,10 @@ def test_a_node_that_sleeps_at_import_is_stopped_and_checkpoint_2_not_run(
         "did not end within 20 s"
     )
     said = {key(t["name"]): t["output"] for t in tests}
-    assert said["without ~x/num"].endswith(first)
+    assert said["without ~x/num"].splitlines()[0] == f"The run gave nothing to check: {first}"
     for name in CHECKPOINT_1 - {"without ~x/num"}:
-        assert said[name].endswith(f"not run: {first}"), name
+        # the missing-parameter tests are advice: their advice follows on the next line
+        assert said[name].splitlines()[0].endswith(f"not run: {first}"), name
     for name in EVERYTHING - CHECKPOINT_1:
         assert said[name].endswith(f"not run: checkpoint 1's first run stopped ({first})"), name
     assert all(t["status"] == "failed" for t in tests)

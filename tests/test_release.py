@@ -75,11 +75,12 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
     assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
     assert "berkeley" not in {part for f in files for part in f.split("/")[:2]}
     assert [f for f in files if f.startswith("grader/")] == [
-        f"grader/{name}.py"
+        f"grader/{name}" if "." in name else f"grader/{name}.py"
         for name in (
             "__init__",
             "berkeley",
             "berkeley_check",
+            "berkeley_hints",  # the mistakes' hint texts and map comparisons: no reference code
             "berkeley_runs",
             "berkeley_scenarios",
             "capture",
@@ -91,6 +92,8 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "limits",
             "report",
             "results",
+            "roles.json",  # which tests gate and which advise, and the code that reads it
+            "roles",
             "runs",
             "sandbox",
             "similarity",  # reads source text only
