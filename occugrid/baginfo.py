@@ -257,15 +257,18 @@ def _kth_verdict(path: Path, info: BagInfo, records: list[Any]) -> LabVerdict:
     return verdict
 
 
+def _reach(scan: Any) -> float:
+    """How far the laser sees: its largest return within the limits, else its range_max."""
+    largest = float(scan.no_returns["largest_range"])
+    return min(largest, scan.range_max) if largest else scan.range_max
+
+
 def _kth_map_covering(xy: np.ndarray, info: BagInfo) -> str:
     """The `run kth` map options of a map of your own that covers the robot's path plus the
     laser's reach, at the course's 2.5 cm or the finest nice resolution that keeps it within
     KTH_MAX_CELLS cells."""
     scan = next((s for s in info.scans if s.topic == SCAN_TOPIC), None)
-    reach = 0.0
-    if scan is not None:
-        largest = float(scan.no_returns["largest_range"])
-        reach = min(largest, scan.range_max) if largest else scan.range_max
+    reach = _reach(scan) if scan is not None else 0.0
     lo = np.floor(xy.min(axis=0) - reach)
     hi = np.ceil(xy.max(axis=0) + reach)
     resolutions = (float(KTH_GEOMETRY["resolution"]), *_NICE_RESOLUTIONS)
@@ -336,8 +339,7 @@ def _berkeley_verdict(path: Path, info: BagInfo, records: list[Any], tree: TfTre
                              "maps them from the last pose")  # fmt: skip
     if not looked_up:
         return verdict
-    reach = float(scan.no_returns["largest_range"])
-    reach = min(reach, scan.range_max) if reach else scan.range_max
+    reach = _reach(scan)
     lo = np.floor(path_xy.min(axis=0) - reach)
     hi = np.ceil(path_xy.max(axis=0) + reach)
     resolution = next((r for r in _NICE_RESOLUTIONS if max(hi - lo) / r <= BERKELEY_MAX_VOXELS),
