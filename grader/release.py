@@ -5,7 +5,7 @@ without the reference, the students' guide as README.md (docs/students.md for kt
 docs/students_berkeley.md for berkeley) and the part
 of the kit a student uses (`occugrid` and the grader modules `occugrid check` imports),
 installable with pip from the bundle alone. It must never hold the reference solution, hidden
-bags or maps, tests, or a grader file only the grading side uses (grader/kth_mistakes.py imports
+bags or maps, tests, or a grader file only the grading side uses (grader/kth/mistakes.py imports
 the reference): a bundle in which the leak check finds a reference function or a distinctive
 line of it is not written."""
 
@@ -140,6 +140,13 @@ def grader_files_for_students(kit: Path) -> list[Path]:
             if path is not None and path not in needed:
                 needed.add(path)
                 todo.append(path)
+            for parent in path.parents if path is not None else ():  # its packages' __init__
+                init = parent / "__init__.py"
+                if parent == kit / "grader" or init in needed:
+                    break
+                if init.is_file():
+                    needed.add(init)
+                    todo.append(init)
     return sorted(needed)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.berkeley import (
+from grader.berkeley.grade import (
     EXACT,
     BagResult,
     BerkeleyGrade,
@@ -21,8 +21,8 @@ from grader.berkeley import (
     ScenarioResult,
     logit,
 )
-from grader.kth import CRITERIA, BagGrade, KthGrade, rule_contrast
-from grader.kth_compare import UPDATE_RULES, Criterion, occupied_mask
+from grader.kth.compare import UPDATE_RULES, Criterion, occupied_mask
+from grader.kth.grade import CRITERIA, BagGrade, KthGrade, rule_contrast
 from grader.results import kth_tests
 from grader.roles import ADVICE, GATING, Role, Roles
 from occugrid.grid import KTH_CELLS

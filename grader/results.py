@@ -13,9 +13,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from grader.berkeley import BagResult, BerkeleyGrade
-from grader.kth import CRITERIA, BagGrade, KthGrade, rule_contrast
-from grader.kth_compare import UPDATE_RULES
+from grader.berkeley.grade import BagResult, BerkeleyGrade
+from grader.kth.compare import UPDATE_RULES
+from grader.kth.grade import CRITERIA, BagGrade, KthGrade, rule_contrast
 from grader.roles import ADVICE, GATING, Role, Roles
 from occugrid.numpy_compat import describe
 

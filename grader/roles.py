@@ -7,9 +7,10 @@ changes any test's role and points. A file holds, per lab, a list of rules:
 
     {"berkeley": [{"tests": "missing/*", "role": "advice", "why": "..."}]}
 
-`tests` is a shell-style pattern over the test ids (`grader.berkeley` and `grader.kth` name
-them: `parameters/defaults`, `missing/x/num`, `scan/ray_at_45_degrees`, `downsampling`,
-`bag/lab_room`; `occupied/stage_1`, `c_map/stage_1`, `updates/stage_1`, `inflated/stage_1`).
+`tests` is a shell-style pattern over the test ids (`grader.berkeley.grade` and
+`grader.kth.grade` name them: `parameters/defaults`, `missing/x/num`,
+`scan/ray_at_45_degrees`, `downsampling`, `bag/lab_room`; `occupied/stage_1`, `c_map/stage_1`,
+`updates/stage_1`, `inflated/stage_1`).
 Every rule that matches a test sets the keys it gives, in order: `role` ("gating" or
 "advice"), `points` (what a gating test is worth on Gradescope) and, for a targeted scan,
 `missed_voxels` (the role of a failed scan whose map only lacks voxels the expected map updated,

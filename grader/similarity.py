@@ -94,10 +94,10 @@ class Similarity:
 def student_file(lab: str, submission: Path) -> Path:
     """The file of a submission the student wrote, found as `grade` finds it."""
     if lab == "kth":
-        from grader.kth import find_submission  # noqa: PLC0415  # keeps the command's --help fast
+        from grader.kth.grade import find_submission  # noqa: PLC0415  # keeps the command's --help fast
 
         return find_submission(submission)
-    from grader.berkeley import find_berkeley_submission  # noqa: PLC0415
+    from grader.berkeley.grade import find_berkeley_submission  # noqa: PLC0415
     from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
 
     return resolve_package(find_berkeley_submission(submission)).module

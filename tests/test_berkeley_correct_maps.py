@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from berkeley_bags import drive_records, write
 
-from grader.berkeley_hints import MISTAKES
-from grader.berkeley_scenarios import SCENARIOS
+from grader.berkeley.hints import MISTAKES
+from grader.berkeley.scenarios import SCENARIOS
 from occugrid.assignments.berkeley import run_berkeley
 from occugrid.cli import main
 

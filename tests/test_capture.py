@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from grader.capture import CaptureError, load_kth_capture, read_error, read_milestone
-from grader.kth_compare import check_updates, compare_kth
+from grader.kth.compare import check_updates, compare_kth
 from occugrid.capture import CAPTURE_FILE, MILESTONE_FILES, capture_kth, main
 from occugrid.grid import GridMap, observing_writes, written_cells
 

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.check import correct_capture, load_correct_maps
-from grader.kth import MISTAKES
-from grader.kth_compare import occupied_mask
+from grader.kth.check import correct_capture, load_correct_maps
+from grader.kth.compare import occupied_mask
+from grader.kth.grade import MISTAKES
 from occugrid.cli import main
 from occugrid.grid import KTH_CELLS
 from occugrid.render import DIFF_EXTRA, DIFF_MISSING, kth_diff_rgb, load_kth_map, load_png

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from test_grade_berkeley import EXPECTED, HINTS, key
 
-from grader.berkeley import BagResult, BerkeleyInputs
-from grader.berkeley_check import ADVICE_MARK, ShippedMaps, check_berkeley
-from grader.berkeley_hints import MISTAKES
-from grader.berkeley_scenarios import SCENARIOS
+from grader.berkeley.check import ADVICE_MARK, ShippedMaps, check_berkeley
+from grader.berkeley.grade import BagResult, BerkeleyInputs
+from grader.berkeley.hints import MISTAKES
+from grader.berkeley.scenarios import SCENARIOS
 from grader.report import DIFF_EXTRA, DIFF_MISSING
 from occugrid.cli import main
 from occugrid.render import load_png

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.kth import MISTAKES
+from grader.kth.grade import MISTAKES
 from occugrid.cli import main
 from occugrid.render import load_kth_map, save_kth_map
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.berkeley import (
+from grader.berkeley.grade import (
     HINT_CLAMPING,
     HINT_POSE,
     HINT_RESOLUTION,
@@ -24,8 +24,8 @@ from grader.berkeley import (
     downsampling_band,
     launch_parameters,
 )
-from grader.berkeley_hints import HINT_LOG_ODDS, HINT_ONCE_PER_RAY, HINT_TRANSLATION, MISTAKES
-from grader.berkeley_scenarios import SCENARIOS, write_launch_without
+from grader.berkeley.hints import HINT_LOG_ODDS, HINT_ONCE_PER_RAY, HINT_TRANSLATION, MISTAKES
+from grader.berkeley.scenarios import SCENARIOS, write_launch_without
 from grader.capture import CaptureError, load_berkeley_run
 from grader.class_report import grade_distribution, load_results, pass_rates
 from grader.sandbox import Limits

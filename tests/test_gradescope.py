@@ -52,7 +52,7 @@ def test_zip_has_the_scripts_at_its_root_and_the_graders_files(autograder: Path)
         "kit/pyproject.toml",
         "kit/README.md",
         "kit/occugrid/cli.py",
-        "kit/grader/kth_mistakes.py",
+        "kit/grader/kth/mistakes.py",
         "kit/grader/gradescope/run.py",
         "reference_solution/kth/mapping.py",
         f"hidden/{BAG}.bag",

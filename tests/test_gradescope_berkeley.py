@@ -96,7 +96,7 @@ def test_zip_holds_the_kit_with_the_labs_package_and_the_reference_only_under_so
         assert stat.S_ISREG(modes[name])
     assert {
         "kit/pyproject.toml",
-        "kit/grader/berkeley.py",
+        "kit/grader/berkeley/grade.py",
         "kit/grader/gradescope/run.py",
         "kit/student_template/berkeley/mapping/launch/demo.launch",
         "kit/student_template/berkeley/mapping/src/mapping_node.py",

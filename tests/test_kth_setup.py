@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.check import CorrectMapsError, check_kth, load_correct_maps
-from grader.kth import ReferenceRuns, grade_kth
+from grader.kth.check import CorrectMapsError, check_kth, load_correct_maps
+from grader.kth.grade import ReferenceRuns, grade_kth
 from grader.sandbox import Limits
 from occugrid import bags
 from occugrid.assignments.kth import COURSE, KthSetup, run_kth

@@ -91,8 +91,8 @@ def test_every_faithful_name_is_one_numpy_2_lacks():
 
 
 def test_the_berkeley_node_runs_with_numpy_1x_names_and_the_grade_says_so(tmp_path: Path):
-    from grader.berkeley import numpy_lines  # noqa: PLC0415
-    from grader.berkeley_runs import RunSpec, run_berkeley_plan  # noqa: PLC0415
+    from grader.berkeley.grade import numpy_lines  # noqa: PLC0415
+    from grader.berkeley.runs import RunSpec, run_berkeley_plan  # noqa: PLC0415
     from occugrid import paths  # noqa: PLC0415
     from occugrid.cli import main  # noqa: PLC0415
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from bundles import bodies_found, body_dump, bundle_files, install
 
-from grader.kth import MISTAKES
+from grader.kth.grade import MISTAKES
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
 
@@ -73,22 +73,27 @@ def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> Non
 def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: Path) -> None:
     files = bundle_files(bundle)
     assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
-    assert "berkeley" not in {part for f in files for part in f.split("/")[:2]}
+    assert "berkeley" not in {
+        part for f in files if f.split("/")[0] != "grader" for part in f.split("/")[:2]
+    }
     assert [f for f in files if f.startswith("grader/")] == [
         f"grader/{name}" if "." in name else f"grader/{name}.py"
         for name in (
             "__init__",
-            "berkeley",
-            "berkeley_check",
-            "berkeley_hints",  # the mistakes' hint texts and map comparisons: no reference code
-            "berkeley_runs",
-            "berkeley_scenarios",
+            "berkeley/__init__",
+            "berkeley/check",
+            "berkeley/grade",
+            "berkeley/hints",  # the mistakes' hint texts and map comparisons: no reference code
+            "berkeley/runs",
+            "berkeley/scenarios",
             "capture",
-            "check",
             "class_report",  # grade-all's class.html: reads results.json only
-            "kth",
-            "kth_compare",
-            "kth_update_hints",
+            "kth/__init__",
+            "kth/check",
+            "kth/compare",
+            "kth/grade",
+            "kth/runs",
+            "kth/update_hints",
             "limits",
             "report",
             "results",

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from bundles import bodies_found, bundle_files, function_bodies, install
 
-from grader.berkeley_hints import MISTAKES
-from grader.berkeley_scenarios import SCENARIOS
+from grader.berkeley.hints import MISTAKES
+from grader.berkeley.scenarios import SCENARIOS
 from grader.release import LABS, reference_leaks
 from occugrid.cli import main
 
@@ -92,11 +92,13 @@ def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> 
 def test_bundle_leaves_out_the_reference_tests_and_the_other_lab(bundle: Path) -> None:
     files = bundle_files(bundle)
     assert not [f for f in files if f.split("/")[0] in ("reference_solution", "tests", "bench")]
-    assert "kth" not in {part for f in files for part in f.split("/")[:2]}
-    assert "grader/berkeley_check.py" in files
-    assert not {"grader/release.py", "grader/kth_mistakes.py"} & set(files)
-    assert not {"grader/berkeley_mistakes.py"} & set(files)
-    assert {"grader/roles.py", "grader/roles.json", "grader/berkeley_hints.py"} <= set(files)
+    assert "kth" not in {
+        part for f in files if f.split("/")[0] != "grader" for part in f.split("/")[:2]
+    }
+    assert "grader/berkeley/check.py" in files
+    assert not {"grader/release.py", "grader/kth/mistakes.py"} & set(files)
+    assert not {"grader/berkeley/mistakes.py"} & set(files)
+    assert {"grader/roles.py", "grader/roles.json", "grader/berkeley/hints.py"} <= set(files)
     assert not [f for f in files if f.startswith("grader/gradescope/")]
     # notebook 01 runs the reference: it cannot run in a student's kit
     assert "notebooks/01_log_odds.ipynb" not in files

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.berkeley import (
+from grader.berkeley.grade import (
     BagResult,
     BerkeleyGrade,
     MissingResult,
@@ -19,10 +19,10 @@ from grader.berkeley import (
     ScenarioResult,
     assign_roles,
 )
-from grader.berkeley_scenarios import SCENARIOS
+from grader.berkeley.scenarios import SCENARIOS
 from grader.gradescope.run import _roles
-from grader.kth import BagGrade, KthGrade
-from grader.kth_compare import BagComparison, Criterion
+from grader.kth.compare import BagComparison, Criterion
+from grader.kth.grade import BagGrade, KthGrade
 from grader.results import berkeley_results, kth_results
 from grader.roles import ADVICE, GATING, Role, RolesError, load_roles
 from occugrid.cli import main

@@ -323,7 +323,7 @@ def launch_defaults() -> dict[str, float]:
 
 
 def berkeley_counts(mine: np.ndarray, right: np.ndarray) -> dict[str, int]:
-    """The grader's measures of a bag map (grader/berkeley.py), written out."""
+    """The grader's measures of a bag map (grader/berkeley/grade.py), written out."""
     d = launch_defaults()
     step = max(abs(logit(d["occupied_update"])), abs(logit(d["free_update"])))
     high, low = logit(d["occupied_threshold"]), logit(d["free_threshold"])

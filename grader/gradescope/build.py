@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import occugrid
-from grader.berkeley import (
+from grader.berkeley.grade import (
     BAG_TOLERANCE,
     SIGN_TOLERANCE,
     BerkeleyInputs,
@@ -27,7 +27,7 @@ from grader.berkeley import (
     bag_name,
 )
 from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
-from grader.kth import ReferenceRuns
+from grader.kth.grade import ReferenceRuns
 from grader.roles import Roles, load_roles
 from grader.sandbox import Limits
 from occugrid.errors import OccugridError

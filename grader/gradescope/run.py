@@ -46,7 +46,7 @@ def _limits(config: dict[str, Any]) -> Limits:
 
 def _bags(config: dict[str, Any], source: Path) -> tuple[list[Path], frozenset[str]]:
     """The bags to grade on and the names of the hidden ones (a file's stem, a folder's name)."""
-    from grader.berkeley import bag_name  # noqa: PLC0415  # after the config loads
+    from grader.berkeley.grade import bag_name  # noqa: PLC0415  # after the config loads
 
     bags = [source / bag["path"] for bag in config["bags"]]
     hidden = frozenset(bag_name(source / b["path"]) for b in config["bags"] if b["hidden"])
@@ -55,7 +55,7 @@ def _bags(config: dict[str, Any], source: Path) -> tuple[list[Path], frozenset[s
 
 def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path) -> dict[str, Any]:
     """Gradescope's results of a DD2410 submission graded as `config` says."""
-    from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
+    from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
     from grader.results import kth_results  # noqa: PLC0415
 
     limits = _limits(config)
@@ -79,7 +79,7 @@ def grade_berkeley_submission(
 ) -> dict[str, Any]:
     """Gradescope's results of a Berkeley lab 6 submission graded as `config` says: those of
     `occugrid grade berkeley`, against the reference's runs the zip's cache holds."""
-    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
     from grader.results import berkeley_results  # noqa: PLC0415
 
     limits = _limits(config)

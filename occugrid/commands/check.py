@@ -115,7 +115,7 @@ def _add_check_arguments(
 
 
 def check_kth_command(args: argparse.Namespace) -> int:
-    from grader.check import check_kth, check_summary, write_check_files  # noqa: PLC0415
+    from grader.kth.check import check_kth, check_summary, write_check_files  # noqa: PLC0415
 
     solution = args.solution or paths.template_solution("kth")
     # public bags only: never the grading commands' $OCCUGRID_HIDDEN_BAGS
@@ -137,7 +137,7 @@ def check_kth_command(args: argparse.Namespace) -> int:
 
 
 def check_berkeley_command(args: argparse.Namespace) -> int:
-    from grader.berkeley_check import (  # noqa: PLC0415
+    from grader.berkeley.check import (  # noqa: PLC0415
         check_berkeley,
         check_summary,
         write_check_files,

@@ -185,7 +185,7 @@ def add_kth_tolerance_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_update_check_argument(parser: argparse.ArgumentParser) -> None:
-    """--update-check: how a DD2410 update is checked (grader.kth_compare.UPDATE_RULES)."""
+    """--update-check: how a DD2410 update is checked (grader.kth.compare.UPDATE_RULES)."""
     parser.add_argument(
         "--update-check",
         choices=("full", "geometry"),
@@ -278,7 +278,7 @@ def kth_limits(args: argparse.Namespace) -> Limits:
 
 
 def grade_kth_command(args: argparse.Namespace) -> int:
-    from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415
+    from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, summary, write_json_atomically  # noqa: PLC0415
 
@@ -380,7 +380,7 @@ def berkeley_bag_files(path: Path) -> list[Path]:
 
 
 def berkeley_tolerances(args: argparse.Namespace) -> tuple[float, float]:
-    from grader.berkeley import BAG_TOLERANCE, SIGN_TOLERANCE  # noqa: PLC0415
+    from grader.berkeley.grade import BAG_TOLERANCE, SIGN_TOLERANCE  # noqa: PLC0415
 
     tolerance = BAG_TOLERANCE if args.tolerance is None else args.tolerance
     sign = SIGN_TOLERANCE if args.sign_tolerance is None else args.sign_tolerance
@@ -391,7 +391,7 @@ def berkeley_tolerances(args: argparse.Namespace) -> tuple[float, float]:
 
 
 def grade_berkeley_command(args: argparse.Namespace) -> int:
-    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import (  # noqa: PLC0415
         berkeley_results,

@@ -111,7 +111,7 @@ def students(folder: Path) -> dict[str, Path]:
 
 
 def grade_all_kth_command(args: argparse.Namespace) -> int:
-    from grader.kth import ReferenceRuns, grade_kth  # noqa: PLC0415  # keeps --help fast
+    from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # keeps --help fast
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, write_json_atomically  # noqa: PLC0415
 
@@ -250,7 +250,7 @@ def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
 
 
 def grade_all_berkeley_command(args: argparse.Namespace) -> int:
-    from grader.berkeley import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
 

@@ -134,7 +134,7 @@ def _add_arguments(parser: argparse.ArgumentParser, command: LabCommand) -> None
 
 
 def gradescope_command(args: argparse.Namespace) -> int:
-    from grader.berkeley import bag_name  # noqa: PLC0415  # keeps --help fast
+    from grader.berkeley.grade import bag_name  # noqa: PLC0415  # keeps --help fast
     from grader.gradescope.build import build_autograder  # noqa: PLC0415
 
     command = LABS[args.lab]

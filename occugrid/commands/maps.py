@@ -130,10 +130,10 @@ def make_kth_maps(
 ) -> list[Path]:
     """Write e_map.png, c_map.png and c_inflated_map.png of one bag into `out` (with `setup`'s
     map, topics and laser mounting; None: the course's) and, with `mistakes`, the map of each
-    known mistake (grader.kth.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what lets
-    `occugrid check` name a student's mistake without the reference; a hidden stage, which no
+    known mistake (grader.kth.grade.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what
+    lets `occugrid check` name a student's mistake without the reference; a hidden stage, which no
     student checks on, needs none)."""
-    from grader.kth import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
+    from grader.kth.grade import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
     from grader.sandbox import Limits  # noqa: PLC0415
     from occugrid.assignments.kth import COURSE, run_kth  # noqa: PLC0415  # keeps --help fast
 
@@ -231,7 +231,7 @@ def _differing_pixels(fresh: Path, committed: Path) -> int:
 def make_berkeley_maps(bag: Path, reference: Path, out: Path, *, ros: int = 1) -> list[Path]:
     """Write map.npy, map.png and fine_map.png of one bag into `out`: the ROS 1 node's run, or
     with `ros` 2 the ROS 2 package's."""
-    from grader.berkeley_check import MAP_FILE  # noqa: PLC0415  # where check reads it
+    from grader.berkeley.check import MAP_FILE  # noqa: PLC0415  # where check reads it
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
     from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2  # noqa: PLC0415
 
@@ -256,7 +256,7 @@ def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
     """Write NAME.npy for each of the Berkeley grader's targeted scans (checkpoint 2): the
     reference's map of the scan's bag, with the launch file and overrides the grader runs it
     with. A student's self-check compares with these, having no reference to run."""
-    from grader.berkeley import BerkeleyInputs  # noqa: PLC0415
+    from grader.berkeley.grade import BerkeleyInputs  # noqa: PLC0415
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415
 
     written = []
@@ -279,9 +279,9 @@ def make_mistake_maps(bags: list[Path], reference: Path, out: Path) -> list[Path
     """Write, for each known mistake of the Berkeley grader's hints, the maps its variant of
     the reference makes: `out/NAME/scenarios/SCAN.npy` and `out/NAME/BAG/map.npy`, laid out as
     the correct maps. The self-check names a mistake from them; no code of it ships."""
-    from grader.berkeley import BerkeleyInputs, bag_name  # noqa: PLC0415
-    from grader.berkeley_check import MAP_FILE, SCENARIO_MAPS  # noqa: PLC0415
-    from grader.berkeley_hints import MISTAKES, mistake_package  # noqa: PLC0415
+    from grader.berkeley.check import MAP_FILE, SCENARIO_MAPS  # noqa: PLC0415
+    from grader.berkeley.grade import BerkeleyInputs, bag_name  # noqa: PLC0415
+    from grader.berkeley.hints import MISTAKES, mistake_package  # noqa: PLC0415
     from occugrid.assignments.berkeley import resolve_package, run_berkeley  # noqa: PLC0415
 
     written = []
@@ -306,7 +306,7 @@ def make_mistake_maps(bags: list[Path], reference: Path, out: Path) -> list[Path
 
 
 def berkeley_maps_command(args: argparse.Namespace) -> int:
-    from grader.berkeley_check import MISTAKE_MAPS, SCENARIO_MAPS  # noqa: PLC0415  # check's
+    from grader.berkeley.check import MISTAKE_MAPS, SCENARIO_MAPS  # noqa: PLC0415  # check's
 
     bags = sorted((args.bags or paths.bags_dir("berkeley")).glob("*.bag"))
     extra = {

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from grader.capture import BerkeleyRunCapture, CaptureError, load_berkeley_run
-from grader.runs import describe_failure
+from grader.runs import describe_failure, tree_digest
 from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
 from occugrid import paths
 from occugrid.capture import BERKELEY_ATTRIBUTES, MILESTONE_FILES, RUN_FILE
@@ -55,17 +55,6 @@ class PlanOutcome:
     runs: dict[str, BerkeleyRunCapture]
     problems: dict[str, str]
     sandbox: SandboxResult
-
-
-def tree_digest(path: Path) -> str:
-    """The SHA-256 of a file's bytes, or of every file under a folder with its relative name."""
-    if path.is_file():
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    digest = hashlib.sha256()
-    for file in sorted(p for p in path.rglob("*") if p.is_file()):
-        digest.update(str(file.relative_to(path)).encode())
-        digest.update(file.read_bytes())
-    return digest.hexdigest()
 
 
 def _symlinks(folder: str, names: list[str]) -> list[str]:

@@ -15,7 +15,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from grader.capture import KthCapture
-from grader.kth_compare import map_states
+from grader.kth.compare import map_states
 
 _LOOP = (
     "loop y from update.y to update.y + height - 1 and, inside it, x from update.x to "

@@ -2,7 +2,7 @@
 
 The grader runs these like solutions (inside the sandbox, next to the reference's `mapping.py`,
 which this file imports the way a course file would); when a submission's output equals one of
-them, its report names the mistake (`grader.kth.MISTAKES` holds the hints).
+them, its report names the mistake (`grader.kth.grade.MISTAKES` holds the hints).
 """
 
 from __future__ import annotations

@@ -19,15 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from grader.capture import KthCapture, Ragged
-from grader.kth import (
-    MISTAKES_DIR,
-    BagGrade,
-    KthGrade,
-    find_submission,
-    hints,
-    rule_contrast,
-)
-from grader.kth_compare import (
+from grader.kth.compare import (
     BagComparison,
     Criterion,
     compare_maps,
@@ -35,8 +27,16 @@ from grader.kth_compare import (
     compare_updates,
     occupied_mask,
 )
+from grader.kth.grade import (
+    MISTAKES_DIR,
+    BagGrade,
+    KthGrade,
+    find_submission,
+    hints,
+    rule_contrast,
+)
+from grader.kth.runs import run_kth_bags
 from grader.report import kth_report_html
-from grader.runs import run_kth_bags
 from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup, read_pairs
 from occugrid.errors import OccugridError, SubmissionError

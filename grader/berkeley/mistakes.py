@@ -3,9 +3,9 @@ the reference, for the grader's hints.
 
 The grader runs these as solutions (in the sandbox, or in `occugrid maps berkeley`), each as a
 package whose `occupancy_grid_2d.py` names one class of this file, beside the reference's
-module copied as `reference_occupancy_grid_2d.py` (`grader.berkeley_hints.mistake_package`);
+module copied as `reference_occupancy_grid_2d.py` (`grader.berkeley.hints.mistake_package`);
 when a submission's maps are much closer to one of them than to the reference's, its report
-names the mistake (`grader.berkeley_hints.MISTAKES` holds the hints). It imports the reference:
+names the mistake (`grader.berkeley.hints.MISTAKES` holds the hints). It imports the reference:
 never shipped to students, and never imported by the grader.
 """
 

@@ -1,7 +1,7 @@
 """The Berkeley grader's known mistakes: the hint of each, the package that runs it, and when a
 submission's maps show it.
 
-Each mistake is a subclass of the reference in `grader/berkeley_mistakes.py`, run like a
+Each mistake is a subclass of the reference in `grader/berkeley/mistakes.py`, run like a
 solution on the targeted scans and the bags (in the sandbox when grading; by `occugrid maps
 berkeley` for the maps the self-check ships under `correct_maps/berkeley/mistakes/`). A test
 shows a mistake when the submission's map is much closer to the mistake's map than to the
@@ -9,7 +9,8 @@ expected one (`explains`); a mistake is named when it explains at least half of 
 which its maps differ from the expected ones, and at least one. The maps decide, not the
 client library: a ROS 2 form of the lab compares its maps with the same mistakes' maps.
 
-This module never imports `berkeley_mistakes` (which imports the reference); it only copies it.
+This module never imports `grader.berkeley.mistakes` (which imports the reference); it only
+copies it.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-MISTAKES_FILE = Path(__file__).with_name("berkeley_mistakes.py")
+MISTAKES_FILE = Path(__file__).with_name("mistakes.py")
+PACKAGE_MODULE = "berkeley_mistakes.py"  # its name in a mistake's package
 REFERENCE_MODULE = "reference_occupancy_grid_2d"
 # a test is explained when the submission is this many times closer to the mistake's map
 CLOSER = 4
@@ -38,7 +40,7 @@ HINT_TRANSLATION = (
     "(pose.transform.translation.x, .y) to each point of the ray."
 )
 
-# class of berkeley_mistakes.py -> the hint its maps give
+# class of grader/berkeley/mistakes.py -> the hint its maps give
 MISTAKES = {
     "SinCosSwapped": (
         "Your maps match a node that swaps sine and cosine: the point at distance d along the "
@@ -78,7 +80,7 @@ def mistake_package(reference_module: Path, mistake: str, into: Path) -> Path:
     core = reference_module.with_name(RAY_UPDATES)  # the vectorized core the reference imports
     if core.is_file():
         shutil.copyfile(core, src / RAY_UPDATES)
-    shutil.copyfile(MISTAKES_FILE, src / MISTAKES_FILE.name)
+    shutil.copyfile(MISTAKES_FILE, src / PACKAGE_MODULE)
     (src / "occupancy_grid_2d.py").write_text(
         f"from berkeley_mistakes import {mistake} as OccupancyGrid2d  # noqa: F401\n"
     )

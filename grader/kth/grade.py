@@ -21,9 +21,8 @@ from pathlib import Path
 import numpy as np
 
 import occugrid
-from grader.berkeley_runs import tree_digest
 from grader.capture import KthCapture, load_kth_capture
-from grader.kth_compare import (
+from grader.kth.compare import (
     UPDATE_RULES,
     BagComparison,
     Criterion,
@@ -31,10 +30,11 @@ from grader.kth_compare import (
     compare_maps,
     occupied_mask,
 )
-from grader.kth_update_hints import update_hint
+from grader.kth.runs import run_kth_bags, run_kth_capture
+from grader.kth.update_hints import update_hint
 from grader.limits import bag_limits
 from grader.roles import Roles, load_roles
-from grader.runs import pick_submission_file, run_kth_bags, run_kth_capture
+from grader.runs import pick_submission_file, tree_digest
 from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import SubmissionError
@@ -43,10 +43,11 @@ from occugrid.grid import KTH_CELLS
 # the criteria of a bag's tests (their ids are CRITERION/BAG), and those E asks for
 CRITERIA = ("occupied", "c_map", "updates", "inflated")
 E_CRITERIA = ("occupied",)
-MISTAKES_FILE = Path(__file__).with_name("kth_mistakes.py")
+MISTAKES_FILE = Path(__file__).with_name("mistakes.py")
 MISTAKES_DIR = "mistakes"  # beside a bag's correct maps: `<class>.png`, the map each mistake makes
 
-# Known mistakes (classes in kth_mistakes.py): the criterion each shows on and the hint.
+# Known mistakes (classes in mistakes.py, copied as kth_mistakes.py beside the reference): the
+# criterion each shows on and the hint.
 MISTAKES = {
     "RoundInsteadOfInt": (
         "occupied",

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.berkeley import (
+from grader.berkeley.grade import (
     BagResult,
     BerkeleyGrade,
     BerkeleyInputs,
@@ -24,8 +24,8 @@ from grader.berkeley import (
     bag_run_name,
     grade_berkeley,
 )
-from grader.berkeley_hints import MISTAKES
-from grader.berkeley_scenarios import SCENARIOS
+from grader.berkeley.hints import MISTAKES
+from grader.berkeley.scenarios import SCENARIOS
 from grader.capture import BerkeleyRunCapture
 from grader.report import berkeley_bag_diff, write_berkeley_report
 from grader.roles import ADVICE

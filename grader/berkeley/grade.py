@@ -1,9 +1,9 @@
 """Grade one Berkeley C106A lab 6 submission: checkpoint 1 (parameters) and checkpoint 2 (the map).
 
 Every run of the submission's node and of the reference's happens in the sandbox
-(`grader.berkeley_runs`); the grader reads back numbers and strings only, and decides here.
+(`grader.berkeley.runs`); the grader reads back numbers and strings only, and decides here.
 
-Checkpoint 1, on a tiny bag (`grader.berkeley_scenarios`), with the lab's own demo.launch:
+Checkpoint 1, on a tiny bag (`grader.berkeley.scenarios`), with the lab's own demo.launch:
 - with the launch file's defaults, and again with every arg overridden on the command line
   (`PARAMETER_OVERRIDES`), `Initialize()` returns True and every attribute of the lab's table
   holds the value the grader computes from the launch file itself: the numbers as numbers
@@ -30,7 +30,7 @@ Checkpoint 2:
 
 Each test has a role (`grader.roles`): gating tests decide the checkpoints, advice tests are
 reported with their hints. Hints come from the results themselves (`find_hints`) and from the
-known mistakes' runs (`grader.berkeley_hints`, `find_mistakes`), asked for only when a targeted
+known mistakes' runs (`grader.berkeley.hints`, `find_mistakes`), asked for only when a targeted
 scan or a bag failed.
 
 The bag tolerance, measured (lab_room.bag, lab_room_nodrift.bag, bags of seeds 7 and 8812, a 10 s
@@ -58,8 +58,8 @@ from typing import Any, Protocol
 import numpy as np
 
 import occugrid
-from grader import berkeley_scenarios as inputs_
-from grader.berkeley_hints import (
+from grader.berkeley import scenarios as inputs_
+from grader.berkeley.hints import (
     HINT_LOG_ODDS,
     HINT_ONCE_PER_RAY,
     MISTAKES,
@@ -67,15 +67,14 @@ from grader.berkeley_hints import (
     explains,
     mistake_package,
 )
-from grader.berkeley_runs import (
+from grader.berkeley.runs import (
     MODULE_FILE,
     PlanOutcome,
     RunSpec,
     copy_run,
     run_berkeley_plan,
-    tree_digest,
 )
-from grader.berkeley_scenarios import (
+from grader.berkeley.scenarios import (
     DOWNSAMPLE,
     MISSING_PARAMETERS,
     PARAMETER_BAG_SCANS,
@@ -87,7 +86,7 @@ from grader.berkeley_scenarios import (
 from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
 from grader.limits import WALL_PER_CPU, replay_seconds
 from grader.roles import ADVICE, GATING, Roles, load_roles
-from grader.runs import pick_submission_file
+from grader.runs import pick_submission_file, tree_digest
 from grader.sandbox import Limits
 from occugrid import capture as child
 from occugrid import paths
@@ -408,7 +407,7 @@ class RunSource(Protocol):
     def mistake_runs(
         self, specs: list[RunSpec], slot: int = 0
     ) -> dict[str, dict[str, BerkeleyRunCapture]]:
-        """The known mistakes' runs (`grader.berkeley_hints.MISTAKES`), by mistake and run name;
+        """The known mistakes' runs (`grader.berkeley.hints.MISTAKES`), by mistake and run name;
         a mistake or a run that is not to be had is left out (its hint is not given)."""
         ...
 
