@@ -270,3 +270,46 @@ def test_ros2_recordings_get_correct_maps_and_grades_like_ros1_bags(
             *options]  # fmt: skip
     assert main(argv) == 0
     assert "grade C" in capsys.readouterr().out
+
+
+def test_sim_kth_records_on_the_given_topics_and_run_kth_reads_them_with_the_same_options(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    course, own = tmp_path / "course.bag", tmp_path / "own.bag"
+    sim = ["sim", "kth", "--stage", "1", "--seed", "5", "--duration", "3"]
+    topics = ["--scan-topic", "/base_scan", "--odom-topic", "/wheel_odom"]
+    assert main([*sim, "--out", str(course)]) == 0
+    assert main([*sim, "--out", str(own), *topics]) == 0
+    printed = capsys.readouterr().out
+    assert "  /base_scan  sensor_msgs/msg/LaserScan      30 messages\n" in printed
+    assert "  /wheel_odom nav_msgs/msg/Odometry          82 messages\n" in printed
+    assert "scans without odometry within 0.01 s (the course's runner skips them): 2\n" in printed
+    assert bags.topics(own) == {
+        "/base_scan": "sensor_msgs/msg/LaserScan",
+        "/wheel_odom": "nav_msgs/msg/Odometry",
+        "/tf": "tf2_msgs/msg/TFMessage",
+        "/tf_static": "tf2_msgs/msg/TFMessage",
+    }
+    run = ["run", "kth", "--solution", str(REFERENCE)]
+    assert main([*run, str(course), "--out", str(tmp_path / "course")]) == 0
+    assert main([*run, str(own), "--out", str(tmp_path / "own"), *topics]) == 0
+    made, expected = (np.load(tmp_path / d / "map.npy") for d in ("own", "course"))
+    assert np.array_equal(made, expected)
+    assert _counts(made)[OCC] > 100
+    assert main([*run, str(own), "--out", str(tmp_path / "default")]) == 2
+    assert capsys.readouterr().err.startswith(
+        f"occugrid: error: {own}: topic /scan is missing; the bag has: /base_scan "
+    )
+
+
+def test_sim_kth_refuses_a_bad_topic_before_writing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "bad.bag"
+    argv = ["sim", "kth", "--stage", "1", "--duration", "1", "--out", str(out),
+            "--scan-topic", "base_scan"]  # fmt: skip
+    assert main(argv) == 2
+    assert capsys.readouterr().err == (
+        "occugrid: error: the scan topic must be a name starting with '/', got 'base_scan'\n"
+    )
+    assert not out.exists()

@@ -77,10 +77,13 @@ def grading_roles(args: argparse.Namespace) -> Roles:
     return load_roles(args.roles)
 
 
-def add_kth_map_arguments(parser: argparse.ArgumentParser, *, topics: bool = True) -> None:
-    """The course runner's map geometry and (with `topics`) the topics it reads and the laser
-    frame, for a recording of one's own; `kth_setup` turns them into a `KthSetup`. The defaults
-    are the course's (KTH_GEOMETRY; the numbers are spelled out here to keep --help fast)."""
+def add_kth_map_arguments(
+    parser: argparse.ArgumentParser, *, topics: bool = True, laser_frame: bool = True
+) -> None:
+    """The course runner's map geometry and (with `topics`) the topics it reads and (with
+    `laser_frame`) the laser frame, for a recording of one's own; `kth_setup` turns them into a
+    `KthSetup`. The defaults are the course's (KTH_GEOMETRY; the numbers are spelled out here to
+    keep --help fast)."""
     group = parser.add_argument_group(
         "map of your own (default: the course's)",
         "The map the runner fills and what it reads, for a recording of your own; when "
@@ -114,6 +117,8 @@ def add_kth_map_arguments(parser: argparse.ArgumentParser, *, topics: bool = Tru
     group.add_argument(
         "--odom-topic", default=None, metavar="TOPIC", help="the Odometry topic (default: /odom)"
     )
+    if not laser_frame:
+        return
     group.add_argument(
         "--laser-frame",
         default=None,

@@ -14,6 +14,7 @@ from occugrid.commands.grade import add_kth_map_arguments, kth_setup
 from occugrid.errors import SimError
 
 if TYPE_CHECKING:
+    from occugrid.assignments.kth import KthSetup
     from occugrid.sim import record_berkeley
     from occugrid.sim.record import RecordSummary
     from occugrid.sim.worlds import World
@@ -99,8 +100,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument(
         "--preview", action="store_true", help="also write a PNG of the world and paths"
     )
-    # the recorder writes the course's topics; the map options shape --hidden's correct maps
-    add_kth_map_arguments(kth, topics=False)
+    # the topics the recorder writes its scans and odometry on, as `run kth` reads them; the
+    # map options shape --hidden's correct maps
+    add_kth_map_arguments(kth, laser_frame=False)
     kth.set_defaults(func=sim_kth_command)
     _register_berkeley(labs)
 
@@ -215,6 +217,7 @@ def sim_kth_command(args: argparse.Namespace) -> int:
     if duration <= 0:
         msg = f"--duration must be positive, got {duration:g}"
         raise SimError(msg)
+    setup = kth_setup(args)  # a bad topic or map option fails before anything is written
     if args.all:
         if args.seed is not None:
             msg = "--all uses the committed seeds; give --stage N to choose a seed"
@@ -230,7 +233,7 @@ def sim_kth_command(args: argparse.Namespace) -> int:
             raise SimError(msg)
         args.out.mkdir(parents=True, exist_ok=True)
     elif args.hidden is not None:
-        return _hidden_stages(args, duration)
+        return _hidden_stages(args, duration, setup)
     elif args.stage is not None:
         seed = record.KTH_STAGE_SEEDS[args.stage] if args.seed is None else args.seed
         jobs = [(worlds.kth_stage(args.stage), seed, args.out)]
@@ -239,29 +242,30 @@ def sim_kth_command(args: argparse.Namespace) -> int:
         jobs = [(worlds.random_world(args.random_seed), seed, args.out)]
     for world, seed, path in jobs:
         summary = record.record_kth_bag(
-            world, seed, duration, path, args.format, progress=_progress(path)
-        )
+            world, seed, duration, path, args.format, progress=_progress(path),
+            scan_topic=setup.scan_topic, odom_topic=setup.odom_topic,
+        )  # fmt: skip
         _report(summary)
         if args.preview:
             _write_preview(world, seed, path)
     return 0
 
 
-def _hidden_stages(args: argparse.Namespace, duration: float) -> int:
+def _hidden_stages(args: argparse.Namespace, duration: float, setup: KthSetup) -> int:
     """Fresh random worlds and seeds, recorded, with their correct maps beside them."""
     from occugrid import paths  # noqa: PLC0415
     from occugrid.commands.maps import make_kth_maps  # noqa: PLC0415
     from occugrid.sim import record, worlds  # noqa: PLC0415
 
     reference = args.reference or paths.reference_solution("kth")
-    setup = kth_setup(args)
     base = _hidden_folder(args, "stage")
     for k in range(1, args.hidden + 1):
         seed = base + k
         bag = args.out / f"hidden_{k}.bag"
         summary = record.record_kth_bag(
-            worlds.random_world(seed), seed, duration, bag, progress=_progress(bag)
-        )
+            worlds.random_world(seed), seed, duration, bag, progress=_progress(bag),
+            scan_topic=setup.scan_topic, odom_topic=setup.odom_topic,
+        )  # fmt: skip
         _report(summary)
         maps = args.out / "correct_maps" / bag.stem
         for path in make_kth_maps(bag, reference, maps, setup, mistakes=False):
@@ -308,7 +312,7 @@ def _report(summary: RecordSummary) -> None:
     for topic, (msgtype, count) in summary.topics.items():
         print(f"  {topic:<11} {msgtype:<27} {count:>5} messages")
     print(
-        "  scans without /odom within 0.01 s (the course's runner skips them): "
+        "  scans without odometry within 0.01 s (the course's runner skips them): "
         f"{summary.scans_without_odom}"
     )
 

@@ -202,16 +202,24 @@ def record_kth_bag(
     fmt: BagFormat = "ros1",
     *,
     progress: Progress | None = None,
+    scan_topic: str = "/scan",
+    odom_topic: str = "/odom",
 ) -> RecordSummary:
-    """Record `duration` seconds in `world` with `seed` to a new bag at `out_path`."""
-    records = kth_records(world, seed, duration, progress)
-    counts = {topic: 0 for topic in KTH_TOPICS}
+    """Record `duration` seconds in `world` with `seed` to a new bag at `out_path`, the scans
+    on `scan_topic` and the odometry on `odom_topic` (a robot of one's own names them so)."""
+    renamed = {"/scan": scan_topic, "/odom": odom_topic}
+    records = [
+        (renamed.get(topic, topic), ns, msg)
+        for topic, ns, msg in kth_records(world, seed, duration, progress)
+    ]
+    types = {renamed.get(topic, topic): msgtype for topic, msgtype in KTH_TOPICS.items()}
+    counts = dict.fromkeys(types, 0)
     scan_ns, odom_ns = [], []
     for topic, _, msg in records:
         counts[topic] += 1
-        if topic == "/scan":
+        if topic == scan_topic:
             scan_ns.append(msg.header.stamp.to_nsec())
-        elif topic == "/odom":
+        elif topic == odom_topic:
             odom_ns.append(msg.header.stamp.to_nsec())
 
     def reporting() -> Any:
@@ -228,7 +236,7 @@ def record_kth_bag(
         world=world.name,
         seed=seed,
         duration=duration,
-        topics={t: (KTH_TOPICS[t], counts[t]) for t in KTH_TOPICS},
+        topics={t: (types[t], counts[t]) for t in types},
         scans_without_odom=scans_without_odom(np.array(scan_ns), np.sort(np.array(odom_ns))),
     )
 
