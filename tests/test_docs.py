@@ -23,6 +23,7 @@ import pytest
 
 from occugrid.cli import COMMANDS, build_parser, main
 from occugrid.render import load_png
+from tests.real_data import real_data
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = {
@@ -107,6 +108,34 @@ def test_instructors_quick_tour_runs(checkout_view) -> None:
     package = work / "tour" / "c106a-lab6" / "student_template" / "berkeley" / "mapping"
     assert (package / "src" / "occupancy_grid_2d.py").is_file()
     assert (work / "tour" / "autograder_berkeley.zip").is_file()
+
+
+@pytest.mark.slow
+def test_the_documented_commands_remake_the_intel_map_from_the_real_log(tmp_path: Path) -> None:
+    """The instructors' guide's console block that maps the Intel log (shown, not run with the
+    others: it needs the log in ../shared and about a minute) draws docs/images'
+    intel_berkeley_map.png pixel for pixel."""
+    shared = real_data("carmen", "intel.clf.bz2").parents[3]
+    (shown,) = [b for b in blocks("docs/instructors.md", "console") if "out/intel random" in b]
+    work = tmp_path / "checkout"
+    work.mkdir()
+    (tmp_path / "shared").symlink_to(shared)  # the block's ../shared/data/real
+    for name in CHECKOUT_DIRS:
+        (work / name).symlink_to(ROOT / name)
+    done = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", shown],
+        cwd=work,
+        env=_shim(tmp_path, ROOT),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, f"{shown}\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+    assert "13631 scans over 2691.3 s, 508.4 m of odometry" in done.stdout
+    assert "out/intel.bag: 13631 scans, " in done.stdout
+    made = load_png(work / "out" / "intel" / "map.png")
+    assert made.shape == (505, 505, 3)
+    assert np.array_equal(made, load_png(ROOT / "docs" / "images" / "intel_berkeley_map.png"))
 
 
 def test_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
