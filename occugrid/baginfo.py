@@ -23,7 +23,7 @@ import numpy as np
 
 from occugrid import bags
 from occugrid.assignments.kth import ODOM_TOPIC, SCAN_TOPIC, pair_scans
-from occugrid.errors import BagError, BrokenIndexError
+from occugrid.errors import BagError
 from occugrid.grid import KTH_GEOMETRY
 from occugrid.recording import SCAN_TYPE, TF_TOPICS, NoReturns, TfTree, feed_tf, scan_problem
 from occugrid.replay import stamp_ns
@@ -98,7 +98,7 @@ class BagInfo:
     scans: list[ScanInfo]
     odometry: list[OdomInfo]
     labs: list[LabVerdict]
-    reindexed: bool = False  # a ROS1 bag with a broken index, read with its index rebuilt
+    broken_index: str | None = None  # `bags.broken_index`: a ROS1 bag read with it rebuilt
 
     @property
     def duration(self) -> float:
@@ -117,19 +117,12 @@ def _rate(stamps: np.ndarray) -> float | None:
 def describe(path: str | Path) -> BagInfo:
     """Everything `occugrid info` reports about the bag at `path`."""
     path = Path(path)
-    notes = []
-    try:
-        present = bags.topics(path)
-    except BrokenIndexError as exc:
-        notes.append(
-            f"{str(exc).split(': ', 1)[1]}; read here by rebuilding the index from the chunks"
-        )
-        present = bags.topics(path, reindex=True)
-    reindex = bool(notes)
-    recorded = bags.recorded_types(path, reindex=reindex)
-    times = bags.record_times(path, reindex=reindex)
+    present = bags.topics(path)
+    broken_index = bags.broken_index(path)
+    recorded = bags.recorded_types(path)
+    times = bags.record_times(path)
     wanted = [t for t, ty in present.items() if ty in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
-    records = list(bags.read_messages(path, wanted, reindex=reindex))
+    records = list(bags.read_messages(path, wanted))
     topics = [
         TopicInfo(t, recorded[t], int(times[t].size), _rate(times[t]),
                   present[t] if bags.readable(present[t]) else None)
@@ -152,7 +145,7 @@ def describe(path: str | Path) -> BagInfo:
         scans=[s for s in scans if s is not None],
         odometry=[o for o in odoms if o is not None],
         labs=[],
-        reindexed=reindex,
+        broken_index=broken_index,
     )
     info.labs = [_kth_verdict(path, info, records), _berkeley_verdict(path, info, records, tree)]
     return info
@@ -434,7 +427,7 @@ def preview_points(path: str | Path, info: BagInfo) -> tuple[np.ndarray, np.ndar
     """The points and path the preview draws, and its title: through TF in the Berkeley
     verdict's fixed frame, else at the odometry poses, else the first scan in its own frame."""
     wanted = [t.topic for t in info.topics if t.read_as in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
-    records = list(bags.read_messages(path, wanted, reindex=info.reindexed))
+    records = list(bags.read_messages(path, wanted))
     berkeley = next(v for v in info.labs if v.lab == "berkeley")
     if berkeley.can_run:
         a = berkeley.arguments
@@ -465,11 +458,8 @@ def text_lines(info: BagInfo) -> Iterator[str]:
     yield f"bag:       {info.path}"
     yield f"duration:  {info.duration:.3f} s ({info.start:.3f} .. {info.end:.3f})"
     yield f"messages:  {info.messages}"
-    if info.reindexed:
-        yield (
-            "  ! the bag's index is broken: read here by rebuilding it from the chunks; before a "
-            f"run, repair it with `rosbag reindex {info.path}`"
-        )
+    if info.broken_index is not None:
+        yield f"  ! {info.broken_index}"
     yield "topics:"
     width = max((len(t.topic) for t in info.topics), default=0)
     for t in info.topics:

@@ -5,8 +5,10 @@ Reading goes through rosbags' AnyReader (ROS1 `.bag`, ROS2 directories with mcap
 storage, or a bare `.mcap` file). A bag is read for the topics a run asks for: the types of the
 others, a robot's custom messages included, are never converted, so they cannot fail a run. The
 definitions a bag carries are used (every ROS1 bag has them, ROS2 bags where their metadata or mcap
-schemas hold them); types a ROS2 bag does not define come from the Humble store. Every failure a
-user can cause becomes a `BagError` naming the file and what is wrong: a broken ROS1 index says
+schemas hold them); types a ROS2 bag does not define come from the Humble store. A ROS1 bag
+whose index records are inconsistent is read by rebuilding its index from the chunks, as
+`rosbag reindex` does (`broken_index` says so, for the note a run prints). Every failure a user can
+cause becomes a `BagError` naming the file and what is wrong: an index that cannot be rebuilt says
 to run `rosbag reindex`, a file that is no bag says what a bag is.
 """
 
@@ -102,7 +104,22 @@ class BagMessage:
     msg: Any
 
 
-def _open(path: Path, *, reindex: bool = False) -> AnyReader:
+def _open(path: Path, *, strict: bool = False) -> AnyReader:
+    """An open reader of the bag; a ROS1 bag whose index is broken is read with its index
+    rebuilt from the chunks, unless `strict` (then, or when that fails too, `BrokenIndexError`)."""
+    try:
+        return _open_reader(path, reindex=False)
+    except BrokenIndexError as exc:
+        if strict:
+            raise
+        broken = exc
+    try:
+        return _open_reader(path, reindex=True)
+    except BagError:
+        raise broken from None
+
+
+def _open_reader(path: Path, *, reindex: bool) -> AnyReader:
     if not path.exists():
         msg = f"{path}: no such bag"
         raise BagError(msg)
@@ -121,8 +138,9 @@ def _open(path: Path, *, reindex: bool = False) -> AnyReader:
         reader.open()
     except Exception as exc:  # rosbags raises many kinds on a file that is not a bag
         reason = _open_failure(path, exc)
-        error = BrokenIndexError if reason.startswith("the bag's index is broken") else BagError
-        raise error(f"{path}: {reason}") from exc
+        if reason.startswith("the bag's index is broken"):
+            raise BrokenIndexError(f"{path}: {reason}", _index_reason(exc)) from exc
+        raise BagError(f"{path}: {reason}") from exc
     if reader.is2:
         _complete_types(reader)
     return reader
@@ -136,8 +154,7 @@ class _Ros1Reader(Reader1):
     Diamondback name `Header` and embed it as roslib/Header: the std_msgs/Header a bare `Header`
     means today is added beside it (the same fields, so the same md5). With `reindex`, each
     chunk's message index is rebuilt from the chunk's own records, as `rosbag reindex` does,
-    for a bag whose index data records are inconsistent (rosbags refuses those); only
-    `occugrid info` reads a bag that way, a run wants a repaired bag."""
+    for a bag whose index data records are inconsistent (rosbags refuses those)."""
 
     def __init__(self, path: Path, *, reindex: bool = False) -> None:
         super().__init__(path)
@@ -197,15 +214,18 @@ def _open_failure(path: Path, exc: BaseException) -> str:
             f"a ROS1 bag of format V{version}; occugrid reads format V2.0 (ROS C Turtle and "
             "later): play it in ROS1 and record it again with `rosbag record`"
         )
-    # rosbags asserts on index records whose sizes do not add up, without a message
-    inconsistent = isinstance(exc, AssertionError)
-    reason = "its index records are inconsistent" if inconsistent else _reason(exc)
+    reason = _index_reason(exc)
     if "encryption" in reason:
         return f"an encrypted ROS1 bag ({reason}); decrypt it with `rosbag decrypt` first"
     return (
         f"the bag's index is broken ({reason}); repair it with `rosbag reindex {path}` (ROS1; "
         "it keeps the original as .orig.bag), then run again"
     )
+
+
+def _index_reason(exc: BaseException) -> str:
+    # rosbags asserts on index records whose sizes do not add up, without a message
+    return "its index records are inconsistent" if isinstance(exc, AssertionError) else _reason(exc)
 
 
 def _complete_types(reader: AnyReader) -> None:
@@ -238,31 +258,28 @@ def readable(msgtype: str) -> bool:
     return True
 
 
-def topics(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
-    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as.
-
-    `reindex` (here and below) reads a ROS1 bag whose index is broken by rebuilding its index
-    from the chunks, as `occugrid info` does; without it such a bag is a `BrokenIndexError`."""
+def topics(path: str | Path) -> dict[str, str]:
+    """The topics of a bag and the message types (`pkg/msg/Name`) they are delivered as."""
     path = Path(path)
-    reader = _open(path, reindex=reindex)
+    reader = _open(path)
     try:
         return _present(reader)
     finally:
         reader.close()
 
 
-def message_counts(path: str | Path, *, reindex: bool = False) -> dict[str, int]:
+def message_counts(path: str | Path) -> dict[str, int]:
     """How many messages each topic of a bag holds (from its index or metadata)."""
-    reader = _open(Path(path), reindex=reindex)
+    reader = _open(Path(path))
     try:
         return {name: info.msgcount for name, info in reader.topics.items()}
     finally:
         reader.close()
 
 
-def recorded_types(path: str | Path, *, reindex: bool = False) -> dict[str, str]:
+def recorded_types(path: str | Path) -> dict[str, str]:
     """The topics of a bag and their types as recorded (old names kept)."""
-    reader = _open(Path(path), reindex=reindex)
+    reader = _open(Path(path))
     try:
         return {name: info.msgtype or "" for name, info in reader.topics.items()}
     finally:
@@ -282,10 +299,10 @@ def offered_qos(path: str | Path) -> dict[str, tuple[Qos, ...]]:
         reader.close()
 
 
-def record_times(path: str | Path, *, reindex: bool = False) -> dict[str, np.ndarray]:
+def record_times(path: str | Path) -> dict[str, np.ndarray]:
     """Each topic's recording times (int64 ns, in order), read without decoding a message."""
     path = Path(path)
-    reader = _open(path, reindex=reindex)
+    reader = _open(path)
     try:
         times: dict[str, list[int]] = {name: [] for name in reader.topics}
         for conn, timestamp, _ in reader.messages():
@@ -295,6 +312,30 @@ def record_times(path: str | Path, *, reindex: bool = False) -> dict[str, np.nda
     finally:
         reader.close()
     return {name: np.sort(np.array(t, dtype=np.int64)) for name, t in times.items()}
+
+
+def broken_index(path: str | Path) -> str | None:
+    """None for a bag whose index is sound; for a ROS1 bag whose index is broken and is read
+    with it rebuilt (as every read here does), the one line that says so: what is broken, how
+    many chunks and messages the rebuilt index holds, and how to repair the file itself."""
+    path = Path(path)
+    try:
+        _open(path, strict=True).close()
+    except BrokenIndexError as exc:
+        reason = exc.reason
+    else:
+        return None
+    reader = _open(path)
+    try:
+        (rebuilt,) = reader.readers
+        chunks, messages = len(rebuilt.indexed_chunks), sum(c.msgcount for c in reader.connections)
+    finally:
+        reader.close()
+    return (
+        f"the bag's index is broken ({reason}): read with the index rebuilt from its {chunks} "
+        f"chunks ({messages} messages), as `rosbag reindex` does; the file is unchanged "
+        f"(`rosbag reindex {path}` repairs it)"
+    )
 
 
 def check_topics(path: str | Path, required: Mapping[str, str]) -> None:
@@ -332,7 +373,6 @@ def read_messages(
     *,
     required: Mapping[str, str] | None = None,
     convert: Callable[[Any, str], Any] = from_rosbags,
-    reindex: bool = False,
 ) -> Iterator[BagMessage]:
     """The bag's messages (optionally only some topics), as occugrid messages in time order.
 
@@ -342,7 +382,7 @@ def read_messages(
     rclpy code).
     """
     path = Path(path)
-    reader = _open(path, reindex=reindex)
+    reader = _open(path)
     try:
         if required:
             _check_required(path, reader, required)

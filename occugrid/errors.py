@@ -12,7 +12,12 @@ class BagError(OccugridError):
 
 
 class BrokenIndexError(BagError):
-    """A ROS1 bag whose index is broken: `rosbag reindex` repairs it."""
+    """A ROS1 bag whose index is broken: `rosbag reindex` repairs it. `reason` says what is
+    broken (e.g. "its index records are inconsistent")."""
+
+    def __init__(self, message: str, reason: str = "") -> None:
+        super().__init__(message)
+        self.reason = reason
 
 
 class MessageError(OccugridError):

@@ -274,11 +274,12 @@ class ReplayReport:
     last_tf_stamp: int | None = None
     tf_conflicts: list[str] = field(default_factory=list)
     no_returns: dict[str, NoReturns] = field(default_factory=dict)  # per scan topic
+    broken_index: str | None = None  # `bags.broken_index`: the bag was read with it rebuilt
 
     def lines(self) -> list[str]:
-        """One line per thing skipped or odd, as a log or a terminal shows them (the census
-        of no-returns, normal in every recording, is in `to_dict` only)."""
-        out = []
+        """One line per thing skipped, odd or repaired, as a log or a terminal shows them (the
+        census of no-returns, normal in every recording, is in `to_dict` only)."""
+        out = [] if self.broken_index is None else [self.broken_index]
         for topic, (msgtype, count) in sorted(self.skipped_topics.items()):
             out.append(f"skipped topic {topic} ({msgtype}, {count} messages): not a type the "
                        "labs use")  # fmt: skip
@@ -303,6 +304,7 @@ class ReplayReport:
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "broken_index": self.broken_index,
             "skipped_topics": {
                 t: {"type": ty, "messages": n} for t, (ty, n) in sorted(self.skipped_topics.items())
             },
@@ -356,12 +358,14 @@ def read_for_replay(
 ) -> tuple[list[Any], ReplayReport]:
     """Every message of the bag at `path` a node can be given (the types occugrid knows), in
     time order, without malformed scans; and the report of the replay, the topics of other
-    types (a robot's own) among what it skipped. `convert` as `bags.read_messages` takes it
-    (`occugrid.msgs_ros2.from_rosbags` for a ROS 2 node)."""
+    types (a robot's own) among what it skipped, and a broken index it read round. `convert`
+    as `bags.read_messages` takes it (`occugrid.msgs_ros2.from_rosbags` for a ROS 2 node)."""
     present = bags.topics(path)
     counts = bags.message_counts(path)
     readable = [t for t, msgtype in present.items() if bags.readable(msgtype)]
     skipped = {t: (msgtype, counts[t]) for t, msgtype in present.items() if t not in readable}
     scan_topics = [t for t in readable if present[t] == SCAN_TYPE]
     records = list(bags.read_messages(path, readable, convert=convert))
-    return screen_records(records, scan_topics, skipped)
+    kept, report = screen_records(records, scan_topics, skipped)
+    report.broken_index = bags.broken_index(path)
+    return kept, report

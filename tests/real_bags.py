@@ -208,3 +208,13 @@ def with_old_tf_name(records: list[Record]) -> list[Record]:
 def counts(array: np.ndarray) -> tuple[int, int]:
     """(voxels more occupied than unknown, voxels more free) of a log-odds map."""
     return int((array > 0).sum()), int((array < 0).sum())
+
+
+def with_broken_index(bag: Path, out: Path) -> Path:
+    """A copy of the ROS1 `bag` at `out` whose first index data record claims one message more
+    than its entries (rosbags refuses such a bag; `rosbag reindex` repairs it)."""
+    data = bytearray(bag.read_bytes())
+    at = data.index(b"count=", data.index(b"op=\x04")) + len(b"count=")
+    data[at] += 1
+    out.write_bytes(bytes(data))
+    return out

@@ -16,7 +16,7 @@ from occugrid.assignments.berkeley import run_berkeley
 from occugrid.baginfo import describe, scan_points, text_lines
 from occugrid.cli import main
 from tests import real_bags
-from tests.real_bags import EPOCH, REAL_DATA, drive, laser_scan, write_ros1
+from tests.real_bags import EPOCH, REAL_DATA, drive, laser_scan, with_broken_index, write_ros1
 
 ROOT = Path(__file__).resolve().parents[1]
 BERKELEY = ROOT / "reference_solution" / "berkeley" / "mapping"
@@ -191,25 +191,18 @@ def test_a_robot_beyond_the_dd2410_map(tmp_path: Path) -> None:
 def test_a_bag_whose_index_data_is_inconsistent_is_read_by_reindexing(
     plain: Path, tmp_path: Path, capsys
 ) -> None:
-    data = bytearray(plain.read_bytes())
-    at = data.index(b"count=", data.index(b"op=\x04")) + len(b"count=")  # an index data record
-    data[at] += 1  # it claims one message more than its entries: rosbags refuses the bag
-    broken = tmp_path / "broken.bag"
-    broken.write_bytes(bytes(data))
+    broken = with_broken_index(plain, tmp_path / "broken.bag")
     assert main(["info", str(broken)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[3] == (
-        "  ! the bag's index is broken: read here by rebuilding it from the chunks; before a "
-        f"run, repair it with `rosbag reindex {broken}`"
+        "  ! the bag's index is broken (its index records are inconsistent): read with the index "
+        "rebuilt from its 1 chunks (131 messages), as `rosbag reindex` does; the file is "
+        f"unchanged (`rosbag reindex {broken}` repairs it)"
     )
     assert main(["info", str(plain)]) == 0
     assert lines[4:] == capsys.readouterr().out.replace(str(plain), str(broken)).splitlines()[3:]
-    assert main(["run", "kth", str(broken), "--out", str(tmp_path / "out")]) == 2
-    assert capsys.readouterr().err == (
-        f"occugrid: error: {broken}: the bag's index is broken (its index records are "
-        f"inconsistent); repair it with `rosbag reindex {broken}` (ROS1; it keeps the original "
-        "as .orig.bag), then run again\n"
-    )
+    assert main(["info", str(plain), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["broken_index"] is None
 
 
 def test_info_on_a_file_that_is_no_bag(capsys) -> None:
@@ -231,7 +224,12 @@ def test_every_real_bag_gets_a_full_report_or_one_line(capsys) -> None:
     broken = REAL_DATA / "broken_index" / "laser_scan_matcher_demo.bag"
     assert main(["info", str(broken), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["reindexed"] is True and report["messages"] == 360
+    assert report["broken_index"] == (
+        "the bag's index is broken (its index records are inconsistent): read with the index "
+        "rebuilt from its 2 chunks (360 messages), as `rosbag reindex` does; the file is "
+        f"unchanged (`rosbag reindex {broken}` repairs it)"
+    )
+    assert report["messages"] == 360
     scan = report["scans"][0]  # a Hokuyo URG-04LX of 2010, its header a roslib/Header
     assert (scan["frame_id"], scan["beams"], scan["range_max"]) == ("/laser", [681, 681], 5.6)
     assert scan["no_returns"]["zero"] == 12699 and scan["no_returns"]["below_range_min"] == 643

@@ -179,15 +179,62 @@ def test_a_bag_without_its_index_says_rosbag_reindex(tmp_path, plain) -> None:
     )
 
 
-def test_the_real_broken_index_bag_says_rosbag_reindex(capsys, tmp_path) -> None:
+def test_the_real_broken_index_bag_is_read_and_says_what_a_run_lacks(capsys, tmp_path) -> None:
     bag = REAL_DATA / "broken_index" / "laser_scan_matcher_demo.bag"
     if not bag.is_file():
         pytest.skip(f"{bag} is absent (real recordings live in ../shared beside the project)")
-    assert main(["run", "berkeley", str(bag), "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1
-    assert "the bag's index is broken (its index records are inconsistent); repair it" in err
-    assert f"`rosbag reindex {bag}`" in err
+    copy = real_bags.with_broken_index(bag, tmp_path / "demo.bag")  # broken twice over
+    for broken in (bag, copy):
+        assert bags.message_counts(broken) == {"/scan": 360}
+        assert main(["run", "berkeley", str(broken), "--out", str(tmp_path / "o")]) == 2
+        assert capsys.readouterr().err == (
+            f"occugrid: error: {broken}: topic /tf is missing (the node needs it); the bag has: "
+            "/scan (sensor_msgs/msg/LaserScan)\n"
+        )
+    assert not (tmp_path / "o").exists()
+
+
+def broken_note(bag: Path, chunks: int, messages: int) -> str:
+    return (
+        "the bag's index is broken (its index records are inconsistent): read with the index "
+        f"rebuilt from its {chunks} chunks ({messages} messages), as `rosbag reindex` does; the "
+        f"file is unchanged (`rosbag reindex {bag}` repairs it)"
+    )
+
+
+def test_runs_read_a_bag_whose_index_is_broken_and_say_what_was_rebuilt(
+    tmp_path, capsys, plain, plain_berkeley, plain_kth
+) -> None:
+    broken = real_bags.with_broken_index(plain, tmp_path / "broken.bag")
+    note = broken_note(broken, 1, 131)
+    assert bags.broken_index(broken) == note and bags.broken_index(plain) is None
+    out = tmp_path / "kth"
+    assert main(["run", "kth", str(broken), "--solution", str(KTH), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == f"replay: {note}"
+    assert printed[1].startswith(f"{broken}: 10 scans (0 skipped: no /odom within 0.01 s), ")
+    assert np.array_equal(np.load(out / "map.npy"), plain_kth.grid)
+    assert json.loads((out / "stats.json").read_text())["replay"]["broken_index"] == note
+    out = tmp_path / "berkeley"
+    argv = ["run", "berkeley", str(broken), "--solution", str(BERKELEY), "--out", str(out)]
+    assert main([*argv, *(f"{k}:={v}" for k, v in ONE.items())]) == 0
+    assert np.array_equal(np.load(out / "map.npy"), plain_berkeley.grid)
+    assert (out / "node.log").read_text().splitlines()[0] == f"[REPLAY] {note}"
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["scans"] == 10 and stats["replay"]["broken_index"] == note
+    ros2 = run_berkeley_ros2(broken, BERKELEY_ROS2, overrides=ONE)
+    assert ros2.replay.broken_index == note and ros2.scans == 10
+
+
+@pytest.mark.slow
+def test_grading_reads_a_kit_bag_whose_index_is_broken(tmp_path, capsys) -> None:
+    broken = real_bags.with_broken_index(ROOT / "bags" / "kth" / "stage_1.bag", tmp_path / "s.bag")
+    assert bags.broken_index(broken) == broken_note(broken, 3, 4195)
+    out = tmp_path / "graded"
+    argv = ["grade", "kth", str(KTH), "--bags", str(broken), "--out", str(out)]
+    assert main(argv) == 0
+    assert "grade C" in capsys.readouterr().out
+    assert json.loads((out / "results.json").read_text())["extra_data"]["grade"] == "C"
 
 
 # -- item 3: each oddity of a real recording ----------------------------------------------------

@@ -257,11 +257,12 @@ def read_pairs_report(
     bag: str | Path, setup: KthSetup = COURSE
 ) -> tuple[list[tuple[Any, Any]], int, ReplayReport]:
     """`read_pairs`, without the malformed scans (ranges that do not match their angles), and
-    the report of the replay: those scans and the scans' no-returns."""
+    the report of the replay: those scans, the scans' no-returns and a broken index read round."""
     required = setup.required_topics
     records, report = screen_records(
         list(bags.read_messages(bag, required, required=required)), [setup.scan_topic]
     )
+    report.broken_index = bags.broken_index(bag)
     scans, odoms = [], []
     for record in records:
         (scans if record.topic == setup.scan_topic else odoms).append(record.msg)
