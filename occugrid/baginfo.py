@@ -5,8 +5,10 @@ the index) and returns a `BagInfo`: topics with types, counts and rates; the TF 
 static or dynamic, its topic, first and last stamps) and its conflicts; each scan topic's geometry
 and census of no-returns; each odometry topic's path; and a `LabVerdict` per lab (the frames that
 connect, a Berkeley grid covering the path plus the laser's reach, whether the robot stays in the
-DD2410 map). `scan_points` places the scan endpoints in the fixed frame through TF, as the lab's
-node does, for the `--preview` picture.
+DD2410 map). A CARMEN log is described as the bag `occugrid import carmen` would write of it
+(the same conversion, `occugrid.carmen`), with what the log holds and the import command; the
+labs' commands then name that bag. `scan_points` places the scan endpoints in the fixed frame
+through TF, as the lab's node does, for the `--preview` picture.
 
 It reads and describes; it never changes a bag and never runs a solution.
 """
@@ -14,6 +16,7 @@ It reads and describes; it never changes a bag and never runs a solution.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -21,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from occugrid import bags
+from occugrid import bags, carmen
 from occugrid.assignments.kth import ODOM_TOPIC, SCAN_TOPIC, pair_scans
 from occugrid.errors import BagError
 from occugrid.grid import KTH_GEOMETRY
@@ -87,6 +90,17 @@ class LabVerdict:
 
 
 @dataclass
+class CarmenInfo:
+    """What a CARMEN log holds beside the bag it becomes, and the command that makes the bag."""
+
+    lines: dict[str, int]  # lines of the log by kind ("#": comments)
+    conversion: list[str]  # what `import carmen` prints of it (Conversion.summary)
+    notes: list[str]  # what the import notes (e.g. FLASER lines that repeat ROBOTLASER1's)
+    backwards: int  # steps in which the raw stamps ran backwards, repaired
+    import_command: str
+
+
+@dataclass
 class BagInfo:
     path: str
     start: float  # recording times, seconds
@@ -99,6 +113,7 @@ class BagInfo:
     odometry: list[OdomInfo]
     labs: list[LabVerdict]
     broken_index: str | None = None  # `bags.broken_index`: a ROS1 bag read with it rebuilt
+    carmen: CarmenInfo | None = None  # a CARMEN log, described as the bag it becomes
 
     @property
     def duration(self) -> float:
@@ -115,14 +130,59 @@ def _rate(stamps: np.ndarray) -> float | None:
 
 
 def describe(path: str | Path) -> BagInfo:
-    """Everything `occugrid info` reports about the bag at `path`."""
+    """Everything `occugrid info` reports about the bag (or CARMEN log) at `path`."""
     path = Path(path)
+    if carmen.is_log(path):
+        return _describe_log(path)
     present = bags.topics(path)
-    broken_index = bags.broken_index(path)
     recorded = bags.recorded_types(path)
     times = bags.record_times(path)
     wanted = [t for t, ty in present.items() if ty in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
     records = list(bags.read_messages(path, wanted))
+    info = _describe(path, present, recorded, times, records, bag=path)
+    info.broken_index = bags.broken_index(path)
+    return info
+
+
+def _log_records(path: Path) -> tuple[carmen.CarmenLog, carmen.Conversion, list[bags.BagMessage]]:
+    """A CARMEN log, its conversion and the records of the bag `import carmen` would write."""
+    log = carmen.read_log(path)
+    conversion = carmen.convert(log)
+    records = [bags.BagMessage(topic, ns, msg.__msgtype__, msg)
+               for topic, ns, msg in conversion.records]  # fmt: skip
+    return log, conversion, records
+
+
+def _describe_log(path: Path) -> BagInfo:
+    log, conversion, records = _log_records(path)
+    present = {r.topic: r.msgtype for r in records}
+    times = {t: np.array([r.timestamp for r in records if r.topic == t]) for t in present}
+    bag = carmen.bag_name(path)
+    info = _describe(path, present, present, times, records, bag=Path(bag))
+    kinds = Counter(laser.kind for laser in log.lasers)
+    lines = dict(kinds) | {"ODOM": log.odom_lines, "PARAM": len(log.params)}
+    lines |= {"#": log.comments} | dict(log.skipped)
+    info.carmen = CarmenInfo(
+        lines={k: n for k, n in lines.items() if n},
+        conversion=conversion.summary(path),
+        notes=conversion.notes,
+        backwards=conversion.backwards,
+        import_command=f"occugrid import carmen {path} --out {bag}",
+    )
+    return info
+
+
+def _describe(
+    path: Path,
+    present: dict[str, str],
+    recorded: dict[str, str],
+    times: dict[str, np.ndarray],
+    records: list[Any],
+    *,
+    bag: Path,
+) -> BagInfo:
+    """The report of a recording's topics (delivered and recorded types), their recording
+    times and the records of its scan, odometry and TF topics; the labs' commands name `bag`."""
     topics = [
         TopicInfo(t, recorded[t], int(times[t].size), _rate(times[t]),
                   present[t] if bags.readable(present[t]) else None)
@@ -131,9 +191,9 @@ def describe(path: str | Path) -> BagInfo:
     all_times = np.concatenate([v for v in times.values()]) if times else np.zeros(0)
     tree = TfTree.of(records)
     scans = [_scan_info(t, [r.msg for r in records if r.topic == t])
-             for t in wanted if present[t] == SCAN_TYPE]  # fmt: skip
+             for t in present if present[t] == SCAN_TYPE]  # fmt: skip
     odoms = [_odom_info(t, [r.msg for r in records if r.topic == t])
-             for t in wanted if present[t] == ODOM_TYPE]  # fmt: skip
+             for t in present if present[t] == ODOM_TYPE]  # fmt: skip
     info = BagInfo(
         path=str(path),
         start=float(all_times.min()) / 1e9 if all_times.size else 0.0,
@@ -145,9 +205,8 @@ def describe(path: str | Path) -> BagInfo:
         scans=[s for s in scans if s is not None],
         odometry=[o for o in odoms if o is not None],
         labs=[],
-        broken_index=broken_index,
     )
-    info.labs = [_kth_verdict(path, info, records), _berkeley_verdict(path, info, records, tree)]
+    info.labs = [_kth_verdict(bag, info, records), _berkeley_verdict(bag, info, records, tree)]
     return info
 
 
@@ -426,8 +485,11 @@ class _Pose:
 def preview_points(path: str | Path, info: BagInfo) -> tuple[np.ndarray, np.ndarray, str]:
     """The points and path the preview draws, and its title: through TF in the Berkeley
     verdict's fixed frame, else at the odometry poses, else the first scan in its own frame."""
-    wanted = [t.topic for t in info.topics if t.read_as in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
-    records = list(bags.read_messages(path, wanted))
+    if info.carmen is not None:
+        records = _log_records(Path(path))[2]
+    else:
+        wanted = [t.topic for t in info.topics if t.read_as in (SCAN_TYPE, ODOM_TYPE, TF_TYPE)]
+        records = list(bags.read_messages(path, wanted))
     berkeley = next(v for v in info.labs if v.lab == "berkeley")
     if berkeley.can_run:
         a = berkeley.arguments
@@ -455,11 +517,18 @@ def _hz(rate: float | None) -> str:
 
 def text_lines(info: BagInfo) -> Iterator[str]:
     """The report `occugrid info` prints."""
-    yield f"bag:       {info.path}"
+    log = info.carmen
+    yield f"{'log' if log else 'bag'}:       {info.path}"
     yield f"duration:  {info.duration:.3f} s ({info.start:.3f} .. {info.end:.3f})"
     yield f"messages:  {info.messages}"
     if info.broken_index is not None:
         yield f"  ! {info.broken_index}"
+    if log is not None:
+        kinds = ", ".join(f"{k} {n}" for k, n in log.lines.items())
+        yield f"carmen:    lines {kinds}; read as `occugrid import carmen` writes the bag:"
+        yield from (f"  {line}" for line in log.conversion)
+        yield from (f"  note: {note}" for note in log.notes)
+        yield f"  {log.import_command}"
     yield "topics:"
     width = max((len(t.topic) for t in info.topics), default=0)
     for t in info.topics:

@@ -25,13 +25,15 @@ CARMEN's conventions, as the messages get them:
 - Stamps are the ipc timestamps. Where they run backwards (the Intel log: 631 times) the file order
   is kept and the stamps are repaired to increase (`repair_stamps`).
 
-This module only reads and converts; it never writes a bag (see `occugrid.commands.import_`).
+This module only reads and converts; it never writes a bag (see `occugrid.commands.import_`;
+`occugrid info LOG` describes the bag the import would write from the same conversion).
 """
 
 from __future__ import annotations
 
 import bz2
 import gzip
+import itertools
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -54,6 +56,9 @@ TOPICS = {"FLASER": "/scan", "ROBOTLASER1": "/scan", "RLASER": "/rear_scan"}
 CODE_SHARE = 0.01
 # The laser's mounting may differ this much between lines before the import says so.
 OFFSET_SPREAD = 0.01
+KINDS = frozenset({*LASER_KINDS, "ODOM", "PARAM", "SYNC", "TRUEPOS", "RAWLASER1", "RAWLASER2"})
+"""Kinds of line that tell a CARMEN log (`is_log`): those read here and common skipped ones."""
+SNIFF_LINES = 50
 
 
 @dataclass(frozen=True)
@@ -99,6 +104,32 @@ def _open_text(path: Path) -> IO[str]:
     if magic == b"BZh":
         return bz2.open(path, "rt", encoding="ascii")
     return path.open(encoding="ascii")
+
+
+def is_log(path: str | Path) -> bool:
+    """Whether `path` is a CARMEN log, plain or compressed, whatever its name: a file (not a
+    .bag or .mcap) whose first line that is not a comment starts with a kind of CARMEN line."""
+    path = Path(path)
+    if not path.is_file() or path.suffix in (".bag", ".mcap"):
+        return False
+    try:
+        with _open_text(path) as text:
+            for line in itertools.islice(text, SNIFF_LINES):
+                tokens = line.split()
+                if tokens and not tokens[0].startswith("#"):
+                    return tokens[0] in KINDS
+    except (UnicodeDecodeError, OSError, EOFError):
+        return False
+    return False
+
+
+def bag_name(path: str | Path) -> str:
+    """The name of the bag a log becomes, as `occugrid info` suggests it: intel.clf.bz2 ->
+    intel.bag."""
+    name = Path(path).name
+    for suffix in (".gz", ".bz2", ".clf", ".log"):
+        name = name.removesuffix(suffix)
+    return f"{name or 'log'}.bag"
 
 
 def read_log(path: str | Path) -> CarmenLog:
@@ -317,6 +348,24 @@ class Conversion:
     codes: dict[str, float | None]  # max-range code per topic
     offsets: dict[str, tuple[float, float, float]]  # laser mounting per frame
     notes: list[str]
+
+    def summary(self, log: Path) -> list[str]:
+        """What `import carmen` prints of the conversion of the log at `log`: scans, duration,
+        path and repaired stamps; each topic's max-range code; each laser's mounting."""
+        lines = [
+            f"{log}: {sum(self.scans.values())} scans over {self.duration:.1f} s, "
+            f"{self.path_length:.1f} m of odometry, {self.backwards} backward stamp steps "
+            f"repaired ({self.moved} stamps moved)"
+        ]
+        for topic, count in self.scans.items():
+            code = self.codes[topic]
+            limit = f"{code:g} m read as no return" if code is not None else "no max-range code"
+            lines.append(f"  {topic}: {count} scans, {limit}")
+        for frame, (x, y, yaw) in self.offsets.items():
+            lines.append(
+                f"  {frame} at x {x:+.3f} m, y {y:+.3f} m, yaw {yaw:+.3f} rad in base_link"
+            )
+        return lines
 
 
 def convert(log: CarmenLog, max_range: float | None = None) -> Conversion:

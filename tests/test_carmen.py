@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import bz2
 import gzip
+import json
 import math
 import shutil
 from collections import Counter
@@ -12,8 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from occugrid import bags, carmen
+from occugrid.baginfo import describe, preview_points
 from occugrid.cli import main
 from occugrid.grid import get_yaw
 from tests.real_data import real_data
@@ -132,6 +135,65 @@ def test_summary_line_counts_scans_duration_repairs_and_path(
     assert lines[1] == "  /scan: 5 scans, 81.83 m read as no return"
     assert lines[2] == "  laser at x +0.100 m, y +0.000 m, yaw +0.000 rad in base_link"
     assert lines[3] == f"wrote {tmp_path / 't.bag'} (ROS 1)"
+
+
+def test_info_on_a_log_reports_the_bag_the_import_writes(
+    tmp_path: Path, tiny_bag: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["info", str(TINY)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[:9] == [
+        f"log:       {TINY}",
+        "duration:  0.600 s (100.000 .. 100.600)",
+        "messages:  16",
+        "carmen:    lines FLASER 5, ODOM 2, PARAM 1, # 2, SYNC 1; read as `occugrid import "
+        "carmen` writes the bag:",
+        f"  {TINY}: 5 scans over 0.6 s, 4.0 m of odometry, 1 backward stamp steps repaired "
+        "(1 stamps moved)",
+        "    /scan: 5 scans, 81.83 m read as no return",
+        "    laser at x +0.100 m, y +0.000 m, yaw +0.000 rad in base_link",
+        f"  occugrid import carmen {TINY} --out tiny.bag",
+        "topics:",
+    ]
+    assert lines[-1] == (
+        "  occugrid run berkeley tiny.bag --out OUT sensor_topic:=/scan sensor_frame:=laser "
+        "fixed_frame:=odom x_min:=-5 x_max:=7 y_min:=-5 y_max:=7 x_num:=120 y_num:=120"
+    )
+    # from the topics on, the report of the imported bag, its commands naming it
+    assert main(["info", str(tiny_bag)]) == 0
+    of_bag = capsys.readouterr().out.replace(str(tiny_bag), "tiny.bag").splitlines()
+    assert of_bag[0] == "bag:       tiny.bag"
+    assert of_bag[1:3] == lines[1:3]
+    assert of_bag[3:] == lines[8:]
+
+
+def test_info_json_and_preview_of_a_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    packed = tmp_path / "tiny.clf.packed"  # a log is told by its lines, not its name
+    packed.write_bytes(bz2.compress(TINY.read_bytes()))
+    png = tmp_path / "preview.png"
+    assert main(["info", str(packed), "--json", "--preview", str(png)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["carmen"] == {
+        "lines": {"FLASER": 5, "ODOM": 2, "PARAM": 1, "#": 2, "SYNC": 1},
+        "conversion": [
+            f"{packed}: 5 scans over 0.6 s, 4.0 m of odometry, 1 backward stamp steps "
+            "repaired (1 stamps moved)",
+            "  /scan: 5 scans, 81.83 m read as no return",
+            "  laser at x +0.100 m, y +0.000 m, yaw +0.000 rad in base_link",
+        ],
+        "notes": [],
+        "backwards": 1,
+        "import_command": f"occugrid import carmen {packed} --out tiny.clf.packed.bag",
+    }
+    assert report["messages"] == 16 and report["broken_index"] is None
+    assert [s["count"] for s in report["scans"]] == [5]
+    assert report["scans"][0]["no_returns"]["inf"] == 2
+    assert [v["can_run"] for v in report["labs"]] == [True, True]
+    info = describe(packed)
+    points, path, title = preview_points(packed, info)
+    assert points.shape == (23, 2) and path.shape == (5, 2)  # the 23 returns of the 5 scans
+    assert title == "/scan: 5 scans in odom through TF"
+    assert Image.open(png).format == "PNG"
 
 
 @pytest.mark.parametrize("compress", [gzip.compress, bz2.compress], ids=["gz", "bz2"])
@@ -327,3 +389,30 @@ def test_mit_csail_imports_as_a_ros1_bag_that_reads_back(tmp_path: Path) -> None
     assert main(["import", "carmen", str(log), "--out", str(out)]) == 0
     counts = {t: len(m) for t, m in _messages(out).items()}
     assert counts == {"/tf_static": 1, "/tf": 1988, "/odom": 1988, "/scan": 1988}
+
+
+@pytest.mark.slow
+def test_info_on_the_intel_log_says_how_to_import_and_run_it(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    log = real_data("carmen", "intel.clf.bz2")
+    assert main(["info", str(log), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["carmen"]["lines"] == {"FLASER": 13_631, "ODOM": 26_915, "PARAM": 2, "#": 9}
+    assert report["carmen"]["backwards"] == 631
+    assert report["carmen"]["import_command"] == f"occugrid import carmen {log} --out intel.bag"
+    assert round(report["duration"], 3) == 2691.287 and report["messages"] == 40_894
+    (scan,) = report["scans"]
+    assert (scan["count"], scan["beams"], scan["range_max"]) == (13_631, [180, 180], 81.83)
+    assert scan["no_returns"]["inf"] == 68_313
+    (odom,) = report["odometry"]
+    assert odom["path_length"] == 508.354
+    kth, berkeley = report["labs"]
+    assert kth["command"] == (
+        "occugrid run kth intel.bag --out OUT --resolution 0.1 --width 1200 --height 1100 "
+        "--origin -79 -63"
+    )
+    assert berkeley["command"] == (
+        "occugrid run berkeley intel.bag --out OUT sensor_topic:=/scan sensor_frame:=laser "
+        "fixed_frame:=odom x_min:=-79 x_max:=41 y_min:=-63 y_max:=47 x_num:=120 y_num:=110"
+    )

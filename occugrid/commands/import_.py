@@ -100,18 +100,8 @@ def import_carmen_command(args: argparse.Namespace) -> int:
         _remove(partial)
     for note in conversion.notes:
         print(f"note: {note}")
-    scans = sum(conversion.scans.values())
-    print(
-        f"{args.log}: {scans} scans over {conversion.duration:.1f} s, "
-        f"{conversion.path_length:.1f} m of odometry, {conversion.backwards} backward stamp "
-        f"steps repaired ({conversion.moved} stamps moved)"
-    )
-    for topic, count in conversion.scans.items():
-        code = conversion.codes[topic]
-        limit = f"{code:g} m read as no return" if code is not None else "no max-range code"
-        print(f"  {topic}: {count} scans, {limit}")
-    for frame, (x, y, yaw) in conversion.offsets.items():
-        print(f"  {frame} at x {x:+.3f} m, y {y:+.3f} m, yaw {yaw:+.3f} rad in base_link")
+    for line in conversion.summary(args.log):
+        print(line)
     print(f"wrote {out} ({'ROS 1' if fmt == 'ros1' else f'ROS 2, {fmt}'})")
     return 0
 

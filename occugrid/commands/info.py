@@ -1,5 +1,6 @@
-"""`occugrid info BAG`: what a bag holds (topics, TF tree, scans, odometry) and whether each lab
-can run on it, with which arguments; `--json` for scripts, `--preview PNG` for a picture."""
+"""`occugrid info BAG`: what a bag (or a CARMEN log) holds (topics, TF tree, scans, odometry)
+and whether each lab can run on it, with which arguments; `--json` for scripts, `--preview PNG`
+for a picture."""
 
 from __future__ import annotations
 
@@ -17,10 +18,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "need: topics with types, counts and rates, duration; the TF tree (each frame's "
             "parent, static or dynamic, its topic, first and last stamps) and its conflicts; "
             "each LaserScan topic's geometry and no-returns; each odometry topic's path; and "
-            "for each lab whether it can run on the bag and the command that would."
+            "for each lab whether it can run on the bag and the command that would. A CARMEN "
+            "log is described as the bag `occugrid import carmen` would write of it, with its "
+            "lines by kind and the import command."
         ),
     )
-    parser.add_argument("bag", type=Path, help="a ROS1 .bag, a ROS2 bag folder or .mcap file")
+    parser.add_argument(
+        "bag", type=Path, help="a ROS1 .bag, a ROS2 bag folder or .mcap file, or a CARMEN log"
+    )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument(
         "--preview",
