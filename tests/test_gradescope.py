@@ -14,7 +14,9 @@ from pathlib import Path
 import pytest
 from autograder_root import run_autograder, unpack
 
+from occugrid.assignments.kth import KthSetup
 from occugrid.cli import main
+from occugrid.grid import KTH_GEOMETRY
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN = ROOT / "tests" / "submissions" / "kth"
@@ -176,3 +178,41 @@ def test_grader_that_dies_still_leaves_a_valid_results_json(
         "The autograder could not grade this submission (the grader stopped with exit status 137)"
     )
     assert "grader: out of memory, killed" in results["output"]
+
+
+@pytest.mark.slow
+def test_a_zip_built_with_a_map_of_ones_own_grades_the_reference_full_on_a_bag_recorded_so(
+    tmp_path: Path,
+) -> None:
+    hidden = tmp_path / "hidden"
+    hidden.mkdir()
+    topics = ["--scan-topic", "/base_scan", "--odom-topic", "/wheel_odom"]
+    own = ["--resolution", "0.05", "--width", "120", "--height", "100", "--origin", "-3", "-2.5",
+           *topics]  # fmt: skip
+    bag = hidden / "own_drive.bag"
+    assert main(["sim", "kth", "--stage", "2", "--duration", "3", "--out", str(bag), *topics]) == 0
+    out = tmp_path / "autograder.zip"
+    argv = ["gradescope", "kth", "--out", str(out), "--hidden", str(hidden), "--only-hidden",
+            "--wall-seconds", "240", *own]  # fmt: skip
+    assert main(argv) == 0
+    with zipfile.ZipFile(out) as archive:
+        config = json.loads(archive.read("autograder.json"))
+    setup = KthSetup.from_json(config["setup"])
+    assert dict(setup.geometry) == dict(KTH_GEOMETRY) | {
+        "resolution": 0.05, "width": 120, "height": 100,
+        "map_origin_x": -3.0, "map_origin_y": -2.5,
+    }  # fmt: skip
+    assert (setup.scan_topic, setup.odom_topic, setup.laser_frame) == (
+        "/base_scan", "/wheel_odom", None
+    )  # fmt: skip
+    reference = ROOT / "reference_solution" / "kth" / "mapping.py"
+    root = _unpack(out, tmp_path / "container", reference)
+    cache = root / "source" / "reference-cache"
+    cache_before = sorted(p.name for p in cache.iterdir())
+    results = run_autograder(root)
+    assert results["extra_data"]["grade"] == "C"
+    assert results["extra_data"]["bags"] == {"own_drive": "C"}
+    assert results["score"] == 4.0
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 4
+    # the reference's run cached with the zip's setup was the one compared with
+    assert sorted(p.name for p in cache.iterdir()) == cache_before

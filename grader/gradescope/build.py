@@ -30,6 +30,7 @@ from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
 from grader.kth.grade import ReferenceRuns
 from grader.roles import Roles, load_roles
 from grader.sandbox import Limits
+from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import OccugridError
 
 TEMPLATES = Path(__file__).parent
@@ -43,11 +44,17 @@ CACHE = "reference-cache"
 OVERHEAD_SECONDS = 120
 
 
-def _cache_kth_reference(reference: Path, cache: Path, bags: list[Path], limits: Limits) -> None:
-    """The reference's run on every bag. The known-mistake variants run in the container only
-    when a submission fails (for the hints): cached, they would make the unpacked autograder
-    some 20 times larger."""
-    runs = ReferenceRuns(reference, cache, limits)
+def _cache_kth_reference(
+    reference: Path,
+    cache: Path,
+    bags: list[Path],
+    limits: Limits,
+    settings: Mapping[str, float | str],
+) -> None:
+    """The reference's run on every bag, with the settings' map and topics. The known-mistake
+    variants run in the container only when a submission fails (for the hints): cached, they
+    would make the unpacked autograder some 20 times larger."""
+    runs = ReferenceRuns(reference, cache, limits, KthSetup.from_json(str(settings["setup"])))
     for bag in bags:
         runs.capture(bag)  # a failing reference is an error: nothing could be graded
 
@@ -82,7 +89,8 @@ class LabSpec:
     settings: Mapping[str, float | str]
     # sandboxed runs of the submission per grading, from the number of bags
     runs: Callable[[int], int]
-    cache_reference: Callable[[Path, Path, list[Path], Limits], None]
+    # the reference's runs a grading compares with: (reference, cache, bags, limits, settings)
+    cache_reference: Callable[[Path, Path, list[Path], Limits, Mapping[str, float | str]], None]
 
 
 LABS = {
@@ -91,7 +99,7 @@ LABS = {
         reference_file="reference_solution/kth/mapping.py",
         reference_package=None,
         kit_folders=(),
-        settings={"tolerance": 0, "update_check": "full"},
+        settings={"tolerance": 0, "update_check": "full", "setup": COURSE.to_json()},
         runs=lambda bags: bags,  # one per bag
         cache_reference=_cache_kth_reference,
     ),
@@ -103,7 +111,9 @@ LABS = {
         kit_folders=("student_template/berkeley/mapping",),
         settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
         runs=lambda bags: 2,  # one per checkpoint, whatever the number of bags
-        cache_reference=_cache_berkeley_reference,
+        cache_reference=lambda reference, cache, bags, limits, _: _cache_berkeley_reference(
+            reference, cache, bags, limits
+        ),
     ),
 }
 
@@ -179,8 +189,9 @@ def build_autograder(
 ) -> Autograder:
     """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
     those whose names are in `hidden` are hidden bags: their tests show once grades are
-    published) with `settings` (kth: tolerance, update_check; berkeley: tolerance,
-    sign_tolerance) and the tests' `roles` (default: the kit's), which the config carries."""
+    published) with `settings` (kth: tolerance, update_check, setup: a `KthSetup`'s JSON;
+    berkeley: tolerance, sign_tolerance) and the tests' `roles` (default: the kit's), which
+    the config carries."""
     spec = LABS[lab]
     limits = limits or Limits()
     if not bags:
@@ -204,7 +215,9 @@ def build_autograder(
             (stage / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source, stage / name)
         staged_bags = [stage / b["path"] for b in placed]
-        spec.cache_reference(stage / reference_name, stage / CACHE, staged_bags, limits)
+        spec.cache_reference(
+            stage / reference_name, stage / CACHE, staged_bags, limits, config_settings
+        )
         config = {
             "lab": lab,
             "kit_version": occugrid.__version__,

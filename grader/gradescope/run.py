@@ -57,10 +57,14 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
     """Gradescope's results of a DD2410 submission graded as `config` says."""
     from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
     from grader.results import kth_results  # noqa: PLC0415
+    from occugrid.assignments.kth import KthSetup  # noqa: PLC0415
 
     limits = _limits(config)
     bags, hidden = _bags(config, source)
-    references = ReferenceRuns(source / config["reference"], source / config["cache"], limits)
+    setup = KthSetup.from_json(config["setup"])  # the map and topics the zip was built with
+    references = ReferenceRuns(
+        source / config["reference"], source / config["cache"], limits, setup
+    )
     grade = grade_kth(
         submission,
         bags,

@@ -15,6 +15,7 @@ from occugrid import paths
 from occugrid.commands.grade import (
     HIDDEN_ENV,
     add_berkeley_tolerance_arguments,
+    add_kth_map_arguments,
     add_kth_tolerance_argument,
     add_roles_argument,
     berkeley_bags,
@@ -22,6 +23,7 @@ from occugrid.commands.grade import (
     grading_roles,
     kth_bags,
     kth_limits,
+    kth_setup,
 )
 from occugrid.errors import OccugridError
 
@@ -42,6 +44,21 @@ class LabCommand:
     settings: Callable[[argparse.Namespace], dict[str, float | str]]
 
 
+def _add_kth_settings(parser: argparse.ArgumentParser) -> None:
+    add_kth_tolerance_argument(parser)
+    add_kth_map_arguments(parser)
+
+
+def _kth_settings(args: argparse.Namespace) -> dict[str, float | str]:
+    # the map of one's own and its topics, as JSON: the container's grading and the reference's
+    # runs cached in the zip get the same KthSetup
+    return {
+        "tolerance": args.tolerance,
+        "update_check": args.update_check,
+        "setup": kth_setup(args).to_json(),
+    }
+
+
 def _berkeley_settings(args: argparse.Namespace) -> dict[str, float | str]:
     tolerance, sign = berkeley_tolerances(args)
     return {"tolerance": tolerance, "sign_tolerance": sign}
@@ -59,9 +76,9 @@ LABS = {
         reference_help="reference mapping.py (default: the kit's)",
         runs="one run per bag",
         make_hidden="occugrid sim kth --hidden N --out DIR",
-        add_settings=add_kth_tolerance_argument,
+        add_settings=_add_kth_settings,
         bags=kth_bags,
-        settings=lambda args: {"tolerance": args.tolerance, "update_check": args.update_check},
+        settings=_kth_settings,
     ),
     "berkeley": LabCommand(
         help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map)",
