@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -287,6 +287,41 @@ class BerkeleyRunCapture:
     notes: list[str]
     callback_seconds: float
     numpy_names: tuple[str, ...] = ()  # names numpy 2 removed that the run resolved as 1.x did
+    ros: int = 1  # the lab's form the node ran in
+    # ROS 2: every parameter the node declared -> (the value it got, its rclpy type name); the
+    # launch parameters it never declared; the declared ones the launch never set
+    declared: dict[str, tuple[ReportedValue, str]] = field(default_factory=dict)
+    undeclared: tuple[str, ...] = ()
+    unset: tuple[str, ...] = ()
+
+
+MAX_PARAMETERS = 64  # a ROS 2 run's declared parameters, and the names of each list
+
+
+def _names(data: dict[str, Any], key: str) -> tuple[str, ...]:
+    names = _typed(data, key, (list,))
+    if len(names) > MAX_PARAMETERS or not all(isinstance(n, str) for n in names):
+        msg = f"{RUN_FILE}: {key} is not a list of at most {MAX_PARAMETERS} names"
+        raise CaptureError(msg)
+    return tuple(n[:200] for n in names)
+
+
+def _ros2_parameters(
+    data: dict[str, Any],
+) -> tuple[dict[str, tuple[ReportedValue, str]], tuple[str, ...], tuple[str, ...]]:
+    """A ROS 2 run's declared parameters (name -> value, type), undeclared and unset names."""
+    entries = _typed(data, "declared", (list,))
+    if len(entries) > MAX_PARAMETERS:
+        msg = f"{RUN_FILE}: more than {MAX_PARAMETERS} declared parameters"
+        raise CaptureError(msg)
+    declared: dict[str, tuple[ReportedValue, str]] = {}
+    for entry in entries:
+        if not isinstance(entry, dict):
+            msg = f"{RUN_FILE}: a declared parameter is {type(entry).__name__}"
+            raise CaptureError(msg)
+        name, kind = _typed(entry, "name", (str,))[:200], _typed(entry, "type", (str,))[:40]
+        declared[name] = (_value(entry.get("value"), f"parameter {name[:60]!r}"), kind)
+    return declared, _names(data, "undeclared"), _names(data, "unset")
 
 
 def _value(data: Any, where: str) -> ReportedValue:
@@ -373,6 +408,11 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
     if marker is not None and not isinstance(marker, str):
         msg = f"{RUN_FILE}: marker_topic is {type(marker).__name__}"
         raise CaptureError(msg)
+    ros = data.get("ros", 1)
+    if ros not in (1, 2) or isinstance(ros, bool):
+        msg = f"{RUN_FILE}: ros is {str(ros)[:20]!r}, expected 1 or 2"
+        raise CaptureError(msg)
+    declared, undeclared, unset = _ros2_parameters(data) if ros == 2 else ({}, (), ())
     return BerkeleyRunCapture(
         failure=failure,
         message=_typed(data, "message", (str,))[:4000],
@@ -389,6 +429,10 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         notes=[str(n)[:2000] for n in notes[:10]],
         numpy_names=_numpy_names(data.get("numpy_names")),
         callback_seconds=float(_typed(data, "callback_seconds", (int, float))),
+        ros=ros,
+        declared=declared,
+        undeclared=undeclared,
+        unset=unset,
     )
 
 

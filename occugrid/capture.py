@@ -18,6 +18,12 @@ the node held after it as numbers and strings, how the node ended, scans, callba
 marker topic). `LAB` is the lab's own package (the student template's), for what a submission
 lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over,
 its `first_callback.json` that its first SensorCallback returned.
+
+With `--ros 2` the node is the lab's ROS 2 form (`LAB` its ament_python package): each run is
+`run_berkeley_ros2`'s, its "initialize" is the class's `load_parameters`, and run.json also
+holds `"ros": 2`, the parameters the node declared (`declared`: name, the value it got, its
+rclpy type), the launch parameters it never declared (`undeclared`) and the declared ones the
+launch never set (`unset`), each bounded (`MAX_PARAMETERS`, `NAME_LIMIT`).
 """
 
 from __future__ import annotations
@@ -49,6 +55,8 @@ MILESTONE_FILES = {"started": "started.json", "first callback": "first_callback.
 MAP_ARRAY = "map"
 TEXT_LIMIT = 2000  # characters kept of a message or traceback
 VALUE_TEXT_LIMIT = 200  # of a string attribute's value
+MAX_PARAMETERS = 64  # of the ROS 2 node's declared parameters reported (and of each list)
+NAME_LIMIT = 200  # characters of a parameter's name
 
 # The attributes LoadParameters sets (the lab's table), reported after Initialize.
 BERKELEY_ATTRIBUTES = (
@@ -219,9 +227,28 @@ class _InitializeWatch:
         return {"called": self.called, "result": self.result, "raised": self.raised}
 
 
-def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
-    """One run of the plan: the node on its bag; the map, then run.json, written into `out`."""
-    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # after the lab is set
+def ros2_parameters(run: Any) -> dict[str, Any]:
+    """What run.json says of a ROS 2 run's parameters (a `Ros2Run`, or None when the node
+    never started): bounded lists of names and values."""
+    declared = {} if run is None else run.declared
+    return {
+        "declared": [
+            {"name": name[:NAME_LIMIT], "value": describe_value(value), "type": str(kind)[:40]}
+            for name, (value, kind) in list(declared.items())[:MAX_PARAMETERS]
+        ],
+        "undeclared": []
+        if run is None
+        else [n[:NAME_LIMIT] for n in run.undeclared][:MAX_PARAMETERS],
+        "unset": [] if run is None else [n[:NAME_LIMIT] for n in run.unset][:MAX_PARAMETERS],
+    }
+
+
+def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1) -> None:
+    """One run of the plan: the node (of ROS `ros`) on its bag; the map, then run.json, written
+    into `out`."""
+    # imported after the lab is set
+    from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415
+    from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2  # noqa: PLC0415
     from occugrid.errors import NodeError  # noqa: PLC0415
 
     began = time.perf_counter()
@@ -230,8 +257,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
     watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
+    runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
-        run = run_berkeley(
+        run = runner(
             spec["bag"],
             solution,
             launch=spec.get("launch"),
@@ -270,6 +298,8 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
         numpy_names=numpy_compat.used(),
         callback_seconds=0.0 if run is None else round(run.callback_seconds, 6),
     )
+    if ros == 2:
+        record.update(ros=2, **ros2_parameters(run))
     for milestone in (started, first):  # a run that ended before them is past them too
         if not milestone.exists():
             write_milestone(out, milestone.name, began)
@@ -277,11 +307,12 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path) -> None:
 
 
 def capture_berkeley(
-    solution: Path, plan: Path, lab: Path, out: Path, files: dict[str, Path]
+    solution: Path, plan: Path, lab: Path, out: Path, files: dict[str, Path], *, ros: int = 1
 ) -> None:
     """Every run of `plan` (JSON: `{"runs": [{"name", "bag", "launch", "overrides", "seed"}]}`,
     the bag and launch file named by their keys in `files`) in order, each into `out/<name>/`;
-    `lab` is the lab's package (`.../berkeley/mapping`). The paths come from the command line,
+    `lab` is the lab's package of ROS `ros` (`.../berkeley/mapping`, `.../berkeley_ros2/
+    mapping`). The paths come from the command line,
     never from the plan file, since only the command line is translated to the sandbox's."""
     # the kit's template lives outside the kit's package inside the sandbox
     os.environ["OCCUGRID_ROOT"] = str(lab.parents[2])
@@ -290,7 +321,7 @@ def capture_berkeley(
         folder = out / spec["name"]
         folder.mkdir(parents=True, exist_ok=True)
         located = {**spec, "bag": files[spec["bag"]], "launch": files[spec["launch"]]}
-        _berkeley_run(located, solution, folder)
+        _berkeley_run(located, solution, folder, ros)
 
 
 def _failure_text(exc: BaseException) -> str:
@@ -318,6 +349,7 @@ def main(argv: list[str] | None = None) -> int:
     berkeley.add_argument("--lab", type=Path, required=True)
     berkeley.add_argument("--out", type=Path, required=True)
     berkeley.add_argument("--file", action="append", default=[], metavar="NAME=PATH")
+    berkeley.add_argument("--ros", type=int, choices=(1, 2), default=1)
     args = parser.parse_args(argv)
     numpy_compat.install()  # here only: this process runs the solution, in the sandbox
     try:
@@ -326,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             files = dict(entry.split("=", 1) for entry in args.file)
             located = {name: Path(path) for name, path in files.items()}
-            capture_berkeley(args.solution, args.plan, args.lab, args.out, located)
+            capture_berkeley(args.solution, args.plan, args.lab, args.out, located, ros=args.ros)
     except OccugridError as exc:
         _write_error(args.out, type(exc).__name__, str(exc))
         return 3

@@ -1,9 +1,10 @@
 """Run the Berkeley lab's node, a submission's or the reference's, on a list of bags in one sandbox.
 
-One sandboxed process (`python -m occugrid.capture berkeley`) goes through the runs of a plan in
-order; it sees the solution's files, the lab's package, the bags and launch files, read-only,
-and writes one folder per run. A run that finished is used even when a later one hung or the
-process died: each gets its own verdict. This module never imports or executes the solution.
+One sandboxed process (`python -m occugrid.capture berkeley [--ros 2]`) goes through the runs of
+a plan in order; it sees the solution's files, the lab's package of the solution's ROS form
+(`LAB_INSIDE`), the bags and launch files, read-only, and writes one folder per run. A run that
+finished is used even when a later one hung or the process died: each gets its own verdict.
+This module never imports or executes the solution.
 """
 
 from __future__ import annotations
@@ -23,7 +24,12 @@ from occugrid.capture import BERKELEY_ATTRIBUTES, MILESTONE_FILES, RUN_FILE
 from occugrid.errors import SubmissionError
 
 SOLUTION_INSIDE = "/solution"
-LAB_INSIDE = "/lab/student_template/berkeley/mapping"
+# the lab's package of each ROS form, where the kit's paths find it inside the sandbox
+LAB_INSIDE = {
+    1: "/lab/student_template/berkeley/mapping",
+    2: "/lab/student_template/berkeley_ros2/mapping",
+}
+LAB_NAME = {1: "berkeley", 2: "berkeley_ros2"}
 PLAN_INSIDE = "/plan/plan.json"
 MODULE_FILE = "occupancy_grid_2d.py"
 
@@ -57,18 +63,34 @@ class PlanOutcome:
     sandbox: SandboxResult
 
 
-def _symlinks(folder: str, names: list[str]) -> list[str]:
-    return [n for n in names if Path(folder, n).is_symlink()]
+def _is_within(path: Path, folders: list[Path]) -> bool:
+    return any(path.is_relative_to(folder) for folder in folders)
 
 
 def copy_solution(solution: Path, into: Path) -> Path:
-    """A private copy of the solution's files, without symbolic links (which could point the
-    sandbox's process at files outside the submission when there is no mount namespace)."""
+    """A private copy of the solution's files. A symbolic link to a file inside the solution's
+    folder is copied as that file's bytes, and so is one into the kit's reference_solution/ when
+    the solution is itself the kit's reference (the ROS 2 reference's ray_updates.py links to
+    the ROS 1 one's); any other link is left out (it could point the sandbox's process at files
+    outside the submission when there is no mount namespace, or a student's at the reference)."""
     if solution.is_symlink():
         msg = f"{solution}: the submission is a symbolic link; submit the file itself"
         raise SubmissionError(msg)
     if solution.is_dir():
-        return Path(shutil.copytree(solution, into / "mapping", ignore=_symlinks))
+        allowed = [solution.resolve()]
+        references = (paths.kit_root() / "reference_solution").resolve()
+        if solution.resolve().is_relative_to(references):
+            allowed.append(references)
+
+        def outside(folder: str, names: list[str]) -> list[str]:
+            links = [Path(folder, n) for n in names if Path(folder, n).is_symlink()]
+            return [
+                link.name
+                for link in links
+                if not (link.resolve().is_file() and _is_within(link.resolve(), allowed))
+            ]
+
+        return Path(shutil.copytree(solution, into / "mapping", ignore=outside))
     into.mkdir(parents=True, exist_ok=True)
     return Path(shutil.copyfile(solution, into / MODULE_FILE))
 
@@ -119,17 +141,19 @@ def run_berkeley_plan(
     limits: Limits | None = None,
     slot: int = 0,
     run_seconds: dict[str, float] | None = None,
+    ros: int = 1,
 ) -> PlanOutcome:
-    """Run every spec on `solution` (a package folder or an `occupancy_grid_2d.py`) in one
-    sandboxed process, each into `out/<name>`, and validate what came back. A run that misses
-    its start-up limit or `run_seconds[name]` stops the process (`plan_milestones`)."""
+    """Run every spec on `solution` (a package folder or an `occupancy_grid_2d.py`, of the lab's
+    ROS `ros` form) in one sandboxed process, each into `out/<name>`, and validate what came
+    back. A run that misses its start-up limit or `run_seconds[name]` stops the process
+    (`plan_milestones`)."""
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="occugrid-plan-") as tmp_name:
         tmp = Path(tmp_name)
         copy = copy_solution(solution, tmp / "solution")
         readonly: dict[Path, str] = {
             copy: solution_inside(solution),
-            paths.template_solution("berkeley"): LAB_INSIDE,
+            paths.template_solution(LAB_NAME[ros]): LAB_INSIDE[ros],
         }
         names: dict[Path, str] = {}  # the plan names its files; the command line places them
         for spec in specs:
@@ -161,7 +185,9 @@ def run_berkeley_plan(
             "--plan",
             PLAN_INSIDE,
             "--lab",
-            LAB_INSIDE,
+            LAB_INSIDE[ros],
+            "--ros",
+            str(ros),
             "--out",
             "/out",
             # NAME=PATH as an argument of its own: the sandbox rewrites the path after "="

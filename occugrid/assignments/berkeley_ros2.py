@@ -67,12 +67,15 @@ _KIT = "occugrid"  # the logger name of the kit's own lines in node.log
 class Ros2Run(BerkeleyRun):
     """What one run of the ROS 2 node produced; `params` are the launch's (full name ->
     value). `undeclared` are launch parameters the node never declared, `unset` declared
-    parameters the launch never set, with the value the node used."""
+    parameters the launch never set, with the value the node used; `declared` every parameter
+    the node declared (but rclpy's own `use_sim_time`), with its value and its rclpy type
+    (`INTEGER`, `DOUBLE`, ...)."""
 
     executable: str = ""
     launch: Path | None = None
     undeclared: list[str] = field(default_factory=list)
     unset: dict[str, Any] = field(default_factory=dict)
+    declared: dict[str, tuple[Any, str]] = field(default_factory=dict)
 
     def stats(self) -> dict[str, Any]:
         return super().stats() | {
@@ -124,11 +127,13 @@ def run_berkeley_ros2(
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
+    on_first_callback: Callable[[], None] | None = None,
 ) -> Ros2Run:
     """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
     would: the submission's package (None: the lab's), its launch file (or `launch`), the
     launch's node run through its console_scripts entry point. `on_initialize(instance,
-    result, error)` is called when the class's `load_parameters` returns or raises. Raises
+    result, error)` is called when the class's `load_parameters` returns or raises,
+    `on_first_callback()` when its first `sensor_callback` returned or raised. Raises
     `NodeError` when the node crashes or exits with an error status (the partial run is its
     `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input."""
     package = resolve_ros2_package(None if solution is None else Path(solution))
@@ -155,6 +160,7 @@ def run_berkeley_ros2(
         animate=animate,
         max_frames=max_frames,
         on_initialize=on_initialize,
+        on_first_callback=on_first_callback,
     )
     run.launch = launch_file
     run.package = package  # type: ignore[assignment]  # the ROS 2 package, for the report
@@ -176,6 +182,7 @@ def run_ros2_node(
     animate: bool = False,
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
+    on_first_callback: Callable[[], None] | None = None,
 ) -> Ros2Run:
     """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
     sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
@@ -193,7 +200,7 @@ def run_ros2_node(
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
     graph.add_publish_listener(marker_listener(markers))
-    probe = _Probe(on_initialize=on_initialize)
+    probe = _Probe(on_initialize=on_initialize, on_first_callback=on_first_callback)
     if animate:
         frames = (params.get("frames/fixed"), params.get("frames/sensor"))
         probe.after_scan = frame_recorder(
@@ -476,13 +483,14 @@ def _subscription_notes(
 
 def _parameter_report(run: Ros2Run, graph: graph_ros2.Ros2Graph, params: Mapping[str, Any]) -> None:
     """The launch parameters no node declared, and the declared ones the launch did not set."""
-    declared: dict[str, Any] = {}
+    declared: dict[str, tuple[Any, str]] = {}
     for made in graph.nodes:
         for name, param in made._parameters.items():
-            declared.setdefault(name, param.value)
+            declared.setdefault(name, (param.value, param.type_.name))
     declared.pop("use_sim_time", None)
+    run.declared = declared
     run.undeclared = sorted(name for name in params if name not in declared)
-    run.unset = {name: value for name, value in declared.items() if name not in params}
+    run.unset = {name: value for name, (value, _) in declared.items() if name not in params}
 
 
 __all__ = ["CLASS", "Ros2Run", "run_berkeley_ros2", "run_ros2_node"]
