@@ -294,6 +294,15 @@ def berkeley_bag_diff(mine: np.ndarray, right: np.ndarray) -> np.ndarray:
     return _scaled(berkeley_diff_rgb(mine, right, _STEP), _cells(right.shape))
 
 
+# the form of the lab a Berkeley submission was graded in, as the report says it
+FORM_LINE = {
+    1: "ROS 1 form (rospy; the node run as roslaunch mapping demo.launch runs it).",
+    2: "ROS 2 form (rclpy; the node run as ros2 launch mapping demo.launch.xml runs it: "
+    "checkpoint 1 also checks that the node declares every parameter the launch passes, and "
+    "has no Initialize()-False tests).",
+}
+
+
 def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") -> str:
     """The report of a grading, naming what the maps were compared with as the grade does (the
     reference, or in the self-check the shipped correct maps)."""
@@ -320,6 +329,7 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
         f"<style>{_STYLE}</style></head><body>",
         f"<h1>Berkeley lab 6: {html.escape(heading)}</h1>",
         f"<p>{html.escape(str(grade.submission))}</p>",
+        f"<p>{FORM_LINE[grade.ros]}</p>",
         f"<p>{badges}</p>",
         f"<p>{total} of {len(gating)} gating tests passed (they decide the checkpoints); "
         f"{sum(r.passed for r in advice)} of {len(advice)} advice tests passed (reported with "

@@ -145,7 +145,7 @@ def berkeley_summary(grade: BerkeleyGrade) -> str:
     """A few lines for a terminal or the top of Gradescope's page."""
     checkpoints = grade.checkpoints
     lines = [
-        "Berkeley lab 6 (occupancy grid): "
+        f"Berkeley lab 6 (occupancy grid{', ROS 2 form' if grade.ros == 2 else ''}): "
         + ", ".join(
             f"checkpoint {k} {'passed' if v else 'not passed'}" for k, v in checkpoints.items()
         )
@@ -176,6 +176,7 @@ def berkeley_results(grade: BerkeleyGrade) -> dict[str, Any]:
         "tests": tests,
         "extra_data": {
             "lab": "berkeley",
+            "ros": grade.ros,
             "checkpoints": grade.checkpoints,
             "tolerance": grade.tolerance,
             "sign_tolerance": grade.sign_tolerance,

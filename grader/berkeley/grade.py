@@ -15,7 +15,19 @@ Checkpoint 1, on a tiny bag (`grader.berkeley.scenarios`), with the lab's own de
   (it neither raises nor returns True); advice by default (`grader/roles.json`: the course's
   checkoff does not ask it), so these tests do not decide the checkpoint.
 
-Checkpoint 2:
+Checkpoint 1 of the ROS 2 form (rclpy, `BerkeleyInputs(ros=2)`), with the lab's
+demo.launch.xml: the same two runs (`parameters/defaults`, `parameters/overrides`; the
+"initialize" is the class's `load_parameters`, which must return True), and, from the defaults'
+run, one test per parameter the launch passes (`declared/NAME`, e.g. `declared/x/num`): the node
+declared it. rclpy silently ignores a launch parameter the node never declared and runs on the
+declared default (the commonest real mistake), so the failure names the launch's name and the
+node's: the declared name the launch never set that reads like it (`launch_name_match`: the
+same words, in any order, plural or not) or that holds the value the attribute got. The ROS 1
+form's `missing/*` tests have no ROS 2 meaning (rclpy gives an undeclared name nothing to miss
+and a declared one its default) and are not run.
+
+Checkpoint 2 (both forms, the ROS 2 form against the ROS 2 reference's runs on the same inputs;
+the known mistakes' maps are the ROS 1 mistakes' on the same bags and overrides):
 - targeted scans (`SCENARIOS`, `random_downsample` 1.0): the map equals the reference's on the
   same bag voxel by voxel within `EXACT` (1e-9): one ray along +x, one at 45 degrees, a rotated
   robot away from the origin, hits and misses until saturation, two rays through the same
@@ -46,8 +58,10 @@ clamping 98 %; in sign the bugs other than no clamping differ on at least 14.7 %
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
+import re
 import tempfile
 import threading
 from collections.abc import Iterable, Mapping
@@ -95,6 +109,7 @@ from occugrid.errors import SubmissionError
 from occugrid.numpy_compat import describe
 from occugrid.ros import node
 from occugrid.ros.launch import load_launch
+from occugrid.ros.launch_ros2 import load_launch_ros2
 
 BAG_TOLERANCE = 0.12
 SIGN_TOLERANCE = 0.10
@@ -115,6 +130,7 @@ class Expected:
     source: str
     kind: str  # "int", "number" or "str"
     value: Any
+    parameter: str | None = None  # the launch parameter it is read from (None: derived)
 
     def show(self) -> str:
         return repr(self.value) if self.kind != "number" else f"{self.value:.6g}"
@@ -124,39 +140,57 @@ def logit(p: float) -> float:
     return math.log(p / (1.0 - p))
 
 
-def lab_package() -> Path:
-    return paths.template_solution("berkeley")
+LAB_NAME = {1: "berkeley", 2: "berkeley_ros2"}  # the kit's name of each ROS form of the lab
+LAUNCH_FILE = {1: "demo.launch", 2: "demo.launch.xml"}
+# what the lab's class calls the method that loads the parameters, and the scan callback
+INITIALIZE = {1: "Initialize()", 2: "load_parameters()"}
+CALLBACK = {1: "SensorCallback", 2: "sensor_callback"}
 
 
-def lab_launch() -> Path:
-    return lab_package() / "launch" / "demo.launch"
+def lab_package(ros: int = 1) -> Path:
+    return paths.template_solution(LAB_NAME[ros])
 
 
-def launch_parameters(overrides: Mapping[str, str] | None = None) -> dict[str, Any]:
-    """The mapper node's private parameters (`x/num` -> 25) as the lab's demo.launch sets them."""
-    config = load_launch(lab_launch(), overrides, packages={"mapping": lab_package()})
+def lab_launch(ros: int = 1) -> Path:
+    return lab_package(ros) / "launch" / LAUNCH_FILE[ros]
+
+
+def launch_parameters(overrides: Mapping[str, str] | None = None, ros: int = 1) -> dict[str, Any]:
+    """The mapper node's (private) parameters (`x/num` -> 25) as the lab's launch file of ROS
+    `ros` sets them."""
+    packages = {"mapping": lab_package(ros)}
+    if ros == 2:
+        nodes = load_launch_ros2(lab_launch(2), dict(overrides or {}), packages).nodes
+        return dict(next(n for n in nodes if n.package == "mapping").parameters)
+    config = load_launch(lab_launch(), overrides, packages=packages)
     mapper = next(n for n in config.nodes if n.type == "mapping_node.py")
     prefix = node.canonicalize(mapper.name) + "/"
     return {k[len(prefix) :]: v for k, v in config.params.items() if k.startswith(prefix)}
 
 
-def expected_parameters(overrides: Mapping[str, str] | None = None) -> list[Expected]:
-    """The lab's table of attributes, with the values the launch file (and `overrides`) give."""
-    p = launch_parameters(overrides)
+def expected_parameters(overrides: Mapping[str, str] | None = None, ros: int = 1) -> list[Expected]:
+    """The lab's table of attributes, with the values the launch file (and `overrides`) give;
+    the sources name ROS 1's private parameters (`~x/num`), ROS 2's as declared (`x/num`)."""
+    p = launch_parameters(overrides, ros)
+    t = "~" if ros == 1 else ""
     table = [
         Expected(
-            "_random_downsample", "~random_downsample", "number", float(p["random_downsample"])
+            "_random_downsample",
+            f"{t}random_downsample",
+            "number",
+            float(p["random_downsample"]),
+            "random_downsample",
         )
     ]
     for axis in ("x", "y"):
         num, low, high = int(p[f"{axis}/num"]), float(p[f"{axis}/min"]), float(p[f"{axis}/max"])
         table += [
-            Expected(f"_{axis}_num", f"~{axis}/num", "int", num),
-            Expected(f"_{axis}_min", f"~{axis}/min", "number", low),
-            Expected(f"_{axis}_max", f"~{axis}/max", "number", high),
+            Expected(f"_{axis}_num", f"{t}{axis}/num", "int", num, f"{axis}/num"),
+            Expected(f"_{axis}_min", f"{t}{axis}/min", "number", low, f"{axis}/min"),
+            Expected(f"_{axis}_max", f"{t}{axis}/max", "number", high, f"{axis}/max"),
             Expected(
                 f"_{axis}_res",
-                f"(~{axis}/max - ~{axis}/min) / ~{axis}/num",
+                f"({t}{axis}/max - {t}{axis}/min) / {t}{axis}/num",
                 "number",
                 (high - low) / num,
             ),
@@ -167,14 +201,14 @@ def expected_parameters(overrides: Mapping[str, str] | None = None) -> list[Expe
         ("_free_update", "update/free"),
         ("_free_threshold", "update/free_threshold"),
     ):
-        table.append(Expected(attribute, f"logit(~{key})", "number", logit(float(p[key]))))
+        table.append(Expected(attribute, f"logit({t}{key})", "number", logit(float(p[key])), key))
     for attribute, key in (
         ("_sensor_topic", "topics/sensor"),
         ("_vis_topic", "topics/vis"),
         ("_sensor_frame", "frames/sensor"),
         ("_fixed_frame", "frames/fixed"),
     ):
-        table.append(Expected(attribute, f"~{key}", "str", str(p[key])))
+        table.append(Expected(attribute, f"{t}{key}", "str", str(p[key]), key))
     assert tuple(e.attribute for e in table) == BERKELEY_ATTRIBUTES
     return table
 
@@ -229,10 +263,23 @@ class ParameterResult(Result):
 
     overrides: dict[str, str]
     rows: list[ParameterRow] = field(default_factory=list)
+    ros: int = 1
 
     @property
     def test_id(self) -> str:
         return "parameters/overrides" if self.overrides else "parameters/defaults"
+
+
+@dataclass(kw_only=True)
+class DeclaredResult(Result):
+    """ROS 2: the node declared a parameter the launch passes (else rclpy ignored it)."""
+
+    parameter: str
+    declared_as: str | None = None  # the node's own name for it, when one reads like it
+
+    @property
+    def test_id(self) -> str:
+        return f"declared/{self.parameter}"
 
 
 @dataclass(kw_only=True)
@@ -320,6 +367,7 @@ class BerkeleyGrade:
     isolation_note: str
     callback_seconds: float = 0.0
     compared_with: str = "reference"  # whose maps the bags' maps were compared with
+    ros: int = 1  # the lab's form the submission was graded in
 
     @property
     def checkpoints(self) -> dict[str, bool]:
@@ -337,16 +385,19 @@ class BerkeleyGrade:
 
 
 class BerkeleyInputs:
-    """The grader's bags and launch files (written once per grading session) and its runs."""
+    """The grader's bags and launch files (written once per grading session) and its runs, for
+    the lab's ROS `ros` form: the same bags, the form's own launch file (ROS 2: demo.launch.xml,
+    and no launch files without a parameter)."""
 
-    def __init__(self, folder: Path | None = None) -> None:
+    def __init__(self, folder: Path | None = None, *, ros: int = 1) -> None:
         self._tmp = None
         if folder is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-")
             folder = Path(self._tmp.name)
         folder.mkdir(parents=True, exist_ok=True)
         self.folder = folder
-        self.launch = lab_launch()
+        self.ros = ros
+        self.launch = lab_launch(ros)
         self.parameter_bag = inputs_.write_parameter_bag(folder / "parameters.bag")
         self.scenario_bags = {
             s.name: inputs_.write_scenario_bag(s, folder / f"{s.name}.bag")
@@ -356,7 +407,7 @@ class BerkeleyInputs:
             p: inputs_.write_launch_without(
                 self.launch, p, folder / f"without_{p.replace('/', '_')}.launch"
             )
-            for p in MISSING_PARAMETERS
+            for p in (MISSING_PARAMETERS if ros == 1 else ())
         }
 
     def parameter_specs(self) -> list[RunSpec]:
@@ -414,13 +465,17 @@ class RunSource(Protocol):
 
 class BerkeleyReference:
     """The reference's runs, each done once and cached on disk under a key of the reference, the
-    kit's runner and the run (bag, launch file, overrides, seed)."""
+    kit's runners and the run (bag, launch file, overrides, seed). `ros`: the lab's form the
+    reference is written in (the ROS 2 reference: reference_solution/berkeley_ros2/mapping)."""
 
     compared_with = "reference"
 
-    def __init__(self, reference: Path, cache_dir: Path | None, limits: Limits) -> None:
+    def __init__(
+        self, reference: Path, cache_dir: Path | None, limits: Limits, *, ros: int = 1
+    ) -> None:
         self.reference = reference
         self.limits = limits
+        self.ros = ros
         self._tmp = None
         if cache_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-ref-")
@@ -430,9 +485,10 @@ class BerkeleyReference:
         self._memo: dict[str, BerkeleyRunCapture] = {}
         self._lock = threading.Lock()  # grade-all's workers share one cache
         from occugrid.assignments import berkeley as runner  # noqa: PLC0415
+        from occugrid.assignments import berkeley_ros2 as runner_ros2  # noqa: PLC0415
 
-        parts = [tree_digest(reference), occugrid.__version__]
-        parts += [tree_digest(Path(m.__file__ or "")) for m in (child, runner)]
+        parts = [tree_digest(reference), occugrid.__version__, str(ros)]
+        parts += [tree_digest(Path(m.__file__ or "")) for m in (child, runner, runner_ros2)]
         self._salt = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:12]
         self._mistakes: dict[str, BerkeleyReference] | None = None
 
@@ -440,12 +496,19 @@ class BerkeleyReference:
         self, specs: list[RunSpec], slot: int = 0
     ) -> dict[str, dict[str, BerkeleyRunCapture]]:
         """Each known mistake's runs, made (once, cached beside the reference's) by a package
-        of the mistake's class over this reference's module (in a temporary folder)."""
+        of the mistake's class over this reference's module (in a temporary folder). The
+        mistakes are ROS 1 nodes: for a ROS 2 reference they subclass the kit's ROS 1 reference
+        and run the same bags and overrides with the ROS 1 lab's launch file."""
+        if self.ros == 2:
+            specs = [dataclasses.replace(spec, launch=lab_launch(1)) for spec in specs]
         with self._lock:
             if self._mistakes is None:
                 from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
 
-                module = resolve_package(self.reference).module
+                ros1_reference = (
+                    self.reference if self.ros == 1 else paths.reference_solution("berkeley")
+                )
+                module = resolve_package(ros1_reference).module
                 # the packages hold copies of the reference: not in the cache, which an
                 # autograder zip ships; their runs' keys depend on their bytes, not their place
                 self._packages = tempfile.TemporaryDirectory(prefix="occugrid-mistakes-")
@@ -487,6 +550,7 @@ class BerkeleyReference:
                         Path(tmp),
                         limits=self.limits,
                         slot=slot,
+                        ros=self.ros,
                     )
                     for spec, folder in todo:
                         run = outcome.runs.get(spec.name)
@@ -528,13 +592,14 @@ def find_berkeley_submission(path: Path) -> Path:
 
 
 def _initialize_story(run: BerkeleyRunCapture) -> str:
-    """How Initialize ended, in a sentence."""
+    """How Initialize (ROS 2: load_parameters) ended, in a sentence."""
+    method = INITIALIZE[run.ros]
     if not run.initialize_called:
-        return f"Initialize() never ran: {_first_line(run.message) or 'the node stopped first'}"
+        return f"{method} never ran: {_first_line(run.message) or 'the node stopped first'}"
     if run.initialize_raised is not None:
-        return f"Initialize() raised {run.initialize_raised}"
+        return f"{method} raised {run.initialize_raised}"
     result = run.initialize_result
-    return f"Initialize() returned {result.show() if result else 'nothing'}"
+    return f"{method} returned {result.show() if result else 'nothing'}"
 
 
 def _returned(run: BerkeleyRunCapture, value: bool) -> bool:
@@ -557,11 +622,14 @@ def check_parameters(
     overrides: dict[str, str],
     run: BerkeleyRunCapture | None,
     problem: str,
+    ros: int = 1,
 ) -> ParameterResult:
-    """Initialize() True, every attribute right, the node on its topics, the map's shape."""
-    expected = expected_parameters(overrides)
+    """Initialize() (ROS 2: load_parameters()) True, every attribute right, the node on its
+    topics, the map's shape."""
+    expected = expected_parameters(overrides, ros)
+    method, callback = INITIALIZE[ros], CALLBACK[ros]
     result = ParameterResult(
-        checkpoint="1", name=name, passed=False, detail="", overrides=overrides
+        checkpoint="1", name=name, passed=False, detail="", overrides=overrides, ros=ros
     )
     if run is None:
         result.detail = f"The run gave nothing to check: {problem}"
@@ -587,7 +655,7 @@ def check_parameters(
         scans = PARAMETER_BAG_SCANS.get(topic, 0)
         if run.scans != scans:
             lines.append(
-                f"SensorCallback ran {run.scans} times; the bag has {scans} scans on "
+                f"{callback} ran {run.scans} times; the bag has {scans} scans on "
                 f"{topic}, the sensor topic: subscribe to self._sensor_topic."
             )
         vis = params["_vis_topic"]
@@ -598,7 +666,7 @@ def check_parameters(
             )
         shape = (params["_x_num"], params["_y_num"])
         if run.grid is None:
-            lines.append("Initialize() made no self._map.")
+            lines.append(f"{'Initialize()' if ros == 1 else '__init__'} made no self._map.")
         elif run.grid.shape != shape:
             lines.append(
                 f"self._map has shape {run.grid.shape}, expected {shape}: np.zeros((x_num, y_num))."
@@ -606,13 +674,91 @@ def check_parameters(
     result.passed = not lines
     if result.passed:
         result.detail = (
-            f"Initialize() returned True; all {len(expected)} attributes hold the expected "
+            f"{method} returned True; all {len(expected)} attributes hold the expected "
             "values; the node handled its sensor topic's scans and built a map of shape "
             f"({params['_x_num']}, {params['_y_num']})."
         )
     else:
         result.detail = "\n".join(lines)
     return result
+
+
+_NAME_FILLERS = {"param", "params", "parameter", "arg", "args"}
+
+
+def _name_words(name: str) -> frozenset[str]:
+    """The words of a parameter's name, singular, without filler: `topics/sensor`,
+    `sensor_topic` and `topic/sensor` read alike, as do `x/num`, `x_num` and `x_num_param`."""
+    words = (w for w in re.split(r"[^a-z0-9]+", name.lower()) if w and w not in _NAME_FILLERS)
+    return frozenset(w[:-1] if len(w) > 3 and w.endswith("s") else w for w in words)
+
+
+def launch_name_match(
+    parameter: str,
+    attribute: ReportedValue | None,
+    unset: Mapping[str, ReportedValue],
+) -> str | None:
+    """The node's declared name (of those the launch never set, `unset`: name -> the value it
+    got) that stands for the launch's `parameter`: the one whose words are the parameter's;
+    else the only one holding the value the parameter's attribute got; None when none does."""
+    words = _name_words(parameter)
+    alike = [name for name in unset if _name_words(name) == words]
+    if alike:
+        return alike[0]
+    if attribute is None or attribute.kind not in ("int", "float", "str"):
+        return None
+    same = [name for name, value in unset.items() if value.value == attribute.value]
+    return same[0] if len(same) == 1 else None
+
+
+def check_declared(
+    run: BerkeleyRunCapture | None, problem: str, overrides: Mapping[str, str] | None = None
+) -> list[DeclaredResult]:
+    """ROS 2: one test per parameter the lab's launch file passes, from the run with its
+    `overrides`: the node declared it (rclpy ignores a launch parameter that is not declared)."""
+    launch = launch_parameters(overrides, 2)
+    attribute_of = {e.parameter: e.attribute for e in expected_parameters(overrides, 2)}
+    results = []
+    for parameter, value in launch.items():
+        result = DeclaredResult(
+            checkpoint="1",
+            name=f"Checkpoint 1: the node declares '{parameter}'",
+            passed=False,
+            detail="",
+            parameter=parameter,
+        )
+        results.append(result)
+        if run is None:
+            result.detail = f"The run gave nothing to check: {problem}"
+            continue
+        if parameter in run.declared:
+            got, kind = run.declared[parameter]
+            result.passed = True
+            result.detail = (
+                f"The node declares '{parameter}' ({kind}) and got the launch file's {got.show()}."
+            )
+            continue
+        unset = {n: run.declared[n][0] for n in run.unset if n in run.declared}
+        attribute = attribute_of.get(parameter)
+        got = run.attributes.get(attribute) if attribute else None
+        own = launch_name_match(parameter, got, unset)
+        result.declared_as = own
+        if own is not None:
+            default = unset[own].show()
+            result.detail = (
+                f"The launch file passes '{parameter}' ({value!r}) but the node declares "
+                f"'{own}' (default {default}): rclpy ignores '{parameter}' and the node ran "
+                f"with {default}; declare '{parameter}'."
+            )
+        else:
+            listed = ", ".join(f"'{n}'" for n in list(unset)[:6]) or "none"
+            result.detail = (
+                f"The launch file passes '{parameter}' ({value!r}) but the node declares no "
+                f"parameter of that name, nor one like it (declared and not set by the launch: "
+                f"{listed}): rclpy ignores '{parameter}'; declare it, "
+                f"self.declare_parameter('{parameter}', {value!r})."
+            )
+    return results
 
 
 def check_missing(parameter: str, run: BerkeleyRunCapture | None, problem: str) -> MissingResult:
@@ -696,7 +842,7 @@ def check_scenario(
             )
     if run.callback_errors:
         lines.append(
-            f"SensorCallback raised on {run.callback_errors} scans: "
+            f"{CALLBACK[run.ros]} raised on {run.callback_errors} scans: "
             f"{_last_line(run.first_callback_error)}"
         )
     result.detail = "\n".join(lines)
@@ -820,7 +966,7 @@ def check_bag(
     )
     if run.callback_errors:
         result.detail += (
-            f"\nSensorCallback raised on {run.callback_errors} scans: "
+            f"\n{CALLBACK[run.ros]} raised on {run.callback_errors} scans: "
             f"{_last_line(run.first_callback_error)}"
         )
     return result
@@ -913,10 +1059,16 @@ def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
         ]
         if stuck:
             names = ", ".join(f"self.{e.attribute} ({e.source})" for e in stuck)
+            read = (
+                "Read each from its private parameter, e.g. rospy.get_param('~x/num'), with no "
+                "default of your own"
+                if overridden.ros == 1
+                else "Declare each under the launch file's parameter name and use the value "
+                "declare_parameter gives, e.g. self.declare_parameter('x/num', 25).value"
+            )
             text = (
                 f"These kept the launch file's default under command-line overrides: {names}. "
-                "Read each from its private parameter, e.g. rospy.get_param('~x/num'), with no "
-                "default of your own: the arg names (x_num) are not the parameter names (x/num)."
+                f"{read}: the arg names (x_num) are not the parameter names (x/num)."
             )
             found.append(("1", text))
     scenarios = {r.scenario.name: r for r in grade_results if isinstance(r, ScenarioResult)}
@@ -1065,7 +1217,9 @@ def grade_berkeley(
     roles: Roles | None = None,
 ) -> BerkeleyGrade:
     """Run the submission's node in the sandbox for both checkpoints and grade every test, each
-    in the role `roles` (default: the kit's, `grader/roles.json`) gives it."""
+    in the role `roles` (default: the kit's, `grader/roles.json`) gives it. The submission is
+    run in the lab's form of `inputs.ros`; `reference` must be of the same form."""
+    ros = inputs.ros
     solution = find_berkeley_submission(submission)
     roles = roles or load_roles()
     limits = limits or Limits()
@@ -1085,6 +1239,7 @@ def grade_berkeley(
             Path(tmp) / "checkpoint1",
             limits=limits,
             slot=slot,
+            ros=ros,
         )
         specs = [*scenario_specs, inputs.downsampling_spec(), *bag_specs]
         if first.runs:
@@ -1095,6 +1250,7 @@ def grade_berkeley(
                 limits=limits,
                 slot=slot,
                 run_seconds=allowed,
+                ros=ros,
             )
         else:  # it hung or died before its first run ended: checkpoint 2 would go the same way
             why = next(iter(first.problems.values()), "").splitlines()[0]
@@ -1111,6 +1267,7 @@ def grade_berkeley(
             "Checkpoint 1: parameters with the launch file's defaults",
             {},
             *get("parameters_defaults"),
+            ros=ros,
         )
     )
     listed = " ".join(f"{k}:={v}" for k, v in PARAMETER_OVERRIDES.items())
@@ -1119,9 +1276,12 @@ def grade_berkeley(
             f"Checkpoint 1: parameters under overrides ({listed})",
             dict(PARAMETER_OVERRIDES),
             *get("parameters_overrides"),
+            ros=ros,
         )
     )
-    for parameter in MISSING_PARAMETERS:
+    if ros == 2:
+        results += check_declared(*get("parameters_defaults"))
+    for parameter in inputs.launch_without:
         results.append(check_missing(parameter, *get(f"without_{parameter.replace('/', '_')}")))
     basis = None
     run_of: dict[str, str] = {}  # the run of each targeted scan's and bag's test
@@ -1158,4 +1318,5 @@ def grade_berkeley(
         isolation_note=second.sandbox.isolation_note,
         callback_seconds=callback,
         compared_with=reference.compared_with,
+        ros=ros,
     )
