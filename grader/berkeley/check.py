@@ -7,6 +7,11 @@ targeted scans with `correct_maps/berkeley/scenarios/NAME.npy` and the public ba
 `correct_maps/berkeley/BAG/map.npy`, which `occugrid maps berkeley` made from the reference with
 the runs the grader makes. The hints of known mistakes come from the maps those mistakes make
 on the same runs, shipped (maps only, never their code) in `correct_maps/berkeley/mistakes/`.
+
+The ROS 2 form (`ros=2`) compares the bags with `correct_maps/berkeley_ros2/BAG/map.npy` and,
+unless that folder has its own `scenarios/`, the targeted scans with the ROS 1 form's
+scenario maps, which the ROS 2 reference makes identically (a test pins it); the mistakes'
+maps are the ROS 1 form's in both (the ROS 2 grader compares with the same mistakes).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from grader.capture import BerkeleyRunCapture
 from grader.report import berkeley_bag_diff, write_berkeley_report
 from grader.roles import ADVICE
 from grader.sandbox import Limits
+from occugrid import paths
 from occugrid.errors import OccugridError
 from occugrid.render import save_berkeley_map, save_png
 
@@ -84,20 +90,21 @@ def _as_run(grid: np.ndarray) -> BerkeleyRunCapture:
 
 class ShippedMaps:
     """Stands in for the grader's BerkeleyReference: the runs it would make, read from the
-    correct maps in `folder` (one subfolder per bag, and `scenarios/`)."""
+    correct maps in `folder` (one subfolder per bag) and in `shared` (`scenarios/` and
+    `mistakes/`; default `folder`)."""
 
     compared_with = "correct map"
 
-    def __init__(self, folder: Path, bags: list[Path]) -> None:
+    def __init__(self, folder: Path, bags: list[Path], shared: Path | None = None) -> None:
         self.grids: dict[str, np.ndarray] = {}
+        shared = shared or folder
         for scenario in SCENARIOS:
-            path = folder / SCENARIO_MAPS / f"{scenario.name}.npy"
+            path = shared / SCENARIO_MAPS / f"{scenario.name}.npy"
             self.grids[scenario.name] = _load_map(path, f"the targeted scan {scenario.name}")
         for bag in bags:
             path = folder / bag_name(bag) / MAP_FILE
             self.grids[bag_run_name(bag)] = _load_map(path, f"the bag {bag_name(bag)}")
-
-        self.folder = folder
+        self.shared = shared
 
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
         return {spec.name: _as_run(self.grids[spec.name]) for spec in specs}
@@ -111,7 +118,7 @@ class ShippedMaps:
         for mistake in MISTAKES:
             runs = {}
             for spec in specs:
-                path = self.folder / MISTAKE_MAPS / mistake / _map_file(spec)
+                path = self.shared / MISTAKE_MAPS / mistake / _map_file(spec)
                 if path.is_file():
                     runs[spec.name] = _as_run(_load_map(path, f"{mistake}'s {spec.name}"))
             if runs:
@@ -127,13 +134,22 @@ def _map_file(spec: RunSpec) -> Path:
 
 
 def check_berkeley(
-    solution: Path, bags: list[Path], maps_dir: Path, *, limits: Limits | None = None
+    solution: Path,
+    bags: list[Path],
+    maps_dir: Path,
+    *,
+    limits: Limits | None = None,
+    ros: int = 1,
 ) -> BerkeleyGrade:
-    """Run the student's package (or occupancy_grid_2d.py) on the grader's own inputs and the
-    public `bags` in the sandbox, and grade it against the correct maps in `maps_dir`."""
-    return grade_berkeley(
-        solution, bags, ShippedMaps(maps_dir, bags), BerkeleyInputs(), limits=limits
-    )
+    """Run the student's package (or occupancy_grid_2d.py) of the lab's ROS `ros` form on the
+    grader's own inputs and the public `bags` in the sandbox, and grade it against the correct
+    maps in `maps_dir` (ROS 2: the ROS 1 form's scenario and mistake maps unless `maps_dir`
+    has its own scenarios/)."""
+    shared = None
+    if ros == 2 and not (maps_dir / SCENARIO_MAPS).is_dir():
+        shared = paths.correct_maps_dir("berkeley")
+    maps = ShippedMaps(maps_dir, bags, shared)
+    return grade_berkeley(solution, bags, maps, BerkeleyInputs(ros=ros), limits=limits)
 
 
 def check_summary(grade: BerkeleyGrade) -> str:

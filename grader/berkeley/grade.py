@@ -566,9 +566,10 @@ class BerkeleyReference:
 # -- the submission -----------------------------------------------------------------------------
 
 
-def find_berkeley_submission(path: Path) -> Path:
+def find_berkeley_submission(path: Path, ros: int = 1) -> Path:
     """The solution to run: the lab's package folder (or the folder holding its
-    occupancy_grid_2d.py), or one .py file used as occupancy_grid_2d.py."""
+    occupancy_grid_2d.py; ROS 2: the ament_python package holding `mapping/` with it), or one
+    .py file used as occupancy_grid_2d.py."""
     if path.is_file():
         if path.suffix != ".py":
             msg = f"{path}: a Berkeley submission is occupancy_grid_2d.py or the mapping package"
@@ -584,7 +585,11 @@ def find_berkeley_submission(path: Path) -> Path:
     )
     module = pick_submission_file(path, MODULE_FILE, found)
     if module in found:
-        return module.parent.parent if module.parent.name == "src" else module.parent
+        package = module.parent.parent
+        ros2_package = ros == 2 and any(
+            (package / f).is_file() for f in ("package.xml", "setup.py")
+        )
+        return package if module.parent.name == "src" or ros2_package else module.parent
     return module
 
 
@@ -1220,7 +1225,7 @@ def grade_berkeley(
     in the role `roles` (default: the kit's, `grader/roles.json`) gives it. The submission is
     run in the lab's form of `inputs.ros`; `reference` must be of the same form."""
     ros = inputs.ros
-    solution = find_berkeley_submission(submission)
+    solution = find_berkeley_submission(submission, ros)
     roles = roles or load_roles()
     limits = limits or Limits()
     scenario_specs = inputs.scenario_specs()

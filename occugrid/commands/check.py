@@ -11,10 +11,12 @@ from pathlib import Path
 
 from occugrid import paths
 from occugrid.commands.grade import (
+    add_berkeley_ros_argument,
     add_kth_map_arguments,
     add_startup_argument,
     add_update_check_argument,
     berkeley_bags,
+    berkeley_form,
     kth_bag_files,
     kth_limits,
     kth_setup,
@@ -65,7 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.set_defaults(func=check_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
-        help="Berkeley lab 6: both checkpoints on the grader's scans and the public bags",
+        aliases=["berkeley_ros2"],
+        help="Berkeley lab 6: both checkpoints on the grader's scans and the public bags "
+        "(berkeley_ros2: the lab's ROS 2 form)",
         description=(
             "Check a Berkeley lab 6 mapping package (or its occupancy_grid_2d.py) with the "
             "grader's own tests, each a run of your node with the lab's demo.launch in the "
@@ -77,7 +81,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
             "and DIR/<bag>/: map.png (yours) and map_diff.png (the correct map; light orange: "
             "yours within one update step of it, magenta: more occupied by more, blue: more "
-            "free by more). Exit status 0 whatever the result."
+            "free by more). Exit status 0 whatever the result. A ROS 2 package (rclpy; told "
+            "from its code, --ros forces the form, berkeley_ros2 means ROS 2) runs with "
+            "demo.launch.xml, on bags/berkeley_ros2 against correct_maps/berkeley_ros2, and "
+            "checkpoint 1 also checks that it declares every parameter the launch passes."
         ),
     )
     _add_check_arguments(
@@ -90,6 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(default: correct_maps/berkeley)",
         run="each checkpoint's run",
     )
+    add_berkeley_ros_argument(berkeley)
     # a self-check runs on public bags only: the grading commands' --hidden is never set
     berkeley.set_defaults(func=check_berkeley_command, hidden=None)
 
@@ -142,11 +150,13 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
         check_summary,
         write_check_files,
     )
+    from grader.berkeley.grade import LAB_NAME  # noqa: PLC0415
 
-    solution = args.solution or paths.template_solution("berkeley")
-    bags, _ = berkeley_bags(args)
-    maps = args.maps or paths.correct_maps_dir("berkeley")
-    grade = check_berkeley(solution, bags, maps, limits=kth_limits(args))
+    ros = berkeley_form(args, args.solution)  # without --solution: the form's template
+    solution = args.solution or paths.template_solution(LAB_NAME[ros])
+    bags, _ = berkeley_bags(args, ros)
+    maps = args.maps or paths.correct_maps_dir(LAB_NAME[ros])
+    grade = check_berkeley(solution, bags, maps, limits=kth_limits(args), ros=ros)
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")

@@ -12,6 +12,7 @@ from occugrid import paths
 from occugrid.errors import OccugridError
 
 if TYPE_CHECKING:
+    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference
     from grader.roles import Roles
     from grader.sandbox import Limits
     from occugrid.assignments.kth import KthSetup
@@ -224,14 +225,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.set_defaults(func=grade_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
-        help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map)",
+        aliases=["berkeley_ros2"],
+        help="Berkeley lab 6: checkpoints 1 (parameters) and 2 (the map); berkeley_ros2: "
+        "its ROS 2 form",
         description=(
             "Grade a Berkeley lab 6 submission (the mapping package folder, or its "
             "occupancy_grid_2d.py). Checkpoint 1: the parameters under the launch defaults and "
             "command-line overrides (Initialize() False when one is missing: advice, as the "
             "kit's grader/roles.json sets it; --roles changes any test's role). Checkpoint 2: "
             "targeted scans exactly, random_downsample statistically, the map on the bags "
-            "within tolerance of the reference's."
+            "within tolerance of the reference's. The lab's form (ROS 1 rospy, or ROS 2 rclpy) "
+            "is told from the submission (--ros forces it; the lab name berkeley_ros2 means "
+            "ROS 2): a ROS 2 submission runs as `ros2 launch mapping demo.launch.xml` would, "
+            "against reference_solution/berkeley_ros2/mapping on bags/berkeley_ros2, and "
+            "checkpoint 1 also checks that it declares every parameter the launch passes."
         ),
     )
     berkeley.add_argument("submission", type=Path, help="the student's package or file")
@@ -332,9 +339,65 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
     )
+    add_berkeley_ros_argument(parser)
     add_berkeley_tolerance_arguments(parser)
     add_roles_argument(parser)
     add_run_arguments(parser, "each checkpoint's run")
+
+
+def add_berkeley_ros_argument(parser: argparse.ArgumentParser) -> None:
+    """--ros of the Berkeley commands that run submissions of either form."""
+    parser.add_argument(
+        "--ros",
+        type=int,
+        choices=(1, 2),
+        default=None,
+        help="the lab's form of every submission: 1 (rospy, demo.launch) or 2 (rclpy, an "
+        "ament_python package, demo.launch.xml); default: told from each submission's code "
+        "(berkeley_ros2: 2)",
+    )
+
+
+def berkeley_form(args: argparse.Namespace, submission: Path | None) -> int:
+    """1 or 2: the lab's form a submission is graded in: the lab name berkeley_ros2, --ros,
+    else what the submission is written for (as `occugrid run berkeley` tells it)."""
+    from occugrid.assignments.ros2_package import ros_version_of  # noqa: PLC0415
+
+    if args.lab == "berkeley_ros2":
+        return 2
+    if getattr(args, "ros", None) is not None:
+        return int(args.ros)
+    return ros_version_of(submission)
+
+
+@dataclasses.dataclass
+class BerkeleyGrading:
+    """What the submissions of one form of the lab are graded with: the bags (and the names
+    of the hidden ones), the reference's runs and the grader's inputs."""
+
+    bags: list[Path]
+    hidden: frozenset[str]
+    reference: BerkeleyReference
+    inputs: BerkeleyInputs
+
+
+def berkeley_grading(
+    args: argparse.Namespace, ros: int, limits: Limits, cache: Path | None
+) -> BerkeleyGrading:
+    """The bags, reference and inputs of form `ros`: the form's own public bags (ROS 2:
+    bags/berkeley_ros2's rosbag2 folders) unless --bags, and its reference
+    (reference_solution/berkeley_ros2/mapping) unless --reference names one of this form. The
+    reference's runs are kept per form under `cache` (a subfolder for ROS 2)."""
+    from grader.berkeley.grade import LAB_NAME, BerkeleyInputs, BerkeleyReference  # noqa: PLC0415
+    from occugrid.assignments.ros2_package import ros_version_of  # noqa: PLC0415
+
+    bags, hidden = berkeley_bags(args, ros)
+    given = args.reference
+    mine = given is not None and ros_version_of(given) == ros
+    reference = given if mine else paths.reference_solution(LAB_NAME[ros])
+    folder = cache / LAB_NAME[ros] if cache is not None and ros == 2 else cache
+    references = BerkeleyReference(reference, folder, limits, ros=ros)
+    return BerkeleyGrading(bags, hidden, references, BerkeleyInputs(ros=ros))
 
 
 def add_berkeley_tolerance_arguments(parser: argparse.ArgumentParser) -> None:
@@ -354,9 +417,15 @@ def add_berkeley_tolerance_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def berkeley_bags(args: argparse.Namespace) -> tuple[list[Path], frozenset[str]]:
-    """The bags to grade the map on, and the names of the hidden ones."""
-    given = args.bags or sorted(paths.bags_dir("berkeley").glob("*.bag"))
+def berkeley_bags(args: argparse.Namespace, ros: int = 1) -> tuple[list[Path], frozenset[str]]:
+    """The bags to grade the map on, and the names of the hidden ones (the public bags of the
+    lab's form `ros` unless --bags)."""
+    default = (
+        sorted(paths.bags_dir("berkeley").glob("*.bag"))
+        if ros == 1
+        else berkeley_bag_files(paths.bags_dir("berkeley_ros2"))
+    )
+    given = args.bags or default
     public = [bag for path in given for bag in berkeley_bag_files(path)]
     hidden = berkeley_bag_files(args.hidden) if args.hidden else []
     bags = unique_names(public + hidden)
@@ -391,7 +460,7 @@ def berkeley_tolerances(args: argparse.Namespace) -> tuple[float, float]:
 
 
 def grade_berkeley_command(args: argparse.Namespace) -> int:
-    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.berkeley.grade import grade_berkeley  # noqa: PLC0415
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import (  # noqa: PLC0415
         berkeley_results,
@@ -400,19 +469,17 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
     )
 
     roles = grading_roles(args)
-    bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
-    reference = args.reference or paths.reference_solution("berkeley")
-    references = BerkeleyReference(reference, args.cache, limits)
+    form = berkeley_grading(args, berkeley_form(args, args.submission), limits, args.cache)
     grade = grade_berkeley(
         args.submission,
-        bags,
-        references,
-        BerkeleyInputs(),
+        form.bags,
+        form.reference,
+        form.inputs,
         tolerance=tolerance,
         sign_tolerance=sign,
-        hidden=hidden,
+        hidden=form.hidden,
         limits=limits,
         roles=roles,
     )

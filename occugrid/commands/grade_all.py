@@ -23,7 +23,8 @@ from occugrid import paths
 from occugrid.commands.grade import (
     add_berkeley_grading_arguments,
     add_kth_grading_arguments,
-    berkeley_bags,
+    berkeley_form,
+    berkeley_grading,
     berkeley_tolerances,
     grading_roles,
     kth_bags,
@@ -55,7 +56,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_kth_grading_arguments(kth)
     _add_similarity_flag(kth)
     kth.set_defaults(func=grade_all_kth_command)
-    berkeley = labs.add_parser("berkeley", help="Berkeley lab 6 (checkpoints 1 and 2)")
+    berkeley = labs.add_parser(
+        "berkeley",
+        aliases=["berkeley_ros2"],
+        help="Berkeley lab 6 (checkpoints 1 and 2), each submission in its form (ROS 1 or 2, "
+        "told from its code; --ros forces one; berkeley_ros2: ROS 2) against that form's "
+        "reference and bags",
+    )
     berkeley.add_argument("submissions", type=Path, help="folder with one entry per student")
     berkeley.add_argument("--out", type=Path, required=True, help="folder for the results")
     berkeley.add_argument(
@@ -250,7 +257,7 @@ def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
 
 
 def grade_all_berkeley_command(args: argparse.Namespace) -> int:
-    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference, grade_berkeley  # noqa: PLC0415
+    from grader.berkeley.grade import grade_berkeley  # noqa: PLC0415
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
 
@@ -259,25 +266,26 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
         raise OccugridError(msg)
     roles = grading_roles(args)
     everyone = students(args.submissions)
-    bags, hidden = berkeley_bags(args)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
-    reference = args.reference or paths.reference_solution("berkeley")
-    references = BerkeleyReference(reference, args.cache or args.out / ".reference-cache", limits)
-    inputs = BerkeleyInputs()
-    # once, before the students share it
-    references.runs(inputs.scenario_specs() + inputs.bag_specs(bags))
+    cache = args.cache or args.out / ".reference-cache"
+    # a class may mix both forms: each submission is graded with its form's reference and bags
+    used = sorted({berkeley_form(args, submission) for submission in everyone.values()})
+    forms = {ros: berkeley_grading(args, ros, limits, cache) for ros in used}
+    for form in forms.values():  # once, before the students share it
+        form.reference.runs(form.inputs.scenario_specs() + form.inputs.bag_specs(form.bags))
 
     def grade_student(submission: Path, out: Path, slot: int) -> str:
+        form = forms[berkeley_form(args, submission)]
         try:
             grade = grade_berkeley(
                 submission,
-                bags,
-                references,
-                inputs,
+                form.bags,
+                form.reference,
+                form.inputs,
                 tolerance=tolerance,
                 sign_tolerance=sign,
-                hidden=hidden,
+                hidden=form.hidden,
                 limits=limits,
                 slot=slot,
                 roles=roles,
