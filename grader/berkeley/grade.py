@@ -466,16 +466,25 @@ class RunSource(Protocol):
 class BerkeleyReference:
     """The reference's runs, each done once and cached on disk under a key of the reference, the
     kit's runners and the run (bag, launch file, overrides, seed). `ros`: the lab's form the
-    reference is written in (the ROS 2 reference: reference_solution/berkeley_ros2/mapping)."""
+    reference is written in (the ROS 2 reference: reference_solution/berkeley_ros2/mapping);
+    `mistakes_of`: the ROS 1 reference the known mistakes subclass (default: `reference` for
+    ROS 1, the kit's ROS 1 reference for ROS 2)."""
 
     compared_with = "reference"
 
     def __init__(
-        self, reference: Path, cache_dir: Path | None, limits: Limits, *, ros: int = 1
+        self,
+        reference: Path,
+        cache_dir: Path | None,
+        limits: Limits,
+        *,
+        ros: int = 1,
+        mistakes_of: Path | None = None,
     ) -> None:
         self.reference = reference
         self.limits = limits
         self.ros = ros
+        self.mistakes_of = mistakes_of
         self._tmp = None
         if cache_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-ref-")
@@ -505,7 +514,7 @@ class BerkeleyReference:
             if self._mistakes is None:
                 from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
 
-                ros1_reference = (
+                ros1_reference = self.mistakes_of or (
                     self.reference if self.ros == 1 else paths.reference_solution("berkeley")
                 )
                 module = resolve_package(ros1_reference).module

@@ -67,6 +67,24 @@ def _cache_berkeley_reference(
         runs.mistake_runs(specs)
 
 
+MISTAKES_REFERENCE = "reference_solution/berkeley/mapping"  # the ROS 2 zip's, for the mistakes
+
+
+def _cache_berkeley_ros2_reference(
+    reference: Path, cache: Path, bags: list[Path], limits: Limits
+) -> None:
+    """As `_cache_berkeley_reference`, for the lab's ROS 2 form: the ROS 2 reference's runs,
+    and the known mistakes' over the ROS 1 reference the zip holds beside it."""
+    stage = reference.parents[2]  # reference_solution/berkeley_ros2/<the reference>
+    with tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-") as tmp:
+        inputs = BerkeleyInputs(Path(tmp), ros=2)
+        specs = inputs.scenario_specs() + inputs.bag_specs(bags)
+        mistakes_of = stage / MISTAKES_REFERENCE
+        runs = BerkeleyReference(reference, cache, limits, ros=2, mistakes_of=mistakes_of)
+        runs.runs(specs)
+        runs.mistake_runs(specs)
+
+
 @dataclass(frozen=True)
 class LabSpec:
     """What one lab's autograder holds and how long its grading may take."""
@@ -83,6 +101,8 @@ class LabSpec:
     # sandboxed runs of the submission per grading, from the number of bags
     runs: Callable[[int], int]
     cache_reference: Callable[[Path, Path, list[Path], Limits], None]
+    # another reference the zip holds (its place in the zip and the kit's), if any
+    other_reference: str | None = None
 
 
 LABS = {
@@ -104,6 +124,17 @@ LABS = {
         settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
         runs=lambda bags: 2,  # one per checkpoint, whatever the number of bags
         cache_reference=_cache_berkeley_reference,
+    ),
+    "berkeley_ros2": LabSpec(
+        lab="berkeley_ros2",
+        reference_file="reference_solution/berkeley_ros2/occupancy_grid_2d.py",
+        reference_package="reference_solution/berkeley_ros2/mapping",
+        # the ROS 2 lab's package runs every submission; the ROS 1 one's launch, the mistakes
+        kit_folders=("student_template/berkeley_ros2/mapping", "student_template/berkeley/mapping"),
+        settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
+        runs=lambda bags: 2,
+        cache_reference=_cache_berkeley_ros2_reference,
+        other_reference=MISTAKES_REFERENCE,
     ),
 }
 
@@ -195,6 +226,8 @@ def build_autograder(
     with tempfile.TemporaryDirectory(prefix="occugrid-autograder-") as tmp:
         stage = Path(tmp)
         files = _kit_files(kit, spec.kit_folders) + _tree_files(reference, reference_name)
+        if spec.other_reference is not None:
+            files += _tree_files(kit / spec.other_reference, spec.other_reference)
         placed = []
         for bag in bags:
             folder = "hidden" if bag_name(bag) in hidden else "bags"
@@ -209,6 +242,7 @@ def build_autograder(
             "lab": lab,
             "kit_version": occugrid.__version__,
             "reference": reference_name,
+            **({"other_reference": spec.other_reference} if spec.other_reference else {}),
             "cache": CACHE,
             "bags": placed,
             **config_settings,

@@ -27,6 +27,7 @@ KIT = "kit"
 FAILED_VERDICTS: dict[str, dict[str, Any]] = {
     "kth": {"grade": "F"},
     "berkeley": {"checkpoints": {"1": False, "2": False}},
+    "berkeley_ros2": {"checkpoints": {"1": False, "2": False}},
 }
 
 
@@ -84,12 +85,20 @@ def grade_berkeley_submission(
 
     limits = _limits(config)
     bags, hidden = _bags(config, source)
-    references = BerkeleyReference(source / config["reference"], source / config["cache"], limits)
+    ros = 2 if config["lab"] == "berkeley_ros2" else 1  # a zip is built for one form
+    other = config.get("other_reference")
+    references = BerkeleyReference(
+        source / config["reference"],
+        source / config["cache"],
+        limits,
+        ros=ros,
+        mistakes_of=source / other if other else None,
+    )
     grade = grade_berkeley(
         submission,
         bags,
         references,
-        BerkeleyInputs(),
+        BerkeleyInputs(ros=ros),
         tolerance=config["tolerance"],
         sign_tolerance=config["sign_tolerance"],
         hidden=hidden,
@@ -100,7 +109,11 @@ def grade_berkeley_submission(
 
 
 # lab -> how its submissions are graded from the zip's config
-GRADERS = {"kth": grade_kth_submission, "berkeley": grade_berkeley_submission}
+GRADERS = {
+    "kth": grade_kth_submission,
+    "berkeley": grade_berkeley_submission,
+    "berkeley_ros2": grade_berkeley_submission,
+}
 
 
 def grade_submission(source: Path, submission: Path) -> dict[str, Any]:

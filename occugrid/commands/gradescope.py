@@ -80,6 +80,24 @@ LABS = {
         bags=berkeley_bags,
         settings=_berkeley_settings,
     ),
+    "berkeley_ros2": LabCommand(
+        help="Berkeley lab 6 in its ROS 2 form (rclpy, demo.launch.xml): checkpoints 1 and 2",
+        grades="the Berkeley lab 6 autograder for the ROS 2 form: checkpoint 1 (the "
+        "parameters, each declared under the launch's name) and checkpoint 2 (targeted scans, "
+        "random_downsample, the map on the public rosbag2 bags, or --bags, and the hidden bags "
+        "of --hidden) against reference_solution/berkeley_ros2/mapping, as `occugrid grade "
+        "berkeley_ros2` grades",
+        bags_help="a bag (ROS2 bag folder or .bag file) or a folder of them to grade the map on "
+        "(repeatable; default: the kit's public bags/berkeley_ros2)",
+        hidden_help="a folder of hidden bags (made by `occugrid sim berkeley --ros 2 --seed S`) "
+        "to grade on as well; their tests show once grades are published",
+        reference_help="the ROS 2 reference mapping package (default: the kit's)",
+        runs="each checkpoint's run",
+        make_hidden="occugrid sim berkeley --ros 2 --seed S --out DIR/hidden_1",
+        add_settings=add_berkeley_tolerance_arguments,
+        bags=lambda args: berkeley_bags(args, 2),
+        settings=_berkeley_settings,
+    ),
 }
 
 
