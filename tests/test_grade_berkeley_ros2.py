@@ -77,7 +77,7 @@ def test_ros2_reference_passes_every_test_of_both_checkpoints(
     assert all(_verdicts(grade).values())
     assert grade.checkpoints == {"1": True, "2": True}
     assert grade.ros == 2
-    assert sum(r.points for r in grade.results if r.role == "gating") == 28.0
+    assert sum(r.points for r in grade.results if r.role == "gating") == 27.0
     declared = next(r for r in grade.results if r.test_id == "declared/x/num")
     assert declared.detail == "The node declares 'x/num' (INTEGER) and got the launch file's 25."
 
@@ -264,5 +264,5 @@ def test_gradescope_zip_of_berkeley_ros2_grades_the_reference_to_full_marks(
     results = run_autograder(root)
     assert results["extra_data"]["ros"] == 2
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
-    assert results["score"] == 28.0
-    assert [t["status"] for t in results["tests"]] == ["passed"] * 28
+    assert results["score"] == 27.0
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 27

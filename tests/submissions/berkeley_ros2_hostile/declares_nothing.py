@@ -24,8 +24,10 @@ class OccupancyGrid2d(Node):
         self._y_num, self._y_min, self._y_max = 25, -10.0, 10.0
         self._x_res = (self._x_max - self._x_min) / self._x_num
         self._y_res = (self._y_max - self._y_min) / self._y_num
-        self._occupied_update, self._occupied_threshold = 0.847, 3.476
-        self._free_update, self._free_threshold = -0.847, -3.476
+        self._occupied_update = np.log(0.7 / 0.3)
+        self._occupied_threshold = np.log(0.97 / 0.03)
+        self._free_update = np.log(0.3 / 0.7)
+        self._free_threshold = np.log(0.03 / 0.97)
         self._sensor_topic, self._vis_topic = "/scan", "/vis/map"
         self._sensor_frame, self._fixed_frame = "base_link", "odom"
         return True
