@@ -38,7 +38,8 @@ def test_faithful_names_resolve_as_numpy_1x_meant_them():
     )
     names = ["PINF", "NINF", "Inf", "NaN", "float_", "complex_", "int", "float", "str"]
     names += ["product", "alltrue", "asfarray", "in1d"]
-    assert done.stdout == f"{names}\n"
+    # numpy before 2.4 still has in1d (deprecated): then the student's call gets numpy's own
+    assert done.stdout == f"{[n for n in names if n not in vars(np)]}\n"
 
 
 def test_each_name_is_logged_once_however_often_it_is_used():
@@ -86,8 +87,15 @@ def test_explain_names_numpy_2s_own_removal_message():
     assert explain(AttributeError("'Mapping' object has no attribute 'radius'")) is None
 
 
+# deprecated in numpy 2.0 and removed in 2.4: a numpy 2.0-2.3 (the newest on Python 3.10 is 2.2)
+# still has them, and the student's code then calls numpy's own
+REMOVED_IN_2_4 = {"in1d", "trapz"}
+
+
 def test_every_faithful_name_is_one_numpy_2_lacks():
-    assert not [name for name in FAITHFUL if name in vars(np)]
+    still_there = {name for name in FAITHFUL if name in vars(np)}
+    major_minor = tuple(int(part) for part in np.__version__.split(".")[:2])
+    assert still_there == (REMOVED_IN_2_4 if major_minor < (2, 4) else set())
 
 
 def test_the_berkeley_node_runs_with_numpy_1x_names_and_the_grade_says_so(tmp_path: Path):
