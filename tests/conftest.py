@@ -1,4 +1,4 @@
-"""Shared fixtures: small hand-made bags written with the kit's own writer."""
+"""Shared fixtures: small hand-made bags written with the kit's own writer; the `heavy` marker."""
 
 from __future__ import annotations
 
@@ -10,6 +10,36 @@ import pytest
 
 from occugrid import bags
 from occugrid.msgs import LaserScan, Odometry, Time
+
+# The modules that grade or map whole bags end to end, many sandboxed runs each: about 1,200 of
+# the 1,500 s the suite's part not marked slow took on Python 3.10 with both cores loaded. What
+# they run is the same code on every Python; the rest of the suite (the ROS stand-ins, launch
+# files, bags, the sandbox, single runs: about 3 minutes there) is the part CI runs on each other
+# Python (`-m "not slow and not heavy"`, `.ci/run`).
+HEAVY_MODULES = frozenset(
+    {
+        "test_berkeley_correct_maps",
+        "test_berkeley_ros2_reference",
+        "test_berkeley_ros2_run",
+        "test_check",
+        "test_check_berkeley",
+        "test_class_report",
+        "test_correct_maps",
+        "test_docs",
+        "test_grade_berkeley",
+        "test_grade_berkeley_ros2",
+        "test_grade_kth",
+        "test_gradescope_berkeley",
+        "test_kth_hints",
+        "test_notebooks",
+    }
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.stem in HEAVY_MODULES:
+            item.add_marker(pytest.mark.heavy)
 
 
 def make_scan(stamp_ns: int, ranges: list[float], seq: int = 0) -> LaserScan:
