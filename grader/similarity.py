@@ -103,13 +103,15 @@ def student_file(lab: str, submission: Path) -> Path:
     return resolve_package(find_berkeley_submission(submission)).module
 
 
-def template_file(lab: str) -> Path:
-    """The lab's template file: its stubs and given code are everybody's."""
+def template_files(lab: str) -> list[Path]:
+    """The lab's template files: their stubs and given code are everybody's (Berkeley: the ROS 1
+    form's module and the ROS 2 starter's, since a class may hand in either)."""
     if lab == "kth":
-        return paths.template_solution("kth")
+        return [paths.template_solution("kth")]
     from occugrid.assignments.berkeley import resolve_package  # noqa: PLC0415
+    from occugrid.assignments.ros2_package import MODULE, PACKAGE, lab_package  # noqa: PLC0415
 
-    return resolve_package(None).module
+    return [resolve_package(None).module, lab_package() / PACKAGE / f"{MODULE}.py"]
 
 
 def sources(
@@ -154,9 +156,12 @@ def compare(
     from copydetect import CodeFingerprint, compare_files  # noqa: PLC0415
 
     skipped = dict(skipped or {})
-    template = CodeFingerprint(str(template_file(lab)), NOISE_TOKENS, WINDOW, language="python")
+    templates = [
+        CodeFingerprint(str(f), NOISE_TOKENS, WINDOW, language="python")
+        for f in template_files(lab)
+    ]
     # copydetect wants an array: the set `.hashes` is fails in np.intersect1d under numpy 2
-    boilerplate = np.array(sorted(template.hashes))
+    boilerplate = np.array(sorted(set().union(*(template.hashes for template in templates))))
     prints, kept = {}, []
     for source in [*class_sources, *earlier_sources]:
         try:

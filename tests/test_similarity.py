@@ -21,6 +21,9 @@ KTH = ROOT / "tests" / "submissions" / "kth"
 BERKELEY = ROOT / "tests" / "submissions" / "berkeley"
 KTH_REFERENCE = ROOT / "reference_solution" / "kth" / "mapping.py"
 BERKELEY_REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping" / "src"
+ROS2_WALK = ROOT / "tests" / "submissions" / "berkeley_ros2" / "perray_walk"
+ROS2_TEMPLATE = ROOT / "student_template" / "berkeley_ros2" / "mapping"
+ROS2_REFERENCE = ROOT / "reference_solution" / "berkeley_ros2" / "mapping"
 
 
 def renamed(source: str) -> str:
@@ -125,6 +128,27 @@ def test_renamed_reordered_berkeley_copy_is_found_and_the_reference_is_not(tmp_p
     of_alice_in_bob, of_bob_in_alice = pairs["alice", "bob"]
     assert 0.95 <= of_alice_in_bob <= 1.0  # measured 0.988
     assert 0.5 <= of_bob_in_alice <= 0.7  # measured 0.590: the seams of the moved methods
+
+
+def test_ros2_packages_a_renamed_copy_is_found_the_starters_code_is_nobodys(tmp_path: Path) -> None:
+    """A ROS 2 class: the packages as students hand them in. The starter's given code is left out
+    as the ROS 1 template's is: two students who handed in the untouched starter, or the walk and
+    the starter, are not a pair."""
+    folder = tmp_path / "class"
+    shutil.copytree(ROS2_WALK, folder / "alice")
+    shutil.copytree(ROS2_WALK, folder / "bob")
+    module = folder / "bob" / "src" / "mapping" / "mapping" / "occupancy_grid_2d.py"
+    module.write_text(methods_reversed(renamed(module.read_text())))
+    shutil.copytree(ROS2_REFERENCE, folder / "carol", symlinks=False)
+    shutil.copytree(ROS2_TEMPLATE, folder / "dave")
+    shutil.copytree(ROS2_TEMPLATE, folder / "erin")
+    out = tmp_path / "out"
+    assert main(["similarity", "berkeley", str(folder), "--out", str(out)]) == 0
+    pairs = _pairs(out)
+    assert list(pairs) == [("alice", "bob")]
+    of_alice_in_bob, of_bob_in_alice = pairs["alice", "bob"]
+    assert 0.95 <= of_alice_in_bob <= 1.0  # measured 0.987
+    assert 0.5 <= of_bob_in_alice <= 0.8  # measured 0.683: the seams of the moved methods
 
 
 def test_known_kth_variants_are_one_lineage_and_the_reference_stands_apart(tmp_path: Path) -> None:
