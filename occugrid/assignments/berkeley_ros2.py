@@ -49,6 +49,7 @@ from occugrid.assignments.berkeley import (
     marker_listener,
 )
 from occugrid.assignments.ros2_package import import_mapping, resolve_ros2_package
+from occugrid.assignments.versions import library_version_note
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.recording import ReplayReport, read_for_replay
 from occugrid.ros import SITE_DIR, SITE_DIR_ROS2, graph_ros2, node
@@ -376,7 +377,7 @@ def _guarded_import(load: Callable[[], Any]) -> Any:
     except SubmissionError:
         raise
     except Exception as exc:
-        msg = f"importing the submission failed: {_where(exc, [])}"
+        msg = f"importing the submission failed: {_where(exc, [])}{library_version_note(exc)}"
         raise SubmissionError(msg) from exc
 
 
@@ -436,7 +437,8 @@ def _node_error(
             if in_callback
             else ("before spinning")
         )
-        text = f"the node crashed {where}: {_where(failure, _student_files(failure))}"
+        files = _student_files(failure)
+        text = f"the node crashed {where}: {_where(failure, files)}{library_version_note(failure)}"
     else:
         text = f"{run.executable}: the node exited with status {status}"
     error = NodeError(text)
