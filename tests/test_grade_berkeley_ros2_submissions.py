@@ -7,6 +7,7 @@ form grading three of them as `grade` does."""
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 import shutil
@@ -189,11 +190,11 @@ def hints_of(results: dict[str, Any]) -> list[str]:
 
 def test_known_ros2_submissions_get_their_checkpoints(graded_class: Path) -> None:
     with (graded_class / "grades.csv").open() as handle:
-        rows = [line.split(",")[:3] for line in handle.read().splitlines()[1:]]
+        rows = {
+            r["student"]: (r["checkpoint_1"], r["checkpoint_2"]) for r in csv.DictReader(handle)
+        }
     yes = {True: "yes", False: "no"}
-    assert sorted(rows) == sorted(
-        [name, yes[one], yes[two]] for name, (one, two, _) in EXPECTED.items()
-    )
+    assert rows == {name: (yes[one], yes[two]) for name, (one, two, _) in EXPECTED.items()}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
