@@ -10,7 +10,9 @@ A removed name without a faithful meaning (a helper `numpy.testing` no longer ha
 and `explain(exc)` words the failure with the name and the numpy version the kit runs (both
 labs' runners word a numpy failure with it: `occugrid.assignments.versions` defers to it).
 
-Only the sandboxed capture process installs it (`occugrid.capture`), never the grader.
+The processes that run a student's code install it: the sandboxed capture process
+(`occugrid.capture`, for `grade` and `check`) for good, and `occugrid run` for the run only
+(`installed()`, which puts numpy back as it was), so a run and a grade agree; never the grader.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ import builtins
 import re
 import sys
 import sysconfig
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +122,25 @@ def install() -> None:
         return original(name)
 
     np.__getattr__ = __getattr__  # type: ignore[attr-defined]
+
+
+@contextmanager
+def installed() -> Iterator[None]:
+    """`install()` for the duration of a block; numpy's module hook and attributes as they were
+    afterwards (the names resolved in the block are removed again; `used()` keeps them)."""
+    had_hook = "__getattr__" in vars(np)
+    original = vars(np).get("__getattr__")
+    before = len(_used)
+    install()
+    try:
+        yield
+    finally:
+        for name in _used[before:]:
+            vars(np).pop(name, None)
+        if had_hook:
+            np.__getattr__ = original  # type: ignore[attr-defined]
+        else:
+            del np.__getattr__
 
 
 def _asked_by_student_code() -> bool:

@@ -285,7 +285,7 @@ def test_sensor_topic_declared_under_the_arg_name_runs_on_the_nodes_default(
             "name 'Tester' from 'numpy.testing' ({numpy_testing})",
             "numpy.testing.Tester",
         ),
-        # `occugrid run` runs the node as it is; the grader's sandbox resolves np.float_
+        # run_berkeley_ros2 alone runs it as it is; `occugrid run` and the sandbox resolve np.float_
         (
             "numpy1_names",
             NodeError,

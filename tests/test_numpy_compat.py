@@ -129,3 +129,24 @@ def test_the_berkeley_runners_version_note_words_numpy_failures_as_explain_does(
         f"; numpy.testing.Tester does not exist in numpy {np.__version__}, which the kit runs"
     )
     assert library_version_note(AttributeError("'Mapping' object has no attribute 'x'")) == ""
+
+
+def test_occugrid_run_resolves_them_as_the_grader_does_and_puts_numpy_back(tmp_path: Path, capsys):
+    """`occugrid run` is the student's own process: numpy 1.x's names resolve there as in the
+    grader's sandbox, for the run only (this test's process keeps numpy 2's numpy)."""
+    from occugrid.cli import main  # noqa: PLC0415
+
+    bag = tmp_path / "lab.bag"
+    assert main(["sim", "berkeley", "--duration", "2", "--out", str(bag)]) == 0
+    solution = Path(__file__).parent / "submissions" / "berkeley" / "numpy1_names.py"
+    capsys.readouterr()
+    assert main(["run", "berkeley", str(bag), "--solution", str(solution), "--out",
+                 str(tmp_path / "out")]) == 0  # fmt: skip
+    printed = capsys.readouterr().err.splitlines()
+    assert [line for line in printed if line.startswith("occugrid: np.")] == [
+        f"occugrid: np.float_ is not in numpy {np.__version__}; resolved as numpy 1.x meant it "
+        "(np.float64)"
+    ]
+    assert np.load(tmp_path / "out" / "map.npy").dtype == np.float64
+    assert "float_" not in vars(np)
+    assert not hasattr(np, "float_")  # numpy 2's own answer again

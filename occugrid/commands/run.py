@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from occugrid import paths
+from occugrid import numpy_compat, paths
 from occugrid.commands.grade import add_kth_map_arguments, kth_setup
 from occugrid.errors import NodeError
 from occugrid.render import (
@@ -62,7 +62,8 @@ def run_kth_command(args: argparse.Namespace) -> int:
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
 
     solution = args.solution or paths.template_solution("kth")
-    result = run_kth(args.bag, solution, args.class_name, setup=kth_setup(args))
+    with numpy_compat.installed():  # numpy 1.x's names, as in the grader's sandbox
+        result = run_kth(args.bag, solution, args.class_name, setup=kth_setup(args))
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     written = _save(result.grid, out / "map")
@@ -192,10 +193,11 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     ros = _ros_version(args)
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
-        result = runner(
-            args.bag, args.solution, launch=args.launch, overrides=overrides,
-            seed=args.seed, animate=args.animate,
-        )  # fmt: skip
+        with numpy_compat.installed():  # numpy 1.x's names, as in the grader's sandbox
+            result = runner(
+                args.bag, args.solution, launch=args.launch, overrides=overrides,
+                seed=args.seed, animate=args.animate,
+            )  # fmt: skip
     except NodeError as exc:
         partial = getattr(exc, "run", None)
         if partial is not None:
