@@ -2,12 +2,15 @@
 
 A bundle holds the template, the public bags and their correct maps, the notebooks that run
 without the reference, the students' guide as README.md (docs/students.md for kth,
-docs/students_berkeley.md for berkeley) and the part
-of the kit a student uses (`occugrid` and the grader modules `occugrid check` imports),
-installable with pip from the bundle alone. It must never hold the reference solution, hidden
-bags or maps, tests, or a grader file only the grading side uses (grader/kth/mistakes.py imports
-the reference): a bundle in which the leak check finds a reference function or a distinctive
-line of it is not written."""
+docs/students_berkeley.md for berkeley, docs/students_berkeley_ros2.md for the Berkeley lab's
+ROS 2 form, whose bundle also takes the ROS 1 form's maps of the targeted scans and the known
+mistakes) and the part of the kit a student uses (`occugrid` and the grader modules `occugrid
+check` imports), installable with pip from the bundle alone. It must never hold the reference
+solution, hidden bags or maps, tests, or a grader file only the grading side uses
+(grader/kth/mistakes.py imports the reference): a bundle in which the leak check finds a
+reference function or a distinctive line of it is not written. A Berkeley bundle is searched for
+the references of both ROS forms (the ROS 2 one includes the core it shares with the ROS 1 one,
+mapping/ray_updates.py)."""
 
 from __future__ import annotations
 
@@ -46,6 +49,10 @@ class Lab:
     given: frozenset[str]
     readme: str  # becomes the bundle's README.md
     notebooks: tuple[str, ...]  # globs, under notebooks/, of the lab's notebooks
+    # more folders of the kit the lab's self-check reads (another form's maps it reuses)
+    shared: tuple[str, ...] = ()
+    # the same lab in its other ROS forms: their references are searched for too
+    forms: tuple[str, ...] = ()
 
 
 LABS = {
@@ -80,6 +87,34 @@ LABS = {
         ),
         readme="docs/students_berkeley.md",
         notebooks=("01_*.ipynb", "berkeley_*.ipynb"),
+        forms=("berkeley_ros2",),
+    ),
+    "berkeley_ros2": Lab(
+        template="student_template/berkeley_ros2",
+        bags="bags/berkeley_ros2",
+        correct_maps="correct_maps/berkeley_ros2",
+        # the ROS 2 reference's mapping/ray_updates.py links to the ROS 1 one's core: both read
+        reference="reference_solution/berkeley_ros2",
+        given=frozenset(
+            {"main"}  # mapping_node.py, which the starter hands out whole
+            | {
+                f"OccupancyGrid2d.{name}"
+                for name in (
+                    "__init__",
+                    "register_callbacks",
+                    "point_to_voxel",
+                    "voxel_center",
+                    "probability_to_logodds",
+                    "logodds_to_probability",
+                    "colormap",
+                )
+            }
+        ),
+        readme="docs/students_berkeley_ros2.md",
+        notebooks=("01_*.ipynb", "berkeley_*.ipynb"),
+        # the targeted scans' maps and the known mistakes' maps are the ROS 1 form's
+        shared=("correct_maps/berkeley/scenarios", "correct_maps/berkeley/mistakes"),
+        forms=("berkeley",),
     ),
 }
 
@@ -157,6 +192,15 @@ def notebook_needs_reference(path: Path) -> bool:
     return "reference_solution" in code
 
 
+def lab_secrets(kit: Path, lab: str) -> list[tuple[Path, frozenset[str], list[Path]]]:
+    """The `reference_leaks` arguments (reference, given, public) a bundle of `lab` is checked
+    with: its reference and those of its other ROS forms, each with the functions its template
+    hands out; public are the templates of all of these forms and the kit's runtime."""
+    names = (lab, *LABS[lab].forms)
+    public = [kit / LABS[name].template for name in names] + [kit / "occugrid"]
+    return [(kit / LABS[name].reference, LABS[name].given, public) for name in names]
+
+
 def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     """Write the student bundle of `lab` from the kit checkout `kit` into the new folder `out`,
     check it for the reference solution, and return what it holds."""
@@ -164,7 +208,9 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         msg = f"{out}: exists already; remove it or choose another --out"
         raise ReleaseError(msg)
-    for needed in (spec.template, spec.bags, spec.correct_maps, spec.reference, spec.readme):
+    references = [LABS[name].reference for name in spec.forms]
+    needs = (spec.template, spec.bags, spec.correct_maps, spec.reference, spec.readme)
+    for needed in (*needs, *spec.shared, *references):
         if not (kit / needed).exists():
             msg = f"{kit / needed}: missing; make a bundle from a checkout of the kit"
             raise ReleaseError(msg)
@@ -174,7 +220,7 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     copies = [(kit / "pyproject.toml", "pyproject.toml"), (kit / spec.readme, "README.md")]
     # the students' guide in docs/ links its pictures as images/..., beside README.md too
     copies += [(p, f"images/{p.name}") for p in _files(kit / DOC_IMAGES)]
-    for folder in ("occugrid", spec.template, spec.bags, spec.correct_maps):
+    for folder in ("occugrid", spec.template, spec.bags, spec.correct_maps, *spec.shared):
         copies += [(p, p.relative_to(kit).as_posix()) for p in _files(kit / folder)]
     needed = grader_files_for_students(kit)
     # the data a shipped grader module reads beside itself: the tests' roles
@@ -196,9 +242,9 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source, target)
             bundle.files.append(name)
-        secret = (kit / spec.reference, spec.given, [kit / spec.template, kit / "occugrid"])
-        leaks = reference_leaks(partial, *secret)
-        bundle.checked_functions, bundle.checked_lines = _fingerprint_counts(*secret)
+        secrets = lab_secrets(kit, lab)
+        leaks = [leak for secret in secrets for leak in reference_leaks(partial, *secret)]
+        bundle.checked_functions, bundle.checked_lines = _fingerprint_counts(secrets)
         if leaks:
             msg = "the bundle would hold the reference solution:\n  " + "\n  ".join(leaks)
             raise ReleaseError(msg)
@@ -312,10 +358,16 @@ def _secrets(reference: Path, given: frozenset[str], public: list[Path]) -> _Sec
 
 
 def _fingerprint_counts(
-    reference: Path, given: frozenset[str], public: list[Path]
+    secrets: list[tuple[Path, frozenset[str], list[Path]]],
 ) -> tuple[int, int]:
-    secret = _secrets(reference, given, public)
-    return len(set(secret.functions.values())), len(secret.lines)
+    """How many reference functions and distinctive lines the check searched for (a file two
+    forms share, such as the Berkeley references' ray_updates.py, counted once)."""
+    functions: set[str] = set()
+    lines: set[str] = set()
+    for secret in (_secrets(*arguments) for arguments in secrets):
+        functions.update(secret.functions.values())
+        lines.update(secret.lines)
+    return len(functions), len(lines)
 
 
 def _code_of(path: Path) -> list[str]:
@@ -348,7 +400,9 @@ def reference_leaks(
     function that the `public` files and folders (template, runtime) do not hold too."""
     secret = _secrets(reference, given, public)
     found = []
-    reference_bytes = {p.read_bytes() for p in _reference_sources(reference)}
+    # a file the template hands out as it is (the ROS 2 starter's mapping_node.py) is everybody's
+    handed_out = {p.read_bytes() for folder in public for p in _reference_sources(folder)}
+    reference_bytes = {p.read_bytes() for p in _reference_sources(reference)} - handed_out
     for path in _files(bundle):
         name = path.relative_to(bundle).as_posix()
         if path.read_bytes() in reference_bytes:

@@ -396,6 +396,17 @@ def test_ros_version_of_tells_the_two_forms_apart(tmp_path: Path) -> None:
     assert ros_version_of(manifest_only) == 2
 
 
+def test_no_solution_is_the_ros2_template_in_a_kit_that_holds_only_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the ROS 2 form's student bundle ships student_template/berkeley_ros2 alone
+    (tmp_path / "student_template" / "berkeley_ros2").mkdir(parents=True)
+    monkeypatch.setenv("OCCUGRID_ROOT", str(tmp_path))
+    assert ros_version_of(None) == 2
+    (tmp_path / "student_template" / "berkeley").mkdir()
+    assert ros_version_of(None) == 1
+
+
 # -- the lab's package files ----------------------------------------------------------------------
 
 

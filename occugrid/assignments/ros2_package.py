@@ -390,10 +390,13 @@ _ROS1_IMPORT = re.compile(r"^\s*(?:import|from)\s+rospy\b", re.MULTILINE)
 def ros_version_of(solution: Path | None) -> int:
     """1 or 2: the ROS a submission is written for. Its Python imports decide (rclpy or rospy),
     then package.xml's build type (ament_python, or catkin), then its launch files' dialect
-    (*.launch.xml / *.launch.py, or *.launch); 1 when nothing says (and for None, the kit's
-    default lab)."""
+    (*.launch.xml / *.launch.py, or *.launch); 1 when nothing says. None is the kit's own
+    template: the ROS 1 one, or the ROS 2 one in a kit that holds only that (the ROS 2 form's
+    student bundle)."""
     if solution is None:
-        return 1
+        templates = paths.kit_root() / "student_template"
+        only_ros2 = not (templates / "berkeley").exists() and (templates / "berkeley_ros2").exists()
+        return 2 if only_ros2 else 1
     solution = Path(solution)
     files = [solution] if solution.is_file() else _walk(solution) if solution.is_dir() else []
     sources = [f for f in files if f.suffix == ".py" and not f.name.endswith(".launch.py")]

@@ -19,7 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Write the folder to hand to students: the template, the public bags, their correct "
             "maps, the notebooks that run without the reference, a README (docs/students.md, "
-            "docs/students_berkeley.md) "
+            "docs/students_berkeley.md, docs/students_berkeley_ros2.md) "
             "and the kit itself, installable with `pip install -e .` from the folder alone, "
             "with `occugrid check`. Nothing of the reference solution, no hidden bags, no "
             "tests: the bundle is searched for every reference function students must write "
@@ -44,6 +44,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "notebooks, docs/students_berkeley.md as README.md, pyproject.toml, occugrid/ and "
             "the grader modules `occugrid check` imports. Lists what it left out.",
         ),
+        "berkeley_ros2": (
+            "Berkeley lab 6, ROS 2 Humble: the ament_python package, bags/berkeley_ros2",
+            "Write the bundle of lab 6's ROS 2 form: student_template/berkeley_ros2 (the "
+            "ament_python mapping package), bags/berkeley_ros2 (rosbag2 folders), "
+            "correct_maps/berkeley_ros2, the targeted scans' and the known mistakes' maps "
+            "`occugrid check berkeley` compares with (correct_maps/berkeley/scenarios and "
+            "mistakes), the runnable notebooks, docs/students_berkeley_ros2.md as README.md, "
+            "pyproject.toml, occugrid/ and the grader modules `occugrid check` imports. Checked "
+            "for both forms' references. Lists what it left out.",
+        ),
     }
     for lab, (summary, description) in described.items():
         sub = labs.add_parser(lab, help=summary, description=description)
@@ -66,5 +76,6 @@ def release_command(args: argparse.Namespace) -> int:
         f"checked: none of the reference's {bundle.checked_functions} functions students write, "
         f"nor any of its {bundle.checked_lines} distinctive lines, is in the bundle"
     )
-    print(f"students: cd {bundle.path} && pip install -e . && occugrid check {args.lab}")
+    check = "berkeley" if args.lab == "berkeley_ros2" else args.lab  # one check, both forms
+    print(f"students: cd {bundle.path} && pip install -e . && occugrid check {check}")
     return 0
