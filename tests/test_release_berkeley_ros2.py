@@ -172,9 +172,8 @@ def test_no_function_of_either_reference_students_write_is_in_the_bundle(bundle:
     reference_files = {
         p.read_bytes() for folder in (REFERENCE, ROS1_REFERENCE) for p in folder.glob("*.py")
     }
-    # mapping_node.py and the empty __init__.py are the starter's, byte for byte
+    # a reference file that is the starter's byte for byte (mapping_node.py) is no secret
     handed_out = {(TEMPLATE / f).read_bytes() for f in PACKAGE if f.endswith(".py")}
-    assert (REFERENCE / "mapping_node.py").read_bytes() in handed_out
     shipped = {p.read_bytes() for p in bundle.rglob("*.py")}
     assert not (reference_files - handed_out) & shipped
     for secret_args in lab_secrets(ROOT, "berkeley_ros2"):

@@ -3,8 +3,10 @@ file through OCCUGRID_SOLUTION) without the reference solution, and the numbers 
 the ones the kit gives when computed here independently.
 
 Each notebook is executed twice, with the template and with a known correct submission of
-tests/submissions/, the four runs two at a time (the correct kth submission's replay alone takes
-about half a minute). A notebook reports its findings as `RESULT name=<json>` lines printed by
+tests/submissions/; the Berkeley one twice more in the lab's ROS 2 form: in a kit that holds only
+the ROS 2 form (as its student bundle does, where the ROS 2 template is the default) and with a
+correct ROS 2 package. The six runs go two at a time (the correct kth submission's replay alone
+takes about half a minute). A notebook reports its findings as `RESULT name=<json>` lines printed by
 its cell tagged "results", as the other notebooks do (tests/test_notebooks.py).
 """
 
@@ -18,6 +20,7 @@ import json
 import math
 import os
 import shutil
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -26,13 +29,15 @@ import numpy as np
 import pytest
 from nbclient import NotebookClient
 
-from grader.release import LABS, notebook_needs_reference, reference_leaks
+from grader.release import LABS, lab_secrets, notebook_needs_reference, reference_leaks
 from occugrid import paths
 from occugrid.assignments.berkeley import run_berkeley
+from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2
 from occugrid.assignments.kth import read_pairs
 from occugrid.grid import KTH_CELLS, raytrace
 from occugrid.render import load_kth_map
 from occugrid.ros.launch import load_launch
+from occugrid.ros.launch_ros2 import load_launch_ros2
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
@@ -44,29 +49,41 @@ SUBMISSIONS = ROOT / "tests" / "submissions"
 # itself never names the reference; a student runs their own file)
 KTH_CORRECT = ROOT / "reference_solution" / "kth" / "mapping.py"
 BERKELEY_CORRECT = SUBMISSIONS / "berkeley" / "perray_walk.py"
+ROS2_CORRECT = SUBMISSIONS / "berkeley_ros2" / "perray_walk"  # lab6/ holding src/mapping
 # Started in this order, two at a time: the slow one first.
 RUNS = {
     "kth correct": (KTH_NOTEBOOK, KTH_CORRECT),
     "kth template": (KTH_NOTEBOOK, None),
     "berkeley template": (BERKELEY_NOTEBOOK, None),
     "berkeley correct": (BERKELEY_NOTEBOOK, BERKELEY_CORRECT),
+    "berkeley ros2 correct": (BERKELEY_NOTEBOOK, ROS2_CORRECT),
+    "berkeley ros2 template": (BERKELEY_NOTEBOOK, None),  # in a kit of the ROS 2 form only
 }
+# What the ROS 2 form's student bundle holds of the kit's data folders.
+ROS2_KIT = ("student_template/berkeley_ros2", "bags/berkeley_ros2", "correct_maps/berkeley_ros2")
 CELL_TIMEOUT_S = 600  # a cell that replays a bag may take minutes with both cores busy
 UNK, FREE, CSP, OCC = KTH_CELLS
 KTH_MAPS = paths.correct_maps_dir("kth") / "stage_1"
 BERKELEY_BAG = paths.bags_dir("berkeley") / "lab_room_nodrift.bag"
 BERKELEY_MAP = paths.correct_maps_dir("berkeley") / "lab_room_nodrift" / "map.npy"
+ROS2_BAG = paths.bags_dir("berkeley_ros2") / "lab_room_nodrift"
+ROS2_MAP = paths.correct_maps_dir("berkeley_ros2") / "lab_room_nodrift" / "map.npy"
 
 pytestmark = pytest.mark.slow  # the notebooks replay whole bags
 
 
-async def _execute(path: Path, solution: Path | None, slots: asyncio.Semaphore) -> Any:
+async def _execute(
+    path: Path, solution: Path | None, kit: Path | None, slots: asyncio.Semaphore
+) -> Any:
     async with slots:
         nb = nbformat.read(path, as_version=4)
         env = dict(os.environ)
         env.pop("OCCUGRID_SOLUTION", None)
+        env.pop("OCCUGRID_ROOT", None)
         if solution is not None:
             env["OCCUGRID_SOLUTION"] = str(solution)
+        if kit is not None:
+            env["OCCUGRID_ROOT"] = str(kit)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
         client = NotebookClient(
             nb,
@@ -78,15 +95,29 @@ async def _execute(path: Path, solution: Path | None, slots: asyncio.Semaphore) 
         return nb
 
 
+def _ros2_kit(folder: Path) -> Path:
+    """A kit that, like the ROS 2 form's student bundle, holds only that form's template, bags
+    and correct maps (linked to the checkout's)."""
+    for name in ROS2_KIT:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).symlink_to(ROOT / name)
+    return folder
+
+
 @functools.cache
 def executed() -> dict[str, Any]:
     """Every run of RUNS, executed in fresh python3 kernels (cwd notebooks/), two at a time."""
 
-    async def run_all() -> list[Any]:
+    async def run_all(ros2_kit: Path) -> list[Any]:
         slots = asyncio.Semaphore(2)
-        return await asyncio.gather(*(_execute(p, s, slots) for p, s in RUNS.values()))
+        kits = {run: ros2_kit if run == "berkeley ros2 template" else None for run in RUNS}
+        return await asyncio.gather(
+            *(_execute(p, s, kits[run], slots) for run, (p, s) in RUNS.items())
+        )
 
-    return dict(zip(RUNS, asyncio.run(run_all()), strict=True))
+    with tempfile.TemporaryDirectory(prefix="occugrid-ros2-kit-") as folder:
+        done = asyncio.run(run_all(_ros2_kit(Path(folder))))
+    return dict(zip(RUNS, done, strict=True))
 
 
 @functools.cache
@@ -127,17 +158,18 @@ def test_student_notebook_does_not_need_the_reference(path: Path) -> None:
 
 @pytest.mark.parametrize("path", STUDENT_NOTEBOOKS, ids=lambda p: p.name)
 def test_student_notebook_holds_no_line_of_the_reference(path: Path, tmp_path: Path) -> None:
-    # The release's leak check, as build_bundle runs it, on a folder holding only this notebook.
-    spec = LABS["kth" if path == KTH_NOTEBOOK else "berkeley"]
+    # The release's leak check, as build_bundle runs it (Berkeley: both forms' references), on
+    # a folder holding only this notebook.
     shutil.copy(path, tmp_path / path.name)
-    public = [ROOT / spec.template, ROOT / "occugrid"]
-    assert reference_leaks(tmp_path, ROOT / spec.reference, spec.given, public) == []
+    for secret in lab_secrets(ROOT, "kth" if path == KTH_NOTEBOOK else "berkeley"):
+        assert reference_leaks(tmp_path, *secret) == []
 
 
-@pytest.mark.parametrize("lab", ["kth", "berkeley"])
+@pytest.mark.parametrize("lab", ["kth", "berkeley", "berkeley_ros2"])
 def test_the_labs_bundle_takes_its_student_notebook(lab: str) -> None:
     chosen = {p for pattern in LABS[lab].notebooks for p in NOTEBOOKS.glob(pattern)}
-    assert f"{lab}_student.ipynb" in {p.name for p in chosen if not notebook_needs_reference(p)}
+    name = f"{lab.removesuffix('_ros2')}_student.ipynb"
+    assert name in {p.name for p in chosen if not notebook_needs_reference(p)}
 
 
 @pytest.mark.parametrize("run", RUNS)
@@ -432,3 +464,74 @@ def test_berkeley_correct_walk_counts_are_the_runners_on_the_whole_bag() -> None
     assert found["node_problem"] is None
     assert found["todos_left"] == []
     assert found["map_all_zeros"] is False
+
+
+# --- berkeley_student in the lab's ROS 2 form ------------------------------------------------
+
+
+def test_berkeley_ros2_template_is_the_default_of_a_ros2_kit_and_maps_nothing() -> None:
+    found = results("berkeley ros2 template")
+    assert found["ros"] == 2
+    assert found["solution_is_template"] is True
+    # the math is the same: demo.launch.xml's values, read by the ROS 2 launch reader
+    launch = paths.template_solution("berkeley_ros2") / "launch" / "demo.launch.xml"
+    params = load_launch_ros2(launch).nodes[0].parameters
+    assert found["launch_node"] == "/mapper"
+    assert found["launch_probabilities"] == {
+        key: params[f"update/{key}"]
+        for key in ("occupied", "occupied_threshold", "free", "free_threshold")
+    }
+    assert found["launch_logits"] == results("berkeley template")["launch_logits"]
+    source = (
+        paths.template_solution("berkeley_ros2") / "mapping" / "occupancy_grid_2d.py"
+    ).read_text()
+    todos = [
+        line.strip().split('"')[1]
+        for line in source.splitlines()
+        if line.strip().startswith('_todo(self, "')
+    ]
+    assert len(todos) == 5
+    assert found["todos_left"] == todos
+    # the starter's placeholders run: a 1 x 1 map, no scan on /todo/sensor_topic
+    assert found["scans"] == 0
+    assert found["node_built_map"] is True
+    assert found["node_problem"] is None
+    assert found["map_all_zeros"] is True
+    assert found["map_shape"] == [1, 1]
+    assert found["correct_shape"] == [25, 25]
+    assert found["correct_touched"] == int(np.count_nonzero(np.load(ROS2_MAP))) == 118
+    assert found["comparison"] is None
+    # the launch parameters the TODOs would declare, each named by the kit's note
+    declared = {"random_downsample", *(f"update/{k}" for k in found["launch_probabilities"])}
+    ignored = sorted(set(params) - declared)
+    assert len(ignored) == 10
+    assert [note.split("'")[1] for note in found["parameter_notes"]] == ignored
+    assert all(
+        "which the node never declares: rclpy ignores it" in note
+        for note in found["parameter_notes"]
+    )
+    text = printed("berkeley ros2 template")
+    assert "(ROS 2)" in text.splitlines()[0]
+    assert "The map is all zeros: sensor_callback is still a stub" in text
+    assert "your map has shape (1, 1), the correct map (25, 25): check x_num and y_num" in text
+
+
+def test_berkeley_ros2_correct_package_counts_are_the_ros2_runners() -> None:
+    found = results("berkeley ros2 correct")
+    assert found["ros"] == 2
+    with contextlib.redirect_stderr(io.StringIO()):
+        run = run_berkeley_ros2(ROS2_BAG, ROS2_CORRECT, overrides={"random_downsample": "1.0"})
+    right = np.load(ROS2_MAP, allow_pickle=False)
+    # the same drive as the ROS 1 form's bag: the same correct map
+    assert np.array_equal(right, np.load(BERKELEY_MAP, allow_pickle=False))
+    expected = berkeley_counts(run.grid, right)
+    assert found["comparison"] == expected
+    assert expected["touched"] > expected["equal"] > 0
+    assert expected["beyond_thresholds"] == 0
+    assert found["scans"] == run.scans == 517
+    assert found["node_built_map"] is True
+    assert found["node_problem"] is None
+    assert found["todos_left"] == []
+    assert found["parameter_notes"] == []
+    assert found["map_all_zeros"] is False
+    assert found["map_shape"] == [25, 25]
