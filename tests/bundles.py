@@ -10,6 +10,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+# what every lab's bundle holds at its top (beside notebooks/): the guide, the kit, the lab's data
+BUNDLE_TOP_LEVEL = {
+    "README.md",
+    "pyproject.toml",
+    "images",
+    "occugrid",
+    "grader",
+    "student_template",
+    "bags",
+    "correct_maps",
+}
+
 
 def bundle_files(folder: Path) -> list[str]:
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())

@@ -30,6 +30,7 @@ DOCS = {
     "docs/instructors.md": "checkout",
     "docs/students.md": "bundle",
     "docs/students_berkeley.md": "bundle",
+    "docs/students_berkeley_ros2.md": "bundle",
 }
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.MULTILINE | re.DOTALL)
 CHECKOUT_DIRS = ("bags", "correct_maps", "reference_solution", "student_template", "tests")
@@ -106,6 +107,11 @@ def test_instructors_quick_tour_runs(checkout_view) -> None:
     ]
     package = work / "tour" / "c106a-lab6" / "student_template" / "berkeley" / "mapping"
     assert (package / "src" / "occupancy_grid_2d.py").is_file()
+    ros2 = work / "tour" / "c106a-lab6-ros2" / "student_template" / "berkeley_ros2" / "mapping"
+    assert (ros2 / "mapping" / "occupancy_grid_2d.py").is_file()
+    assert (work / "tour" / "c106a-lab6-ros2" / "README.md").read_text() == (
+        ROOT / "docs" / "students_berkeley_ros2.md"
+    ).read_text()
     assert (work / "tour" / "autograder_berkeley.zip").is_file()
 
 
@@ -134,6 +140,20 @@ def test_berkeley_students_quick_start_runs_in_a_released_bundle(tmp_path: Path)
     assert "TODO not filled in yet: LoadParameters: topics" in log
     assert not (bundle / "out" / "lab_room_nodrift" / "map.npy").exists()
     assert sorted(p.name for p in (bundle / "check").iterdir()) == ["report.html"]
+
+
+def test_berkeley_ros2_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
+    bundle = tmp_path / "bundle"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["release", "berkeley_ros2", "--out", str(bundle)]) == 0
+    _run_blocks("docs/students_berkeley_ros2.md", bundle, _shim(tmp_path, bundle))
+    # the template runs to the end on its placeholders, as the guide says: a 1 x 1 map, no scan
+    out = bundle / "out" / "lab_room_nodrift"
+    log = (out / "node.log").read_text()
+    assert "TODO not filled in yet: load_parameters: topics" in log
+    assert log.count("which the node never declares: rclpy ignores it") == 10
+    assert np.load(out / "map.npy", allow_pickle=False).shape == (1, 1)
+    assert json.loads((out / "stats.json").read_text())["scans"] == 0
 
 
 def test_berkeley_students_pictures_are_what_the_check_draws(tmp_path: Path) -> None:

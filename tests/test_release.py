@@ -11,7 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from bundles import bodies_found, body_dump, bundle_files, install
+from bundles import BUNDLE_TOP_LEVEL, bodies_found, body_dump, bundle_files, install
 
 from grader.kth.grade import MISTAKES
 from grader.release import LABS, reference_leaks
@@ -42,16 +42,7 @@ def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> None:
     files = bundle_files(bundle)
-    assert {f.split("/")[0] for f in files} - {"notebooks"} == {
-        "README.md",
-        "pyproject.toml",
-        "images",
-        "occugrid",
-        "grader",
-        "student_template",
-        "bags",
-        "correct_maps",
-    }
+    assert {f.split("/")[0] for f in files} - {"notebooks"} == BUNDLE_TOP_LEVEL
     assert [f for f in files if f.startswith("student_template/")] == [
         "student_template/kth/mapping.py"
     ]

@@ -12,7 +12,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from bundles import bodies_found, bundle_files, function_bodies, install
+from bundles import BUNDLE_TOP_LEVEL, bodies_found, bundle_files, function_bodies, install
 
 from grader.berkeley.hints import MISTAKES
 from grader.berkeley.scenarios import SCENARIOS
@@ -35,16 +35,7 @@ def bundle(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> None:
     files = bundle_files(bundle)
-    assert {f.split("/")[0] for f in files} - {"notebooks"} == {
-        "README.md",
-        "pyproject.toml",
-        "images",
-        "occugrid",
-        "grader",
-        "student_template",
-        "bags",
-        "correct_maps",
-    }
+    assert {f.split("/")[0] for f in files} - {"notebooks"} == BUNDLE_TOP_LEVEL
     assert [f for f in files if f.startswith("student_template/")] == [
         f"student_template/berkeley/mapping/{name}" for name in PACKAGE
     ]
