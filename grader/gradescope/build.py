@@ -30,6 +30,7 @@ from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
 from grader.kth.grade import ReferenceRuns
 from grader.roles import Roles, load_roles
 from grader.sandbox import Limits
+from occugrid.assignments.kth import COURSE, KthSetup
 from occugrid.errors import OccugridError
 
 TEMPLATES = Path(__file__).parent
@@ -43,11 +44,17 @@ CACHE = "reference-cache"
 OVERHEAD_SECONDS = 120
 
 
-def _cache_kth_reference(reference: Path, cache: Path, bags: list[Path], limits: Limits) -> None:
-    """The reference's run on every bag. The known-mistake variants run in the container only
-    when a submission fails (for the hints): cached, they would make the unpacked autograder
-    some 20 times larger."""
-    runs = ReferenceRuns(reference, cache, limits)
+def _cache_kth_reference(
+    reference: Path,
+    cache: Path,
+    bags: list[Path],
+    limits: Limits,
+    settings: Mapping[str, float | str],
+) -> None:
+    """The reference's run on every bag, with the settings' map and topics. The known-mistake
+    variants run in the container only when a submission fails (for the hints): cached, they
+    would make the unpacked autograder some 20 times larger."""
+    runs = ReferenceRuns(reference, cache, limits, KthSetup.from_json(str(settings["setup"])))
     for bag in bags:
         runs.capture(bag)  # a failing reference is an error: nothing could be graded
 
@@ -67,6 +74,24 @@ def _cache_berkeley_reference(
         runs.mistake_runs(specs)
 
 
+MISTAKES_REFERENCE = "reference_solution/berkeley/mapping"  # the ROS 2 zip's, for the mistakes
+
+
+def _cache_berkeley_ros2_reference(
+    reference: Path, cache: Path, bags: list[Path], limits: Limits
+) -> None:
+    """As `_cache_berkeley_reference`, for the lab's ROS 2 form: the ROS 2 reference's runs,
+    and the known mistakes' over the ROS 1 reference the zip holds beside it."""
+    stage = reference.parents[2]  # reference_solution/berkeley_ros2/<the reference>
+    with tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-") as tmp:
+        inputs = BerkeleyInputs(Path(tmp), ros=2)
+        specs = inputs.scenario_specs() + inputs.bag_specs(bags)
+        mistakes_of = stage / MISTAKES_REFERENCE
+        runs = BerkeleyReference(reference, cache, limits, ros=2, mistakes_of=mistakes_of)
+        runs.runs(specs)
+        runs.mistake_runs(specs)
+
+
 @dataclass(frozen=True)
 class LabSpec:
     """What one lab's autograder holds and how long its grading may take."""
@@ -82,7 +107,10 @@ class LabSpec:
     settings: Mapping[str, float | str]
     # sandboxed runs of the submission per grading, from the number of bags
     runs: Callable[[int], int]
-    cache_reference: Callable[[Path, Path, list[Path], Limits], None]
+    # the reference's runs a grading compares with: (reference, cache, bags, limits, settings)
+    cache_reference: Callable[[Path, Path, list[Path], Limits, Mapping[str, float | str]], None]
+    # another reference the zip holds (its place in the zip and the kit's), if any
+    other_reference: str | None = None
 
 
 LABS = {
@@ -91,7 +119,7 @@ LABS = {
         reference_file="reference_solution/kth/mapping.py",
         reference_package=None,
         kit_folders=(),
-        settings={"tolerance": 0, "update_check": "full"},
+        settings={"tolerance": 0, "update_check": "full", "setup": COURSE.to_json()},
         runs=lambda bags: bags,  # one per bag
         cache_reference=_cache_kth_reference,
     ),
@@ -103,7 +131,22 @@ LABS = {
         kit_folders=("student_template/berkeley/mapping",),
         settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
         runs=lambda bags: 2,  # one per checkpoint, whatever the number of bags
-        cache_reference=_cache_berkeley_reference,
+        cache_reference=lambda reference, cache, bags, limits, _: _cache_berkeley_reference(
+            reference, cache, bags, limits
+        ),
+    ),
+    "berkeley_ros2": LabSpec(
+        lab="berkeley_ros2",
+        reference_file="reference_solution/berkeley_ros2/occupancy_grid_2d.py",
+        reference_package="reference_solution/berkeley_ros2/mapping",
+        # the ROS 2 lab's package runs every submission; the ROS 1 one's launch, the mistakes
+        kit_folders=("student_template/berkeley_ros2/mapping", "student_template/berkeley/mapping"),
+        settings={"tolerance": BAG_TOLERANCE, "sign_tolerance": SIGN_TOLERANCE},
+        runs=lambda bags: 2,
+        cache_reference=lambda reference, cache, bags, limits, _: _cache_berkeley_ros2_reference(
+            reference, cache, bags, limits
+        ),
+        other_reference=MISTAKES_REFERENCE,
     ),
 }
 
@@ -179,8 +222,9 @@ def build_autograder(
 ) -> Autograder:
     """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
     those whose names are in `hidden` are hidden bags: their tests show once grades are
-    published) with `settings` (kth: tolerance, update_check; berkeley: tolerance,
-    sign_tolerance) and the tests' `roles` (default: the kit's), which the config carries."""
+    published) with `settings` (kth: tolerance, update_check, setup: a `KthSetup`'s JSON;
+    berkeley: tolerance, sign_tolerance) and the tests' `roles` (default: the kit's), which
+    the config carries."""
     spec = LABS[lab]
     limits = limits or Limits()
     if not bags:
@@ -195,6 +239,8 @@ def build_autograder(
     with tempfile.TemporaryDirectory(prefix="occugrid-autograder-") as tmp:
         stage = Path(tmp)
         files = _kit_files(kit, spec.kit_folders) + _tree_files(reference, reference_name)
+        if spec.other_reference is not None:
+            files += _tree_files(kit / spec.other_reference, spec.other_reference)
         placed = []
         for bag in bags:
             folder = "hidden" if bag_name(bag) in hidden else "bags"
@@ -204,11 +250,14 @@ def build_autograder(
             (stage / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(source, stage / name)
         staged_bags = [stage / b["path"] for b in placed]
-        spec.cache_reference(stage / reference_name, stage / CACHE, staged_bags, limits)
+        spec.cache_reference(
+            stage / reference_name, stage / CACHE, staged_bags, limits, config_settings
+        )
         config = {
             "lab": lab,
             "kit_version": occugrid.__version__,
             "reference": reference_name,
+            **({"other_reference": spec.other_reference} if spec.other_reference else {}),
             "cache": CACHE,
             "bags": placed,
             **config_settings,

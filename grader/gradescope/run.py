@@ -27,6 +27,7 @@ KIT = "kit"
 FAILED_VERDICTS: dict[str, dict[str, Any]] = {
     "kth": {"grade": "F"},
     "berkeley": {"checkpoints": {"1": False, "2": False}},
+    "berkeley_ros2": {"checkpoints": {"1": False, "2": False}},
 }
 
 
@@ -57,10 +58,14 @@ def grade_kth_submission(config: dict[str, Any], source: Path, submission: Path)
     """Gradescope's results of a DD2410 submission graded as `config` says."""
     from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # after the config loads
     from grader.results import kth_results  # noqa: PLC0415
+    from occugrid.assignments.kth import KthSetup  # noqa: PLC0415
 
     limits = _limits(config)
     bags, hidden = _bags(config, source)
-    references = ReferenceRuns(source / config["reference"], source / config["cache"], limits)
+    setup = KthSetup.from_json(config["setup"])  # the map and topics the zip was built with
+    references = ReferenceRuns(
+        source / config["reference"], source / config["cache"], limits, setup
+    )
     grade = grade_kth(
         submission,
         bags,
@@ -84,12 +89,20 @@ def grade_berkeley_submission(
 
     limits = _limits(config)
     bags, hidden = _bags(config, source)
-    references = BerkeleyReference(source / config["reference"], source / config["cache"], limits)
+    ros = 2 if config["lab"] == "berkeley_ros2" else 1  # a zip is built for one form
+    other = config.get("other_reference")
+    references = BerkeleyReference(
+        source / config["reference"],
+        source / config["cache"],
+        limits,
+        ros=ros,
+        mistakes_of=source / other if other else None,
+    )
     grade = grade_berkeley(
         submission,
         bags,
         references,
-        BerkeleyInputs(),
+        BerkeleyInputs(ros=ros),
         tolerance=config["tolerance"],
         sign_tolerance=config["sign_tolerance"],
         hidden=hidden,
@@ -100,7 +113,11 @@ def grade_berkeley_submission(
 
 
 # lab -> how its submissions are graded from the zip's config
-GRADERS = {"kth": grade_kth_submission, "berkeley": grade_berkeley_submission}
+GRADERS = {
+    "kth": grade_kth_submission,
+    "berkeley": grade_berkeley_submission,
+    "berkeley_ros2": grade_berkeley_submission,
+}
 
 
 def grade_submission(source: Path, submission: Path) -> dict[str, Any]:
