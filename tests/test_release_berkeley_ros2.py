@@ -234,11 +234,12 @@ def test_leak_check_finds_the_shared_core_and_each_forms_reference_in_the_other_
 
 
 @pytest.mark.slow
-def test_slow_bundle_installs_in_a_fresh_venv_and_runs_the_template_on_a_shipped_bag(
+def test_slow_bundle_installs_in_a_fresh_venv_runs_and_checks_the_template(
     bundle: Path, tmp_path: Path
 ) -> None:
     """pip install -e from the bundle alone, then `occugrid run berkeley` of the untouched
-    template (the default there: the bundle holds only the ROS 2 form) on a shipped bag."""
+    template (the default there: the bundle holds only the ROS 2 form) on a shipped bag, and
+    `occugrid check berkeley` of it: the grader's ROS 2 tests against the shipped maps."""
     bin_dir, env = install(bundle, tmp_path)
     out = tmp_path / "run"
     done = subprocess.run(
@@ -276,6 +277,37 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_runs_the_template_on_a_shipped
     assert np.load(out / "map.npy", allow_pickle=False).tolist() == [[0.0]]
     stats = json.loads((out / "stats.json").read_text())
     assert stats["ros"] == 2 and stats["scans"] == 0
+    checked = subprocess.run(
+        [bin_dir / "occugrid", "check", "berkeley", "--out", tmp_path / "check"],
+        cwd=bundle,
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+    )
+    assert checked.returncode == 0, checked.stderr
+    lines = checked.stdout.splitlines()
+    assert lines[0] == f"Berkeley lab 6 self-check of {template.parent}"
+    assert "Checkpoint 1: not passed" in lines and "Checkpoint 2: not passed" in lines
+    # checkpoint 1: both parameter tables and the 10 names the TODOs declare; checkpoint 2: the
+    # 8 targeted scans, downsampling and the 4 bags (the 1 x 1 placeholder map)
+    assert sum(line.startswith("  FAILED  ") for line in lines) == 12 + 13
+    assert [line for line in lines if line.startswith("  passed  ")] == [
+        f"  passed  the node declares '{name}'"
+        for name in (
+            "update/occupied",
+            "update/occupied_threshold",
+            "update/free",
+            "update/free_threshold",
+            "random_downsample",
+        )
+    ]
+    assert (
+        "      The launch file passes 'x/num' (25) but the node declares no parameter of that "
+        "name, nor one like it (declared and not set by the launch: none): rclpy ignores "
+        "'x/num'; declare it, self.declare_parameter('x/num', 25)."
+    ) in lines
+    assert sorted(p.name for p in (tmp_path / "check").iterdir()) == [*DRIVES, "report.html"]
     where = subprocess.run(
         [bin_dir / "python", "-c", "import occugrid; print(occugrid.__file__)"],
         capture_output=True,

@@ -939,15 +939,17 @@ def check_bag(
     sign_tolerance: float,
     hidden: bool,
     compared_with: str = "reference",
+    ros: int = 1,
 ) -> BagResult:
     """The map on a bag agrees with the reference's (`compared_with`'s) within the
-    tolerance."""
+    tolerance; `ros` is the form whose launch file gives the grid (the ROS 2 form's student
+    bundle has no other)."""
     name = f"Checkpoint 2: {bag_name(bag)}: map within tolerance"
     result = BagResult(
         checkpoint="2", name=name, passed=False, detail="", hidden=hidden, bag=bag_name(bag)
     )
     result.right = right.grid
-    defaults = {e.attribute: e.value for e in expected_parameters(BAG_OVERRIDES)}
+    defaults = {e.attribute: e.value for e in expected_parameters(BAG_OVERRIDES, ros)}
     result.bounds = (defaults["_x_min"], defaults["_x_max"], defaults["_y_min"], defaults["_y_max"])
     missing = _no_map(run, problem, "The run gave nothing to compare")
     if missing or run is None:
@@ -1037,15 +1039,15 @@ def _occupied_near(grid: np.ndarray, ends: list[tuple[float, float]]) -> bool:
     return all(np.min(np.hypot(*(centres - np.array(e)).T)) < res for e in ends)
 
 
-def find_hints(grade_results: list[Result]) -> list[tuple[str, str]]:
+def find_hints(grade_results: list[Result], ros: int = 1) -> list[tuple[str, str]]:
     """The mistakes the results show: (the checkpoints whose failed tests they explain, what to
-    do about it)."""
+    do about it); `ros` is the form whose launch file the parameters came from."""
     found: list[tuple[str, str]] = []
     params = {r.name: r for r in grade_results if isinstance(r, ParameterResult)}
     defaults = next((r for r in params.values() if not r.overrides), None)
     if defaults is not None:
         got = {row.expected.attribute: row.got for row in defaults.rows}
-        lab = launch_parameters()
+        lab = launch_parameters(ros=ros)
         for axis in ("x", "y"):
             value = got.get(f"_{axis}_res")
             num, low, high = lab[f"{axis}/num"], lab[f"{axis}/min"], lab[f"{axis}/max"]
@@ -1160,12 +1162,14 @@ def explain(
     specs: list[RunSpec],
     run_of: Mapping[str, str],
     slot: int = 0,
+    *,
+    ros: int = 1,
 ) -> list[str]:
     """The hints of a grading, each added to the details of the failed tests it explains: the
     observations of `find_hints`, and the known mistakes the maps show (their runs asked of
     `reference` only when a targeted scan or a bag failed), which replace the observations on
     the maps when there are any."""
-    hints = find_hints(results)
+    hints = find_hints(results, ros)
     told: dict[int, dict[str, None]] = {id(r): {} for r in results}
     for result in results:
         if isinstance(result, ParameterResult | BagResult) and not result.passed:
@@ -1316,10 +1320,11 @@ def grade_berkeley(
             sign_tolerance=sign_tolerance,
             hidden=bag_name(bag) in hidden,
             compared_with=reference.compared_with,
+            ros=ros,
         )
         run_of[compared.name] = spec.name
         results.append(compared)
-    hints = explain(results, reference, scenario_specs + bag_specs, run_of, slot)
+    hints = explain(results, reference, scenario_specs + bag_specs, run_of, slot, ros=ros)
     assign_roles(results, roles)
     callback = sum(r.callback_seconds for r in second.runs.values())
     return BerkeleyGrade(
