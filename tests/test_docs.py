@@ -183,6 +183,9 @@ def test_berkeley_ros2_students_quick_start_runs_in_a_released_bundle(tmp_path: 
     assert log.count("which the node never declares: rclpy ignores it") == 10
     assert np.load(out / "map.npy", allow_pickle=False).shape == (1, 1)
     assert json.loads((out / "stats.json").read_text())["scans"] == 0
+    drives = ["lab_room", "lab_room_lds02_mcap", "lab_room_mcap", "lab_room_nodrift"]
+    assert sorted(p.name for p in (bundle / "check").iterdir()) == [*drives, "report.html"]
+    assert "ROS 2 form" in (bundle / "check" / "report.html").read_text()
 
 
 def test_berkeley_students_pictures_are_what_the_check_draws(tmp_path: Path) -> None:
