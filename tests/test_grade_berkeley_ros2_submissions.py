@@ -116,6 +116,7 @@ HINTS = {
     "bug_position_not_added": [MISTAKES["PositionNotAdded"]],
     "bug_sin_cos_swapped": [MISTAKES["SinCosSwapped"]],
     "bug_thresholds_wrong_side": [MISTAKES["ThresholdsWrongSide"]],
+    "bug_quaternion_xyzw": [MISTAKES["QuaternionXyzw"]],
     "bug_probabilities_not_log_odds": [HINT_LOG_ODDS],
     "bug_resolution_num_minus_1": [HINT_RESOLUTION],
     "bug_param_not_read": [f"{OVERRIDES_KEPT}: self._x_num (x/num), self._y_num (y/num)"],

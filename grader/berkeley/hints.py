@@ -29,7 +29,7 @@ EXACT = 1e-9
 
 HINT_LOG_ODDS = (
     "The update values and thresholds are probabilities in the launch file: store them as "
-    "log-odds with self.ProbabilityToLogOdds(...)."
+    "log-odds with self.ProbabilityToLogOdds(...) (the ROS 2 starter: self.probability_to_logodds)."
 )
 HINT_ONCE_PER_RAY = (
     "Voxels got several updates from one ray: every step of your walk that lands in a voxel "
@@ -60,6 +60,11 @@ MISTAKES = {
         "min(occupied_threshold, l + occupied_update) and max(free_threshold, l + free_update)."
     ),
     "UpdatedEveryStep": HINT_ONCE_PER_RAY,
+    "QuaternionXyzw": (
+        "Your maps match a node whose robot always faces -x (yaw pi): the quaternion went to "
+        "quat2euler in x, y, z, w order. transforms3d's quat2euler takes w first, "
+        "quat2euler([q.w, q.x, q.y, q.z]) (ROS 1's euler_from_quaternion takes x, y, z, w)."
+    ),
 }
 
 

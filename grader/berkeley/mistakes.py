@@ -113,3 +113,17 @@ class UpdatedEveryStep(OccupancyGrid2d):
         if rays:
             self.apply_updates(np.concatenate(rays), np.concatenate(cells), np.concatenate(hits))
         self.Visualize()
+
+
+class QuaternionXyzw(OccupancyGrid2d):
+    """The ROS 2 starter's `quat2euler` handed the quaternion in x, y, z, w order (transforms3d
+    takes w first). For a robot on the ground, (0, 0, sin(yaw/2), cos(yaw/2)) read as w, x, y, z
+    is a half turn about (0, sin(yaw/2), cos(yaw/2)): its yaw is pi whatever the heading, its roll
+    the heading (the node's roll/pitch warning fires)."""
+
+    def update_map(self, sensor_x, sensor_y, yaw, msg):
+        from transforms3d.euler import quat2euler  # noqa: PLC0415  # the ROS 2 lab's library
+
+        half = 0.5 * yaw
+        wrong = quat2euler([0.0, 0.0, np.sin(half), np.cos(half)])[2]
+        return super().update_map(sensor_x, sensor_y, wrong, msg)
