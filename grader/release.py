@@ -93,22 +93,19 @@ LABS = {
         template="student_template/berkeley_ros2",
         bags="bags/berkeley_ros2",
         correct_maps="correct_maps/berkeley_ros2",
-        # the ROS 2 reference's mapping/ray_updates.py links to the ROS 1 one's core: both read
+        # the ROS 2 reference's ray_updates.py links to the ROS 1 one's core: both read
         reference="reference_solution/berkeley_ros2",
         given=frozenset(
-            {"main"}  # mapping_node.py, which the starter hands out whole
-            | {
-                f"OccupancyGrid2d.{name}"
-                for name in (
-                    "__init__",
-                    "register_callbacks",
-                    "point_to_voxel",
-                    "voxel_center",
-                    "probability_to_logodds",
-                    "logodds_to_probability",
-                    "colormap",
-                )
-            }
+            f"OccupancyGrid2d.{name}"
+            for name in (
+                "__init__",
+                "register_callbacks",
+                "point_to_voxel",
+                "voxel_center",
+                "probability_to_logodds",
+                "logodds_to_probability",
+                "colormap",
+            )
         ),
         readme="docs/students_berkeley_ros2.md",
         notebooks=("01_*.ipynb", "berkeley_*.ipynb"),

@@ -13,6 +13,7 @@ from bundles import function_bodies
 
 from occugrid import bags
 from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2
+from occugrid.assignments.ros2_package import resolve_ros2_package
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -126,7 +127,7 @@ def test_an_empty_grid_range_stops_the_node_naming_it(short_bag: Path) -> None:
 
 def test_the_ros2_reference_runs_the_ros1_references_core_file() -> None:
     shared = ROS1_REFERENCE / "src" / "ray_updates.py"
-    assert (REFERENCE / "mapping" / "ray_updates.py").resolve() == shared.resolve()
+    assert (REFERENCE / "ray_updates.py").resolve() == shared.resolve()
     imported = {
         node.module if isinstance(node, ast.ImportFrom) else alias.name
         for node in ast.walk(ast.parse(shared.read_text()))
@@ -255,14 +256,25 @@ GIVEN = {
 
 
 def test_reference_keeps_the_starters_given_code_and_solves_the_rest() -> None:
-    module = "mapping/occupancy_grid_2d.py"
-    template = function_bodies((TEMPLATE / module).read_text())
-    reference = function_bodies((REFERENCE / module).read_text())
+    template = function_bodies((TEMPLATE / "mapping" / "occupancy_grid_2d.py").read_text())
+    reference = function_bodies((REFERENCE / "occupancy_grid_2d.py").read_text())
     shared = {name for body, name in reference.items() if body in template}
     assert shared == GIVEN
     assert {"load_parameters", "sensor_callback", "visualize", "__init__"} <= (
         set(reference.values()) - shared
     )
-    for name in ("mapping/mapping_node.py", "launch/demo.launch.xml", "setup.cfg", "package.xml"):
-        assert (REFERENCE / name).read_bytes() == (TEMPLATE / name).read_bytes(), name
-    assert "_todo" not in (REFERENCE / module).read_text()
+    assert "_todo" not in (REFERENCE / "occupancy_grid_2d.py").read_text()
+
+
+def test_reference_holds_only_what_a_student_writes_and_runs_on_the_labs_files() -> None:
+    """The starter's layout (its lab6/ folder): the solved module and the core it imports; the
+    lab's node script, launch file and package files come from the lab's package, as for a
+    student's flat folder."""
+    assert sorted(p.name for p in REFERENCE.iterdir()) == ["occupancy_grid_2d.py", "ray_updates.py"]
+    package = resolve_ros2_package(REFERENCE)
+    assert package.borrowed == [
+        "setup.py", "mapping/__init__.py", "mapping/mapping_node.py", "launch/demo.launch.xml",
+    ]  # fmt: skip
+    assert package.module_file("mapping.occupancy_grid_2d") == REFERENCE / "occupancy_grid_2d.py"
+    assert package.module_file("mapping.mapping_node") == TEMPLATE / "mapping" / "mapping_node.py"
+    assert package.entry_point("mapping_node") == ("mapping.mapping_node", "main")

@@ -239,7 +239,7 @@ def test_solution_copy_keeps_in_tree_links_and_leaves_out_links_outside(tmp_path
     assert not (copy / "mapping" / "leak.py").exists()
     reference_copy = copy_solution(REFERENCE, tmp_path / "reference")
     core = ROOT / "reference_solution" / "berkeley" / "mapping" / "src" / "ray_updates.py"
-    assert (reference_copy / "mapping" / "ray_updates.py").read_bytes() == core.read_bytes()
+    assert (reference_copy / "ray_updates.py").read_bytes() == core.read_bytes()
     link = tmp_path / "link.py"
     link.symlink_to(secret)
     with pytest.raises(SubmissionError, match="the submission is a symbolic link"):
@@ -258,7 +258,7 @@ def test_gradescope_zip_of_berkeley_ros2_grades_the_reference_to_full_marks(
         names = archive.namelist()
     # the ROS 1 reference (the mistakes' base) beside the ROS 2 one, never in the kit
     assert any(n.startswith("reference_solution/berkeley/mapping/") for n in names)
-    assert "reference_solution/berkeley_ros2/mapping/mapping/ray_updates.py" in names
+    assert "reference_solution/berkeley_ros2/mapping/ray_updates.py" in names
     assert not any(n.startswith("kit/reference_solution") for n in names)
     shutil.copytree(REFERENCE, root / "submission", symlinks=False)
     results = run_autograder(root)

@@ -16,6 +16,7 @@ import pytest
 from autograder_root import run_autograder, unpack
 
 import occugrid
+from grader.berkeley.hints import MISTAKES
 from grader.roles import load_roles
 from occugrid.cli import main
 
@@ -110,8 +111,9 @@ def test_zip_holds_the_kit_with_the_labs_package_and_the_reference_only_under_so
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
     assert not [n for n in names if n.startswith(("reference_solution/kth", "kit/bags/"))]
     # the targeted scans' runs (8) and the bags' (2): every reference run a grading compares
-    # with, and those of the six known mistakes for the hints (their code stays out)
-    assert len({n.split("/")[1] for n in names if n.startswith("reference-cache/")}) == 7 * 10
+    # with, and those of the seven known mistakes for the hints (their code stays out)
+    assert len(MISTAKES) == 7
+    assert len({n.split("/")[1] for n in names if n.startswith("reference-cache/")}) == 8 * 10
     assert config == {
         "lab": "berkeley",
         "kit_version": occugrid.__version__,

@@ -25,7 +25,7 @@ from grader.release import LABS, lab_secrets, reference_leaks
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "reference_solution" / "berkeley_ros2" / "mapping" / "mapping"
+REFERENCE = ROOT / "reference_solution" / "berkeley_ros2" / "mapping"
 TEMPLATE = ROOT / "student_template" / "berkeley_ros2" / "mapping"
 ROS1_REFERENCE = ROOT / "reference_solution" / "berkeley" / "mapping" / "src"
 PACKAGE = (

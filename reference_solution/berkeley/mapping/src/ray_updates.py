@@ -3,7 +3,7 @@ log-odds updates applied in ray order, and the cube list's points and colours ke
 
 `RayUpdates` is a mixin of the lab's `OccupancyGrid2d` in both of its forms: the ROS 1 node
 (`src/occupancy_grid_2d.py` beside this file, rospy) and the ROS 2 node
-(`reference_solution/berkeley_ros2/mapping/mapping/occupancy_grid_2d.py`, rclpy, which reaches
+(`reference_solution/berkeley_ros2/mapping/occupancy_grid_2d.py`, rclpy, which reaches
 this file as `mapping.ray_updates`, a symbolic link to it). It reads the attributes the lab's
 `load_parameters` sets, under the lab's names in both forms (`_x_num`, `_x_min`, `_x_res`, ...,
 `_occupied_update`, `_free_threshold`, `_random_downsample`) and the map `_map`, and imports

@@ -1,9 +1,11 @@
 """Berkeley C106A "Building Occupancy Grids with TurtleBot", ROS 2 Humble: the reference
 `OccupancyGrid2d`.
 
-The course's ROS 2 starter, solved: the same class, methods, imports and given helpers, run by
-the same `mapping_node.py` and `demo.launch.xml` as a student's package. Never shipped to
-students and never readable by their code.
+The course's ROS 2 starter, solved: the same class, methods, imports and given helpers, in the
+starter's own layout (its `lab6/` folder: this file beside the lab's others), so the lab's
+`mapping_node.py`, `demo.launch.xml` and package files run it as they run a student's package
+(the kit takes them from the lab's package, student_template/berkeley_ros2/mapping: this folder
+holds only what a student writes). Never shipped to students and never readable by their code.
 
 `load_parameters` declares every parameter under the name `demo.launch.xml` passes, with the
 launch file's default (so a parameter the launch does not set still has the lab's value); a value
@@ -13,8 +15,8 @@ out of range is an error naming the parameter, and the node does not initialize.
 What `sensor_callback` computes for each scan, and how (vectorized across the rays, with the
 per-ray semantics of the lab's loop kept exactly), is in `ray_updates.py`: the core this
 reference shares with the ROS 1 one (`reference_solution/berkeley/mapping/src/ray_updates.py`,
-which `mapping/ray_updates.py` links to). Given the same scans and poses both make the same map,
-bit for bit.
+which `ray_updates.py` beside this file links to). Given the same scans and poses both make the
+same map, bit for bit.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 import rclpy
 import tf2_ros
 from geometry_msgs.msg import Point
+from mapping.ray_updates import RayUpdates
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -30,8 +33,6 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import ColorRGBA
 from transforms3d.euler import quat2euler
 from visualization_msgs.msg import Marker
-
-from mapping.ray_updates import RayUpdates
 
 # (parameter, the launch file's default, attribute) of the values used as they are; the update
 # probabilities and the grid's dimensions are read apart because they are converted.

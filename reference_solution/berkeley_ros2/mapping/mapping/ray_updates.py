@@ -1,1 +1,0 @@
-../../../berkeley/mapping/src/ray_updates.py

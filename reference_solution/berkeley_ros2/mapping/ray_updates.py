@@ -1,0 +1,1 @@
+../../berkeley/mapping/src/ray_updates.py
