@@ -140,6 +140,7 @@ def test_occugrid_run_resolves_them_as_the_grader_does_and_puts_numpy_back(tmp_p
     assert main(["sim", "berkeley", "--duration", "2", "--out", str(bag)]) == 0
     solution = Path(__file__).parent / "submissions" / "berkeley" / "numpy1_names.py"
     capsys.readouterr()
+    hook = vars(np).get("__getattr__")  # another test's in-process capture may have installed one
     assert main(["run", "berkeley", str(bag), "--solution", str(solution), "--out",
                  str(tmp_path / "out")]) == 0  # fmt: skip
     printed = capsys.readouterr().err.splitlines()
@@ -149,4 +150,4 @@ def test_occugrid_run_resolves_them_as_the_grader_does_and_puts_numpy_back(tmp_p
     ]
     assert np.load(tmp_path / "out" / "map.npy").dtype == np.float64
     assert "float_" not in vars(np)
-    assert not hasattr(np, "float_")  # numpy 2's own answer again
+    assert vars(np).get("__getattr__") is hook  # numpy's module hook as it was before the run
