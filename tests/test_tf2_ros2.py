@@ -165,3 +165,25 @@ def test_a_spin_thread_listener_fills_its_buffer_while_the_node_polls(
     pose = buffer.lookup_transform("odom", "base_link", ros2.rclpy_time.Time(seconds=3),
                                    timeout=ros2.rclpy_duration.Duration(seconds=2))  # fmt: skip
     assert pose.transform.translation.x == pytest.approx(2.0)
+
+
+def test_frames_listing_and_the_fixed_frame_lookup(buffer: Any, ros2: SimpleNamespace) -> None:
+    """allFramesAsString / YAML name each frame with its parent; lookup_transform_full goes
+    source at its time -> fixed frame -> target at its time, stamped with the target's time."""
+    assert buffer.all_frames_as_string() == (
+        "Frame base_footprint exists with parent odom.\n"
+        "Frame base_link exists with parent base_footprint.\n"
+        "Frame landmark exists with parent world.\n"
+    )
+    assert buffer.all_frames_as_yaml() == (
+        "base_footprint: \n  parent: 'odom'\nbase_link: \n  parent: 'base_footprint'\n"
+        "landmark: \n  parent: 'world'"
+    )
+    one, two = ros2.rclpy.time.Time(seconds=1), ros2.rclpy.time.Time(seconds=2)
+    moved = buffer.lookup_transform_full("base_link", one, "base_link", two, "odom")
+    t = moved.transform
+    assert (moved.header.frame_id, moved.child_frame_id) == ("base_link", "base_link")
+    assert (moved.header.stamp.sec, moved.header.stamp.nanosec) == (1, 0)
+    assert t.translation.x == pytest.approx(2.0 + 0.01 * math.cos(0.5) - 1.01)
+    assert t.translation.y == pytest.approx(0.01 * math.sin(0.5))
+    assert (t.rotation.z, t.rotation.w) == pytest.approx((math.sin(0.25), math.cos(0.25)))

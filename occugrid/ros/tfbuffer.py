@@ -247,6 +247,18 @@ class TransformBuffer:
         cache = self._caches.get(frame)
         return cache.parents[-1] if cache else None
 
+    def frames_as_string(self) -> str:
+        """tf2's allFramesAsString: a line for each frame that has a parent."""
+        lines = [f"Frame {f} exists with parent {p}." for f, p in self._parented()]
+        return "\n".join(lines) + ("\n" if lines else "")
+
+    def frames_as_yaml(self) -> str:
+        """tf2's allFramesAsYAML, as the kit gives it: each frame with a parent and its parent."""
+        return "\n".join(f"{f}: \n  parent: '{p}'" for f, p in self._parented())
+
+    def _parented(self) -> list[tuple[str, str]]:
+        return [(f, p) for f in self.frames() if (p := self.parent(f)) is not None]
+
     def set_transform(
         self,
         parent: str,
@@ -399,6 +411,16 @@ class TransformBuffer:
         for frame in reversed(down):
             ancestor_T_target = _compose(ancestor_T_target, link(frame, stamp, source, target))
         return Transform.from_parts(_compose(_invert(ancestor_T_target), ancestor_T_source), stamp)
+
+    def lookup_full(
+        self, target: str, target_stamp: int, source: str, source_stamp: int, fixed: str
+    ) -> Transform:
+        """target at `target_stamp` <- `fixed` <- source at `source_stamp` (tf2's
+        lookupTransform with a fixed frame), stamped with the target's time."""
+        fixed_T_source = self.lookup(fixed, source, source_stamp)
+        fixed_T_target = self.lookup(fixed, target, target_stamp)
+        value = fixed_T_target.inverse() * fixed_T_source
+        return Transform(value.translation, value.rotation, fixed_T_target.stamp)
 
     def _link(self, frame: str, stamp: int, source: str, target: str) -> _Parts:
         try:

@@ -159,10 +159,9 @@ class Buffer:
             ),
             timeout,
         )
-        fixed_T_source = self._core.lookup(fixed_frame, source_frame, _stamp_ns(source_time))
-        fixed_T_target = self._core.lookup(fixed_frame, target_frame, _stamp_ns(target_time))
-        value = fixed_T_target.inverse() * fixed_T_source
-        stamped = _Transform(value.translation, value.rotation, fixed_T_target.stamp)
+        stamped = self._core.lookup_full(
+            target_frame, _stamp_ns(target_time), source_frame, _stamp_ns(source_time), fixed_frame
+        )
         return _to_msg(target_frame, source_frame, stamped)
 
     def can_transform(
@@ -202,20 +201,10 @@ class Buffer:
         return self._core.frames()
 
     def all_frames_as_string(self) -> str:
-        lines = []
-        for frame in self._core.frames():
-            parent = self._core.parent(frame)
-            if parent is not None:
-                lines.append(f"Frame {frame} exists with parent {parent}.")
-        return "\n".join(lines) + ("\n" if lines else "")
+        return self._core.frames_as_string()
 
     def all_frames_as_yaml(self) -> str:
-        lines = []
-        for frame in self._core.frames():
-            parent = self._core.parent(frame)
-            if parent is not None:
-                lines.append(f"{frame}: \n  parent: '{parent}'")
-        return "\n".join(lines)
+        return self._core.frames_as_yaml()
 
     def transform(self, object_stamped: Any, target_frame: str, timeout: Any = None) -> Any:
         msg = (

@@ -175,10 +175,9 @@ class Buffer(BufferInterface):
         timeout: Duration | None = None,
     ) -> Any:
         """source at source_time -> fixed frame -> target at target_time."""
-        fixed_T_source = self._core.lookup(fixed_frame, source_frame, _stamp_ns(source_time))
-        fixed_T_target = self._core.lookup(fixed_frame, target_frame, _stamp_ns(target_time))
-        value = fixed_T_target.inverse() * fixed_T_source
-        stamped = _Transform(value.translation, value.rotation, fixed_T_target.stamp)
+        stamped = self._core.lookup_full(
+            target_frame, _stamp_ns(target_time), source_frame, _stamp_ns(source_time), fixed_frame
+        )
         return _to_msg(target_frame, source_frame, stamped)
 
     def can_transform(
@@ -213,20 +212,10 @@ class Buffer(BufferInterface):
         return Time(nanoseconds=stamp, clock_type=ClockType.ROS_TIME)
 
     def all_frames_as_string(self) -> str:
-        lines = []
-        for frame in self._core.frames():
-            parent = self._core.parent(frame)
-            if parent is not None:
-                lines.append(f"Frame {frame} exists with parent {parent}.")
-        return "\n".join(lines) + ("\n" if lines else "")
+        return self._core.frames_as_string()
 
     def all_frames_as_yaml(self) -> str:
-        lines = []
-        for frame in self._core.frames():
-            parent = self._core.parent(frame)
-            if parent is not None:
-                lines.append(f"{frame}: \n  parent: '{parent}'")
-        return "\n".join(lines)
+        return self._core.frames_as_yaml()
 
     def transform(self, object_stamped: Any, target_frame: str, timeout: Any = None) -> Any:
         msg = (
