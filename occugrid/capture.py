@@ -230,16 +230,15 @@ class _InitializeWatch:
 def ros2_parameters(run: Any) -> dict[str, Any]:
     """What run.json says of a ROS 2 run's parameters (a `Ros2Run`, or None when the node
     never started): bounded lists of names and values."""
-    declared = {} if run is None else run.declared
+    if run is None:
+        return {"declared": [], "undeclared": [], "unset": []}
     return {
         "declared": [
             {"name": name[:NAME_LIMIT], "value": describe_value(value), "type": str(kind)[:40]}
-            for name, (value, kind) in list(declared.items())[:MAX_PARAMETERS]
+            for name, (value, kind) in list(run.declared.items())[:MAX_PARAMETERS]
         ],
-        "undeclared": []
-        if run is None
-        else [n[:NAME_LIMIT] for n in run.undeclared][:MAX_PARAMETERS],
-        "unset": [] if run is None else [n[:NAME_LIMIT] for n in run.unset][:MAX_PARAMETERS],
+        "undeclared": [n[:NAME_LIMIT] for n in run.undeclared[:MAX_PARAMETERS]],
+        "unset": [n[:NAME_LIMIT] for n in list(run.unset)[:MAX_PARAMETERS]],
     }
 
 
@@ -311,9 +310,9 @@ def capture_berkeley(
 ) -> None:
     """Every run of `plan` (JSON: `{"runs": [{"name", "bag", "launch", "overrides", "seed"}]}`,
     the bag and launch file named by their keys in `files`) in order, each into `out/<name>/`;
-    `lab` is the lab's package of ROS `ros` (`.../berkeley/mapping`, `.../berkeley_ros2/
-    mapping`). The paths come from the command line,
-    never from the plan file, since only the command line is translated to the sandbox's."""
+    `lab` is the lab's package of ROS `ros` (`.../berkeley/mapping`,
+    `.../berkeley_ros2/mapping`). The paths come from the command line, never from the plan
+    file, since only the command line is translated to the sandbox's."""
     # the kit's template lives outside the kit's package inside the sandbox
     os.environ["OCCUGRID_ROOT"] = str(lab.parents[2])
     runs = json.loads(plan.read_text())["runs"]
