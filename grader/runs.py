@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from grader.capture import CaptureError, read_error
+from grader.capture_validation import CaptureError, read_error
 from grader.sandbox import SandboxResult
 from occugrid.errors import SubmissionError
 

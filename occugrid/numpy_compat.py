@@ -11,7 +11,7 @@ and `explain(exc)` words the failure with the name and the numpy version the kit
 labs' runners word a numpy failure with it: `occugrid.assignments.versions` defers to it).
 
 The processes that run a student's code install it: the sandboxed capture process
-(`occugrid.capture`, for `grade` and `check`) for good, and `occugrid run` for the run only
+(`occugrid.sandbox_capture`, for `grade` and `check`) for good, and `occugrid run` for the run only
 (`installed()`, which puts numpy back as it was), so a run and a grade agree; never the grader.
 """
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from grader.capture import CaptureError, load_kth_capture, read_error, read_milestone
+from grader.capture_validation import CaptureError, load_kth_capture, read_error, read_milestone
 from grader.kth.compare import check_updates, compare_kth
-from occugrid.capture import CAPTURE_FILE, MILESTONE_FILES, capture_kth, main
 from occugrid.grid import GridMap, observing_writes, written_cells
+from occugrid.sandbox_capture import CAPTURE_FILE, MILESTONE_FILES, capture_kth, main
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "reference_solution" / "kth" / "mapping.py"

@@ -77,7 +77,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley/hints",  # the mistakes' hint texts and map comparisons: no reference code
             "berkeley/runs",
             "berkeley/scenarios",
-            "capture",
+            "capture_validation",
             "class_report",  # grade-all's class.html: reads results.json only
             "kth/__init__",
             "kth/check",

@@ -31,7 +31,7 @@ from grader.berkeley.grade import (
 )
 from grader.berkeley.hints import MISTAKES
 from grader.berkeley.scenarios import SCENARIOS
-from grader.capture import BerkeleyRunCapture
+from grader.capture_validation import BerkeleyRunCapture
 from grader.report import berkeley_bag_diff, write_berkeley_report
 from grader.roles import ADVICE
 from grader.sandbox import Limits

@@ -97,19 +97,19 @@ from grader.berkeley.scenarios import (
     SCENARIOS,
     Scenario,
 )
-from grader.capture import BerkeleyRunCapture, ReportedValue, load_berkeley_run
+from grader.capture_validation import BerkeleyRunCapture, ReportedValue, load_berkeley_run
 from grader.limits import WALL_PER_CPU, replay_seconds
 from grader.roles import ADVICE, GATING, Roles, load_roles
 from grader.runs import pick_submission_file, tree_digest
 from grader.sandbox import Limits
-from occugrid import capture as child
 from occugrid import paths
-from occugrid.capture import BERKELEY_ATTRIBUTES
+from occugrid import sandbox_capture as child
 from occugrid.errors import SubmissionError
 from occugrid.numpy_compat import describe
 from occugrid.ros import node
 from occugrid.ros.launch import load_launch
 from occugrid.ros.launch_ros2 import load_launch_ros2
+from occugrid.sandbox_capture import BERKELEY_ATTRIBUTES
 
 BAG_TOLERANCE = 0.12
 SIGN_TOLERANCE = 0.10

@@ -1,7 +1,7 @@
 """Run the Berkeley lab's node, a submission's or the reference's, on a list of bags in one sandbox.
 
-One sandboxed process (`python -m occugrid.capture berkeley [--ros 2]`) goes through the runs of
-a plan in order; it sees the solution's files, the lab's package of the solution's ROS form
+One sandboxed process (`python -m occugrid.sandbox_capture berkeley [--ros 2]`) goes through the
+runs of a plan in order; it sees the solution's files, the lab's package of the solution's ROS form
 (`LAB_INSIDE`), the bags and launch files, read-only, and writes one folder per run. A run that
 finished is used even when a later one hung or the process died: each gets its own verdict.
 This module never imports or executes the solution.
@@ -16,12 +16,12 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from grader.capture import BerkeleyRunCapture, CaptureError, load_berkeley_run
+from grader.capture_validation import BerkeleyRunCapture, CaptureError, load_berkeley_run
 from grader.runs import describe_failure, tree_digest
 from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
 from occugrid import paths
-from occugrid.capture import BERKELEY_ATTRIBUTES, MILESTONE_FILES, RUN_FILE
 from occugrid.errors import SubmissionError
+from occugrid.sandbox_capture import BERKELEY_ATTRIBUTES, MILESTONE_FILES, RUN_FILE
 
 SOLUTION_INSIDE = "/solution"
 # the lab's package of each ROS form, where the kit's paths find it inside the sandbox
@@ -178,7 +178,7 @@ def run_berkeley_plan(
         readonly[plan_file] = PLAN_INSIDE
         argv = [
             "-m",
-            "occugrid.capture",
+            "occugrid.sandbox_capture",
             "berkeley",
             "--solution",
             solution_inside(solution),

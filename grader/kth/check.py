@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.capture import KthCapture, Ragged
+from grader.capture_validation import KthCapture, Ragged
 from grader.kth.compare import (
     BagComparison,
     Criterion,

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grader.capture import KthCapture
+from grader.capture_validation import KthCapture
 from occugrid.grid import KTH_CELLS
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import occugrid
-from grader.capture import KthCapture, load_kth_capture
+from grader.capture_validation import KthCapture, load_kth_capture
 from grader.kth.compare import (
     UPDATE_RULES,
     BagComparison,

@@ -1,9 +1,9 @@
 """Run a solution on a bag in its own sandboxed process and collect what it handed back.
 
-The sandboxed process runs `python -m occugrid.capture` on the solution; it sees the solution's
-files, the bag and the kit, read-only, and writes only to its own output folder. This module
-turns the process's fate (finished, crashed, killed, over a limit, stuck in its start-up) into an
-outcome a student can read; it never imports or executes the solution itself.
+The sandboxed process runs `python -m occugrid.sandbox_capture` on the solution; it sees the
+solution's files, the bag and the kit, read-only, and writes only to its own output folder. This
+module turns the process's fate (finished, crashed, killed, over a limit, stuck in its start-up)
+into an outcome a student can read; it never imports or executes the solution itself.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from grader.capture import CaptureError, KthCapture, load_kth_capture, read_milestone
+from grader.capture_validation import CaptureError, KthCapture, load_kth_capture, read_milestone
 from grader.runs import describe_failure
 from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
 from occugrid.assignments.kth import COURSE, KthSetup
-from occugrid.capture import CAPTURE_FILE, MILESTONE_FILES
+from occugrid.sandbox_capture import CAPTURE_FILE, MILESTONE_FILES
 
 SOLUTION_DIR = "/solution"
 BAG_DIR = "/bags"
@@ -83,7 +83,7 @@ def run_kth_capture(
     readonly[bag] = f"{BAG_DIR}/{bag.name}"
     argv = [
         "-m",
-        "occugrid.capture",
+        "occugrid.sandbox_capture",
         "kth",
         "--solution",
         f"{SOLUTION_DIR}/{entry}",

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from grader.capture import KthCapture
+from grader.capture_validation import KthCapture
 from grader.kth.compare import map_states
 
 _LOOP = (

@@ -1,4 +1,6 @@
-"""Read and validate what a sandboxed run handed back, before anything is compared.
+"""The trusted side: read and validate what a sandboxed run handed back, before any comparison.
+
+Its twin inside the sandbox, `occugrid/sandbox_capture.py`, wrote these files next to student code.
 
 Everything here treats the files as hostile: `np.load(allow_pickle=False)`, an exact set of
 arrays with exact dtypes and shapes, offsets that index inside their arrays, cells inside the
@@ -18,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from occugrid.assignments.kth import NAMES_KEPT, DataForm
-from occugrid.capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 from occugrid.errors import OccugridError
 from occugrid.numpy_compat import FAITHFUL
+from occugrid.sandbox_capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 
 MAX_JSON_BYTES = 64 * 1024
 

@@ -1,23 +1,26 @@
-"""What a solution's process hands back to the grader: its outputs as plain arrays, never code.
+"""Inside the sandbox, beside student code: what a solution's process hands back, as plain arrays.
 
-`python -m occugrid.capture kth --solution mapping.py --bag stage.bag --out DIR [--setup JSON]`
-runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay). It
-replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
+This is the untrusted side of the trust boundary (its twin on the trusted side is
+`grader/capture_validation.py`): it runs in the student's process, so nothing it writes is believed
+until the grader has validated it, and it never grades.
+
+`python -m occugrid.sandbox_capture kth --solution mapping.py --bag stage.bag --out DIR [--setup
+JSON]` runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay).
+It replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
 `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution fails,
-`DIR/error.json` says how. Once the solution is imported and built it writes
-`DIR/started.json`, once its first callback returned `DIR/first_callback.json` (the seconds since
-the harness began, and its CPU seconds): the sandbox stops a run that misses one in time. The
-grader validates all of it before it compares anything: this module runs next to untrusted code
-and decides nothing.
+`DIR/error.json` says how. Once the solution is imported and built it writes `DIR/started.json`,
+once its first callback returned `DIR/first_callback.json` (the seconds since the harness began,
+and its CPU seconds): the sandbox stops a run that misses one in time. The grader validates all of
+it before it compares anything: this module runs next to untrusted code and decides nothing.
 
-`python -m occugrid.capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB --out DIR`
-runs the Berkeley lab's node once per run of the plan (a bag, a launch file, `name:=value`
-overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_map` as float64,
-when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter attributes
-the node held after it as numbers and strings, how the node ended, scans, callback errors, the
-marker topic). `LAB` is the lab's own package (the student template's), for what a submission
-lacks. Each run's `started.json` says its start-up (the import, the class's Initialize) is over,
-its `first_callback.json` that its first SensorCallback returned.
+`python -m occugrid.sandbox_capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB
+--out DIR` runs the Berkeley lab's node once per run of the plan (a bag, a launch file,
+`name:=value` overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_map` as
+float64, when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter
+attributes the node held after it as numbers and strings, how the node ended, scans, callback
+errors, the marker topic). `LAB` is the lab's own package (the student template's), for what a
+submission lacks. Each run's `started.json` says its start-up (the import, the class's Initialize)
+is over, its `first_callback.json` that its first SensorCallback returned.
 
 With `--ros 2` the node is the lab's ROS 2 form (`LAB` its ament_python package): each run is
 `run_berkeley_ros2`'s, its "initialize" is the class's `load_parameters`, and run.json also
@@ -334,7 +337,7 @@ def _write_error(out: Path, kind: str, message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m occugrid.capture")
+    parser = argparse.ArgumentParser(prog="python -m occugrid.sandbox_capture")
     labs = parser.add_subparsers(dest="lab", required=True)
     kth = labs.add_parser("kth")
     kth.add_argument("--solution", type=Path, required=True)
