@@ -16,5 +16,6 @@ Beside them, what every lab shares: `sandbox` and `limits` (the child process an
 `capture` (reading back what a run wrote, as hostile files), `runs` (a failed run in words, the
 submission's file, digests), `roles` (gating or advice), `results` and `report` (Gradescope's
 results.json and the HTML page), `gradescope` (the autograder zip), `release` (the student
-bundle and its leak check), `similarity` and `class_report` (a whole class).
+bundle and its leak check), and `classwork` (a whole class: its submissions, similarity, roster,
+gradebooks and class page).
 """

@@ -24,7 +24,7 @@ HEAVY_MODULES = frozenset(
         "test_berkeley_ros2_submissions",
         "test_check",
         "test_check_berkeley",
-        "test_class_report",
+        "test_class_page",
         "test_correct_maps",
         "test_docs",
         "test_grade_berkeley",

@@ -27,7 +27,7 @@ from grader.berkeley.grade import (
 from grader.berkeley.hints import HINT_LOG_ODDS, HINT_ONCE_PER_RAY, HINT_TRANSLATION, MISTAKES
 from grader.berkeley.scenarios import SCENARIOS, write_launch_without
 from grader.capture_validation import CaptureError, load_berkeley_run
-from grader.class_report import grade_distribution, load_results, pass_rates
+from grader.classwork.class_page import grade_distribution, load_results, pass_rates
 from grader.sandbox import Limits
 from occugrid.cli import main
 from occugrid.ros.launch import load_launch

@@ -78,7 +78,10 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley/runs",
             "berkeley/scenarios",
             "capture_validation",
-            "class_report",  # grade-all's class.html: reads results.json only
+            "classwork/__init__",
+            "classwork/class_page",  # grade-all's class.html: reads results.json only
+            "classwork/similarity",  # reads source text only
+            "classwork/submissions",
             "kth/__init__",
             "kth/check",
             "kth/compare",
@@ -92,7 +95,6 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "roles",
             "runs",
             "sandbox",
-            "similarity",  # reads source text only
         )
     ]
     # a notebook that runs the reference solution cannot run in a student's kit

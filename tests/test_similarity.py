@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from grader.similarity import compare, html_report, sources
+from grader.classwork.similarity import compare, html_report, sources
 from occugrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

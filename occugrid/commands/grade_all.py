@@ -19,6 +19,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from grader.classwork.submissions import students
 from occugrid import paths
 from occugrid.commands.grade import (
     add_berkeley_grading_arguments,
@@ -32,8 +33,6 @@ from occugrid.commands.grade import (
     kth_setup,
 )
 from occugrid.errors import OccugridError
-
-SKIP = {"__MACOSX", ".DS_Store"}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -86,35 +85,10 @@ def _add_similarity_flag(parser: argparse.ArgumentParser) -> None:
 
 def write_class_files(lab: str, args: argparse.Namespace, everyone: dict[str, Path]) -> None:
     """DIR/class.html over every graded student, after the similarity reports when asked."""
-    from grader.class_report import write_class_report  # noqa: PLC0415
-    from grader.similarity import DEFAULT_THRESHOLD, sources, write_reports  # noqa: PLC0415
-    from occugrid.commands.similarity import find_similar  # noqa: PLC0415  # it imports this
+    from grader.classwork.class_page import write_class_files as write_files  # noqa: PLC0415
 
-    similarity = None
-    if args.similarity:
-        # a student whose file cannot be found has their grade already; here they are left out
-        found, skipped = sources(lab, everyone, earlier=False, strict=False)
-        similarity = find_similar(lab, found, [], DEFAULT_THRESHOLD, skipped)
-        csv_path, _ = write_reports(similarity, args.out)
-        print(f"wrote {csv_path} ({len(similarity.flagged)} pairs at or over {DEFAULT_THRESHOLD})")
-    print(f"wrote {write_class_report(lab, args.out, list(everyone), similarity)}")
-
-
-def students(folder: Path) -> dict[str, Path]:
-    """Student name -> submission, for every folder or .py file in `folder`."""
-    if not folder.is_dir():
-        msg = f"{folder}: not a folder of submissions"
-        raise OccugridError(msg)
-    found = {}
-    for entry in sorted(folder.iterdir()):
-        if entry.name in SKIP or entry.name.startswith("."):
-            continue
-        if entry.is_dir() or entry.suffix == ".py":
-            found[entry.stem if entry.is_file() else entry.name] = entry
-    if not found:
-        msg = f"{folder}: no submissions (expected one folder or .py file per student)"
-        raise OccugridError(msg)
-    return found
+    for line in write_files(lab, args.out, everyone, similarity=args.similarity):
+        print(line)
 
 
 def grade_all_kth_command(args: argparse.Namespace) -> int:

@@ -1,18 +1,16 @@
 """`occugrid similarity`: which submissions of a class share their code (copydetect, as MOSS).
 
-Reads the students' source text only; nothing is run. The logic is `grader.similarity`.
+Reads the students' source text only; nothing is run. The logic is `grader.classwork.similarity`;
+this module only parses the command line.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
-from grader.similarity import DEFAULT_THRESHOLD, Similarity, Source, compare, sources, write_reports
-from occugrid.commands.grade_all import students
+from grader.classwork.similarity import DEFAULT_THRESHOLD, find_similar, sources, write_reports
+from grader.classwork.submissions import students
 from occugrid.errors import OccugridError
 
 
@@ -92,23 +90,3 @@ def similarity_command(args: argparse.Namespace) -> int:
 
 def _code_entries(folder: Path) -> list[Path]:
     return [p for p in folder.rglob("*.py") if "__MACOSX" not in p.parts]
-
-
-def find_similar(
-    lab: str,
-    found: list[Source],
-    earlier: list[Source],
-    threshold: float,
-    skipped: dict[str, str] | None = None,
-) -> Similarity:
-    """`grader.similarity.compare` with a progress bar on a terminal."""
-    bar = tqdm(total=0, desc="comparing", unit="pair", disable=not sys.stderr.isatty())
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.update(done - bar.n)
-
-    try:
-        return compare(lab, found, earlier, threshold=threshold, skipped=skipped, progress=progress)
-    finally:
-        bar.close()

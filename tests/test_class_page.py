@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from grader.class_report import (
+from grader.classwork.class_page import (
     class_report_html,
     first_wrong_scans,
     grade_distribution,

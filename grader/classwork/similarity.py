@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import html
 import io
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from itertools import combinations
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from tqdm import tqdm
 
 from occugrid import paths
 from occugrid.errors import SubmissionError
@@ -184,6 +186,26 @@ def compare(
     pairs.sort(key=lambda p: (-p.score, p.a.name, p.b.name))
     texts = {s.file: prints[s].raw_code for s in kept}
     return Similarity(lab, threshold, [*class_sources, *earlier_sources], pairs, skipped, texts)
+
+
+def find_similar(
+    lab: str,
+    found: list[Source],
+    earlier: list[Source],
+    threshold: float,
+    skipped: dict[str, str] | None = None,
+) -> Similarity:
+    """`compare` with a progress bar on a terminal."""
+    bar = tqdm(total=0, desc="comparing", unit="pair", disable=not sys.stderr.isatty())
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        return compare(lab, found, earlier, threshold=threshold, skipped=skipped, progress=progress)
+    finally:
+        bar.close()
 
 
 # -- output -----------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from typing import Any
 
 from PIL import Image, ImageDraw, ImageFont
 
-from grader.similarity import Similarity, pairs_table
+from grader.classwork.similarity import Similarity, pairs_table
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1400px; color: #222; }
@@ -256,3 +256,28 @@ def write_class_report(
         class_report_html(lab, load_results(out, everyone), similarity), encoding="utf-8"
     )
     return page
+
+
+def write_class_files(
+    lab: str, out: Path, everyone: dict[str, Path], *, similarity: bool
+) -> list[str]:
+    """DIR/class.html over every graded student, after DIR/similarity.csv and .html when
+    `similarity`; returns a line per file written, for the command to print."""
+    from grader.classwork.similarity import (  # noqa: PLC0415  # copydetect only when asked
+        DEFAULT_THRESHOLD,
+        find_similar,
+        sources,
+        write_reports,
+    )
+
+    written = []
+    pairs = None
+    if similarity:
+        # a student whose file cannot be found has their grade already; here they are left out
+        found, skipped = sources(lab, everyone, earlier=False, strict=False)
+        pairs = find_similar(lab, found, [], DEFAULT_THRESHOLD, skipped)
+        csv_path, _ = write_reports(pairs, out)
+        flagged = len(pairs.flagged)
+        written.append(f"wrote {csv_path} ({flagged} pairs at or over {DEFAULT_THRESHOLD})")
+    written.append(f"wrote {write_class_report(lab, out, list(everyone), pairs)}")
+    return written
