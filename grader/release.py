@@ -27,7 +27,11 @@ from occugrid.errors import OccugridError
 SKIPPED = {"__pycache__", ".DS_Store", ".ipynb_checkpoints", ".pytest_cache"}
 DOC_IMAGES = "docs/images"
 # commands that only make instructor artefacts: their grader code is not a student's
-INSTRUCTOR_ONLY = ("occugrid/commands/release.py", "occugrid/commands/gradescope.py")
+INSTRUCTOR_ONLY = (
+    "occugrid/commands/release.py",
+    "occugrid/commands/gradescope.py",
+    "occugrid/commands/prairielearn.py",
+)
 MIN_FUNCTION_NODES = 12  # smaller functions (`return grid_map`) are everybody's
 MIN_LINE_CHARS = 30  # shorter lines (`return grid_map, update`) are everybody's
 TEXT_SUFFIXES = {".py", ".md", ".txt", ".toml", ".launch", ".xml", ".yaml", ".cfg", ".sh", ""}

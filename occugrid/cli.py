@@ -24,8 +24,10 @@ COMMANDS = (
     "grade",
     "grade-all",
     "similarity",
+    "export",
     "release",
     "gradescope",
+    "prairielearn",
     "import",
 )
 

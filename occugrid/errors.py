@@ -46,3 +46,7 @@ class SandboxError(OccugridError):
 
 class CarmenError(OccugridError):
     """A CARMEN log is missing, unreadable, or has a malformed line."""
+
+
+class MissingExtraError(OccugridError):
+    """A command needs a package of one of the kit's extras (instructor) that is not installed."""

@@ -34,6 +34,7 @@ HEAVY_MODULES = frozenset(
         "test_gradescope_berkeley",
         "test_kth_hints",
         "test_notebooks",
+        "test_prairielearn",
     }
 )
 

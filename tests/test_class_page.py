@@ -1,17 +1,21 @@
-"""grade-all's class.html: the tables hold the class's numbers, and every plot loads in a real
-browser (headless Chromium; skipped where none is installed)."""
+"""grade-all's class.html and the gradebooks of one graded class (five known kth submissions on
+a short bag, with a Canvas roster): the roster's rows, the tables of the class's numbers, the
+Canvas file, and the page in a real browser (headless Chromium driven by selenium: sort by a
+column, filter, follow a link; skipped where Chromium or its driver is not installed)."""
 
 from __future__ import annotations
 
 import csv
-import re
+import os
 import shutil
-import subprocess
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from grader.classwork.class_page import (
+    GRADE_ORDER,
     class_report_html,
     first_wrong_scans,
     grade_distribution,
@@ -33,6 +37,15 @@ CLASS = {
     "eve": ROOT / "student_template" / "kth" / "mapping.py",
 }
 YAW_HINT = "leaves out the robot's yaw"
+# Canvas's gradebook export of the class: fay handed nothing in; eve is not on it
+ROSTER = """Student,ID,SIS User ID,SIS Login ID,Section,Mapping (101),Current Score
+    Points Possible,,,,,4,
+"Andersson, Ann",11,s11,ann,A,,
+"Berg, Ben",12,s12,ben,A,,
+"Carlsson, Cat",13,s13,cat,B,,
+"Dahl, Dan",14,s14,dan,B,,
+"Fors, Fay",16,s16,fay,B,,
+"""
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +58,10 @@ def graded(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for name, source in CLASS.items():
         shutil.copy(source, folder / f"{name}.py")
     out = base / "out"
+    roster = base / "roster.csv"
+    roster.write_text(ROSTER, encoding="utf-8")
     args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(bag)]
-    assert main([*args, "--jobs", "2", "--similarity"]) == 0
+    assert main([*args, "--jobs", "2", "--similarity", "--roster", str(roster)]) == 0
     return out
 
 
@@ -110,7 +125,7 @@ def test_class_html_shows_tables_and_the_copied_pair(graded: Path) -> None:
     assert "<tr><td>C</td><td class='n'>2</td></tr>" in page
     row = "<tr><td>stage_4_short: occupied cells (E)</td><td class='n'>3</td><td class='n'>5</td>"
     assert row in page
-    assert page.count("data:image/png;base64,") == 3  # grades, pass rates, one bag's histogram
+    assert page.count("<figure role='img'") == 3  # grades, pass rates, one bag's histogram
     assert "<tr><td>0</td><td class='n'>3</td></tr>" in page  # the histogram's table
     # dan copied ann; cat's yaw_ignored is percell_c with one mistake: the same lineage
     assert "'>ann</a></td><td>dan</td><td>1.00</td><td>1.00</td></tr>" in page
@@ -155,22 +170,168 @@ def test_berkeley_class_report_rates_each_checkpoint_test() -> None:
     assert "compares each bag's final map, not scan by scan" in page
 
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium installed (apt-get install chromium)")
-def test_every_image_of_class_html_loads_in_headless_chromium(graded: Path, tmp_path: Path) -> None:
-    command = [
-        str(CHROMIUM),
-        "--headless",
-        "--no-sandbox",  # root in a container has no user namespace for Chromium's own sandbox
-        "--disable-gpu",
-        f"--user-data-dir={tmp_path / 'profile'}",
-        "--virtual-time-budget=10000",
-        "--dump-dom",
-        (graded / "class.html").as_uri(),
+def test_grade_all_names_the_missing_student_and_the_unlisted_submission(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # the same roster against the class's folder, as grade-all checks it before any work
+    folder = tmp_path / "class"
+    folder.mkdir()
+    for name in CLASS:
+        (folder / f"{name}.py").write_text("")
+    roster = tmp_path / "roster.csv"
+    roster.write_text(ROSTER, encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["grade-all", "kth", str(folder), "--out", str(out), "--roster", str(roster)]
+    # an unknown bag stops it after the roster check and before any grading
+    assert main([*args, "--bags", str(tmp_path / "none.bag")]) == 2
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[:2] == [
+        "1 students of roster.csv handed nothing in: fay",
+        "1 submissions match no 'SIS Login ID' of roster.csv: eve",
     ]
-    dom = subprocess.run(command, capture_output=True, text=True, timeout=300, check=True).stdout
-    found = re.search(r'<body data-images="(\d+)/(\d+)"', dom)
-    assert found, dom[:500]
-    assert found.groups() == ("3", "3")
+
+
+def _roster_cells(page: str, student: str) -> str:
+    start = page.index(f"<td data-sort='{student}'>")
+    return page[start : page.index("</tr>", start)]
+
+
+def test_class_page_roster_has_a_row_per_student_in_the_rosters_order(graded: Path) -> None:
+    page = (graded / "class.html").read_text()
+    order = [
+        page.index(f"<td data-sort='{s}'>") for s in ("ann", "ben", "cat", "dan", "fay", "eve")
+    ]
+    assert order == sorted(order)  # the roster's order, then the submission it lacks
+    assert "<p>6 students (1 missing).</p>" in page
+    ann = _roster_cells(page, "ann")
+    assert ann.startswith("<td data-sort='ann'><a href='ann/report.html'>ann</a></td>")
+    assert "<td>Andersson, Ann</td>" in ann
+    assert f"<td data-sort='{GRADE_ORDER['C']}'>C</td>" in ann
+    assert ann.count("class='passed'") == 4  # the bag's four criteria
+    assert "dan (1.00)" in ann  # the similarity flag
+    fay = _roster_cells(page, "fay")
+    criteria = [
+        "occupied cells (E)",
+        "map with free space (C)",
+        "map updates (C)",
+        "inflated map (C)",
+    ]
+    no_test = "".join(f"<td data-sort='' title='stage_4_short: {c}'></td>" for c in criteria)
+    assert fay == (
+        "<td data-sort='fay'>fay</td><td>Fors, Fay</td><td data-sort=''></td>"
+        f"<td data-sort=''></td><td>missing</td>{no_test}"
+        "<td data-sort='0'></td><td data-sort=''></td><td data-sort='0'></td>"
+    )
+    cat = _roster_cells(page, "cat")
+    assert f"<td data-sort='{GRADE_ORDER['F']}'>F</td>" in cat
+    assert "<td>Carlsson, Cat</td>" in cat
+
+
+def test_canvas_export_of_the_graded_class_has_canvas_header_and_the_known_scores(
+    graded: Path, tmp_path: Path
+) -> None:
+    roster = tmp_path / "roster.csv"
+    roster.write_text(ROSTER, encoding="utf-8")
+    target = tmp_path / "canvas.csv"
+    args = ["export", "canvas", str(graded), "--out", str(target), "--roster", str(roster)]
+    assert main([*args, "--assignment", "Mapping (101)"]) == 0
+    scores = {s: r["score"] for s, r in _results(graded).items()}
+    assert scores["ann"] == scores["dan"] > scores["ben"] > 0  # C, C, E
+    assert target.read_text(encoding="utf-8").splitlines() == [
+        "Student,ID,SIS User ID,SIS Login ID,Section,Mapping (101)",
+        f"    Points Possible,,,,,{scores['ann']:g}",
+        f'"Andersson, Ann",11,s11,ann,A,{scores["ann"]:g}',
+        f'"Berg, Ben",12,s12,ben,A,{scores["ben"]:g}',
+        f'"Carlsson, Cat",13,s13,cat,B,{scores["cat"]:g}',
+        f'"Dahl, Dan",14,s14,dan,B,{scores["dan"]:g}',
+        '"Fors, Fay",16,s16,fay,B,',  # on the roster, nothing handed in: no score
+    ]
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """Headless Chromium driven by selenium, with Debian's browser and driver: nothing is
+    downloaded (selenium-manager is told it is offline and is given both paths)."""
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium (the dev extra)")
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("no Chromium or chromedriver (apt-get install chromium chromium-driver)")
+    from selenium.webdriver.chrome.options import Options  # noqa: PLC0415
+    from selenium.webdriver.chrome.service import Service  # noqa: PLC0415
+
+    os.environ["SE_OFFLINE"] = "true"
+    options = Options()
+    options.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1600,1200"):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(options=options, service=Service(CHROMEDRIVER))
+    driver.set_page_load_timeout(120)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+def _shown_students(browser: Any) -> list[str]:
+    return browser.execute_script(
+        "return Array.from(document.querySelectorAll('#roster tbody tr'))"
+        ".filter((r) => !r.hidden).map((r) => r.cells[0].dataset.sort);"
+    )
+
+
+def _header(browser: Any, name: str) -> Any:
+    from selenium.webdriver.common.by import By  # noqa: PLC0415
+
+    return next(
+        th for th in browser.find_elements(By.CSS_SELECTOR, "#roster th") if th.text == name
+    )
+
+
+def test_roster_sorts_by_grade_both_ways_in_chromium(graded: Path, browser: Any) -> None:
+    browser.get((graded / "class.html").as_uri())
+    assert _shown_students(browser) == ["ann", "ben", "cat", "dan", "fay", "eve"]
+    _header(browser, "grade").click()  # worst first; fay has none; ties keep the roster's order
+    assert _shown_students(browser) == ["fay", "cat", "eve", "ben", "ann", "dan"]
+    _header(browser, "grade").click()
+    assert _shown_students(browser) == ["ann", "dan", "ben", "cat", "eve", "fay"]
+    _header(browser, "student").click()
+    assert _shown_students(browser) == ["ann", "ben", "cat", "dan", "eve", "fay"]
+
+
+def test_roster_filter_keeps_the_matching_rows_in_chromium(graded: Path, browser: Any) -> None:
+    from selenium.webdriver.common.by import By  # noqa: PLC0415
+
+    browser.get((graded / "class.html").as_uri())
+    browser.find_element(By.ID, "filter").send_keys("missing")
+    assert _shown_students(browser) == ["fay"]
+    assert browser.find_element(By.ID, "shown").text == "1 of 6 students shown"
+
+
+def test_a_students_name_opens_their_report_in_chromium(graded: Path, browser: Any) -> None:
+    from selenium.webdriver.common.by import By  # noqa: PLC0415
+
+    browser.get((graded / "class.html").as_uri())
+    browser.find_element(By.LINK_TEXT, "cat").click()
+    assert browser.current_url == (graded / "cat" / "report.html").as_uri()
+    assert browser.title == "DD2410 Mapping: cat.py"
+
+
+def test_the_charts_are_inline_svg_with_whole_labels_drawn_in_chromium(
+    graded: Path, browser: Any
+) -> None:
+    page = (graded / "class.html").read_text()
+    assert page.count("<svg ") == 3  # grades, pass rates, one bag's histogram
+    assert "data:image/png" not in page
+    browser.get((graded / "class.html").as_uri())
+    sizes = browser.execute_script(
+        "return Array.from(document.querySelectorAll('figure svg'))"
+        ".map((s) => [s.getBoundingClientRect().width, s.getBoundingClientRect().height]);"
+    )
+    assert len(sizes) == 3 and all(w > 300 and h > 100 for w, h in sizes), sizes
+    texts = browser.execute_script(
+        "return Array.from(document.querySelectorAll('figure svg text')).map((t) => t.textContent);"
+    )
+    assert "stage_4_short: map with free space (C)" in texts  # whole, not cut

@@ -80,6 +80,8 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "capture_validation",
             "classwork/__init__",
             "classwork/class_page",  # grade-all's class.html: reads results.json only
+            "classwork/gradebook",  # export's gradebooks: reads results.json only
+            "classwork/roster",
             "classwork/similarity",  # reads source text only
             "classwork/submissions",
             "kth/__init__",

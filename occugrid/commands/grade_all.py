@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from grader.classwork.submissions import students
 from occugrid import paths
+from occugrid.commands.export import add_roster_arguments, check_roster, roster_match
 from occugrid.commands.grade import (
     add_berkeley_grading_arguments,
     add_kth_grading_arguments,
@@ -73,6 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _add_similarity_flag(parser: argparse.ArgumentParser) -> None:
+    add_roster_arguments(parser)
     parser.add_argument(
         "--similarity",
         action="store_true",
@@ -83,11 +85,20 @@ def _add_similarity_flag(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def check_before_grading(args: argparse.Namespace, everyone: dict[str, Path]) -> None:
+    """What would stop the class files after the grading is said first: the roster, the extra."""
+    from grader.classwork.class_page import require_class_extras  # noqa: PLC0415
+
+    check_roster(args, list(everyone))
+    require_class_extras(similarity=args.similarity)
+
+
 def write_class_files(lab: str, args: argparse.Namespace, everyone: dict[str, Path]) -> None:
     """DIR/class.html over every graded student, after the similarity reports when asked."""
     from grader.classwork.class_page import write_class_files as write_files  # noqa: PLC0415
 
-    for line in write_files(lab, args.out, everyone, similarity=args.similarity):
+    roster = roster_match(args, list(everyone))
+    for line in write_files(lab, args.out, everyone, similarity=args.similarity, roster=roster):
         print(line)
 
 
@@ -101,6 +112,7 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
         raise OccugridError(msg)
     roles = grading_roles(args)
     everyone = students(args.submissions)
+    check_before_grading(args, everyone)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
@@ -240,6 +252,7 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
         raise OccugridError(msg)
     roles = grading_roles(args)
     everyone = students(args.submissions)
+    check_before_grading(args, everyone)
     tolerance, sign = berkeley_tolerances(args)
     limits = kth_limits(args)
     cache = args.cache or args.out / ".reference-cache"

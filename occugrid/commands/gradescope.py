@@ -10,6 +10,7 @@ import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from occugrid import paths
 from occugrid.commands.grade import (
@@ -143,13 +144,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                 "zip. Prints the timeout to set on Gradescope."
             ),
         )
-        _add_arguments(sub, command)
+        add_autograder_arguments(sub, command)
         sub.set_defaults(func=gradescope_command)
 
 
-def _add_arguments(parser: argparse.ArgumentParser, command: LabCommand) -> None:
+def add_autograder_arguments(
+    parser: argparse.ArgumentParser,
+    command: LabCommand,
+    out_help: str = "the zip to write (autograder.zip)",
+) -> None:
     """The options of both labs' subcommands, with each lab's help and settings."""
-    parser.add_argument("--out", type=Path, required=True, help="the zip to write (autograder.zip)")
+    parser.add_argument("--out", type=Path, required=True, help=out_help)
     parser.add_argument("--bags", type=Path, action="append", default=None, help=command.bags_help)
     parser.add_argument("--hidden", type=Path, default=None, help=command.hidden_help)
     parser.add_argument(
@@ -168,9 +173,10 @@ def _add_arguments(parser: argparse.ArgumentParser, command: LabCommand) -> None
     )
 
 
-def gradescope_command(args: argparse.Namespace) -> int:
+def autograder_inputs(args: argparse.Namespace) -> dict[str, Any]:
+    """build_autograder's keyword arguments from the command line (gradescope and prairielearn
+    build the same staged source)."""
     from grader.berkeley.grade import bag_name  # noqa: PLC0415  # keeps --help fast
-    from grader.gradescope.build import build_autograder  # noqa: PLC0415
 
     command = LABS[args.lab]
     reference = args.reference or paths.reference_solution(args.lab)
@@ -185,18 +191,23 @@ def gradescope_command(args: argparse.Namespace) -> int:
             "note: no hidden bags (--hidden DIR): a submission made to fit the public bags "
             f"would pass; make some with `{command.make_hidden}`"
         )
-    print(f"running the reference on {len(bags)} bag(s) for the zip's cache ...")
-    built = build_autograder(
-        args.out,
-        args.lab,
-        kit=paths.kit_root(),
-        bags=bags,
-        hidden=hidden,
-        reference=reference,
-        settings=command.settings(args),
-        limits=kth_limits(args),
-        roles=grading_roles(args),
-    )
+    print(f"running the reference on {len(bags)} bag(s) for the cache ...")
+    return {
+        "kit": paths.kit_root(),
+        "bags": bags,
+        "hidden": hidden,
+        "reference": reference,
+        "settings": command.settings(args),
+        "limits": kth_limits(args),
+        "roles": grading_roles(args),
+    }
+
+
+def gradescope_command(args: argparse.Namespace) -> int:
+    from grader.gradescope.build import build_autograder  # noqa: PLC0415  # keeps --help fast
+
+    command = LABS[args.lab]
+    built = build_autograder(args.out, args.lab, **autograder_inputs(args))
     size = built.path.stat().st_size
     print(f"wrote {built.path} ({built.files} files, {size / 1e6:.1f} MB)")
     print(f"  public bags: {', '.join(built.bags) or 'none'}")

@@ -12,6 +12,7 @@ from pathlib import Path
 from grader.classwork.similarity import DEFAULT_THRESHOLD, find_similar, sources, write_reports
 from grader.classwork.submissions import students
 from occugrid.errors import OccugridError
+from occugrid.extras import require_extra
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -58,6 +59,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def similarity_command(args: argparse.Namespace) -> int:
+    require_extra("copydetect", "occugrid similarity")
     if not 0.0 < args.threshold <= 1.0:
         msg = f"--threshold {args.threshold}: give a fraction above 0 and at most 1"
         raise OccugridError(msg)
