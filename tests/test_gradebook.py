@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from grader.classwork.class_page import roster_rows
+from grader.classwork.class_page import class_report_html, roster_rows
 from grader.classwork.roster import RosterError, match, read_roster
 from occugrid.cli import main
 from occugrid.errors import MissingExtraError
@@ -265,6 +265,12 @@ def test_roster_rows_link_reports_and_only_the_viewers_that_exist(graded: Path) 
         ("ben", "graded", "ben/results.json", []),  # no report.html was written
         ("zed", "missing", None, []),
     ]
+    page = class_report_html("kth", loaded, rows=rows)
+    assert (
+        "<td data-sort='ann'><a href='ann/report.html'>ann</a> "
+        "<small><a href='ann/viewers/stage_1.html'>stage_1</a></small></td>"
+    ) in page
+    assert "passwd" not in page
 
 
 def _without(monkeypatch: pytest.MonkeyPatch, missing: str) -> None:
