@@ -327,3 +327,16 @@ def test_roster_errors_are_occugrid_errors() -> None:
     assert issubclass(RosterError, Exception)
     with pytest.raises(RosterError, match="no such file"):
         read_roster(Path("/nonexistent/roster.csv"))
+
+
+def test_a_students_name_with_quotes_and_markup_is_escaped_in_the_roster(tmp_path: Path) -> None:
+    student = "o'neil<b>"
+    (tmp_path / student).mkdir()
+    (tmp_path / student / "report.html").write_text("<html></html>")
+    results = {student: kth_results("C", 2.0)}
+    page = class_report_html("kth", results, rows=roster_rows(tmp_path, [student], results))
+    assert (
+        "<td data-sort='o&#x27;neil&lt;b&gt;'><a href='o%27neil%3Cb%3E/report.html'>"
+        "o&#x27;neil&lt;b&gt;</a></td>"
+    ) in page
+    assert "<b>" not in page  # the name's markup is shown, never made

@@ -301,8 +301,10 @@ def roster_rows(
 
 
 def _cell(text: str, sort: str | float | None = None, css: str = "", title: str = "") -> str:
-    attrs = f" data-sort='{sort}'" if sort is not None else ""
-    attrs += f" class='{css}'" if css else ""
+    """A roster cell; `text` is HTML already, the attributes are escaped here (a folder's name
+    is the student's, and may hold any character)."""
+    attrs = f" data-sort='{html.escape(str(sort))}'" if sort is not None else ""
+    attrs += f" class='{html.escape(css)}'" if css else ""
     attrs += f" title='{html.escape(title)}'" if title else ""
     return f"<td{attrs}>{text}</td>"
 
@@ -366,7 +368,8 @@ def roster_table(lab: str, rows: list[RosterRow], similarity: Similarity | None 
             mine = sorted(partners.get(row.student, []), key=lambda p: -p[1])
             text = ", ".join(f"{html.escape(other)} ({score:.2f})" for other, score in mine)
             cells.append(_cell(text, mine[0][1] if mine else 0))
-        body.append(f"<tr class='{row.status.replace(' ', '_')}'>{''.join(cells)}</tr>")
+        css = html.escape(row.status.replace(" ", "_"))
+        body.append(f"<tr class='{css}'>{''.join(cells)}</tr>")
     body.append("</tbody></table>")
     body.append(_ROSTER_SCRIPT)
     return "\n".join(body)
