@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from grader.classwork.class_page import class_report_html, roster_rows
+from grader.classwork.class_page import _short, class_report_html, roster_rows
 from grader.classwork.roster import RosterError, match, read_roster
 from occugrid.cli import main
 from occugrid.errors import MissingExtraError
@@ -340,3 +340,15 @@ def test_a_students_name_with_quotes_and_markup_is_escaped_in_the_roster(tmp_pat
         "o&#x27;neil&lt;b&gt;</a></td>"
     ) in page
     assert "<b>" not in page  # the name's markup is shown, never made
+
+
+def test_a_long_test_name_heads_its_column_by_both_ends_and_whole_in_its_tooltip() -> None:
+    name = "Checkpoint 1: Initialize() returns False without ~topics/sensor"
+    assert _short(name) == "CP 1: Initialize()…ithout ~topics/sensor"
+    assert _short("stage_1: occupied cells (E)") == "stage_1: occupied cells (E)"
+    extra = {"lab": "berkeley", "checkpoints": {"1": False, "2": False}}
+    results = {
+        "a": {"score": 0.0, "tests": [{"name": name, "status": "failed"}], "extra_data": extra}
+    }
+    page = class_report_html("berkeley", results)
+    assert f"<th data-type='num' class='test' title='{name}'>{_short(name)}</th>" in page

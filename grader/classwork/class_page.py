@@ -44,6 +44,7 @@ td.n { text-align: right; }
 #roster th[data-order=desc]::after { content: " \\25BC"; }
 #roster td.passed { color: #1a7f37; } #roster td.failed { color: #c62828; }
 #roster tr.missing td, #roster tr.not_gradable td { background: #fff8e1; }
+#roster th.test { font-size: 0.8em; font-weight: normal; max-width: 9em; }
 #filter { font-size: 1em; padding: 0.3em; width: 24em; margin: 0.5em 0; }
 """
 # Sorts the roster by the column whose header is clicked (again: the other way), numbers by
@@ -87,6 +88,7 @@ SLOWEST = 5
 HISTOGRAM_BINS = 10
 _BAR = "#4285f4"
 LABEL_WIDTH = 48  # characters a chart's label is wrapped at (never cut)
+HEADER_CHARS = 40  # a roster column's header beyond this is cut; hovering shows it whole
 # kth verdicts sorted best last, so a click on the column puts the F first
 GRADE_ORDER = {"F": 0, "E": 1, "C": 2}
 
@@ -309,6 +311,17 @@ def _cell(text: str, sort: str | float | None = None, css: str = "", title: str 
     return f"<td{attrs}>{text}</td>"
 
 
+def _short(test: str) -> str:
+    """A test's column header: its name, "Checkpoint N" as "CP N", with the middle left out
+    beyond HEADER_CHARS, since tests of one kind differ at their ends (`... returns False
+    without ~x/num`); the whole name is the header's tooltip and in the pass-rate table."""
+    short = re.sub(r"\ACheckpoint (\d)", r"CP \1", test)
+    if len(short) <= HEADER_CHARS:
+        return short
+    head = HEADER_CHARS // 2 - 2
+    return short[:head] + "…" + short[-(HEADER_CHARS - head - 1) :]
+
+
 def roster_table(lab: str, rows: list[RosterRow], similarity: Similarity | None = None) -> str:
     """The roster as a table the page's script sorts and filters."""
     tests = list(dict.fromkeys(t["name"] for r in rows if r.results for t in r.results["tests"]))
@@ -323,7 +336,13 @@ def roster_table(lab: str, rows: list[RosterRow], similarity: Similarity | None 
         for pair in similarity.flagged:
             partners.setdefault(pair.a.name, []).append((pair.b.name, pair.score))
             partners.setdefault(pair.b.name, []).append((pair.a.name, pair.score))
-    ths = "".join(f"<th data-type='{kind}'>{html.escape(h)}</th>" for h, kind in head)
+    ths = "".join(
+        f"<th data-type='{kind}' class='test' title='{html.escape(h)}'>"
+        f"{html.escape(_short(h))}</th>"
+        if h in tests
+        else f"<th data-type='{kind}'>{html.escape(h)}</th>"
+        for h, kind in head
+    )
     body = [
         "<input id='filter' type='search' placeholder='Filter: a name, a status, a grade' "
         "aria-label='filter the roster'>",
