@@ -352,3 +352,16 @@ def test_a_long_test_name_heads_its_column_by_both_ends_and_whole_in_its_tooltip
     }
     page = class_report_html("berkeley", results)
     assert f"<th data-type='num' class='test' title='{name}'>{_short(name)}</th>" in page
+
+
+def test_canvas_file_from_a_roster_without_canvas_ids_names_the_key_as_sis_login_id(
+    graded: Path, tmp_path: Path
+) -> None:
+    roster = write(tmp_path / "kth.csv", "Student,Username\nAnn Ek,ann\nBen Berg,ben\n")
+    target = tmp_path / "canvas.csv"
+    args = ["--out", str(target), "--roster", str(roster), "--roster-key", "Username"]
+    assert export("canvas", str(graded), *args, "--assignment", "Mapping (7)") == 0
+    assert target.read_text(encoding="utf-8").splitlines()[2:] == [
+        "Ann Ek,,,ann,,2",
+        "Ben Berg,,,ben,,1",
+    ]

@@ -141,11 +141,10 @@ def canvas_csv(lines: list[Entry], matched: Match | None, assignment: str, top: 
     """Canvas's gradebook CSV: the five info columns, the assignment, Points Possible."""
     rows = [[*CANVAS_INFO, assignment], ["    Points Possible", "", "", "", "", _points(top)]]
     for line in lines:
-        if matched is not None:
-            cells = matched.roster.rows[line.student]
-            info = [cells.get(c, "") for c in CANVAS_INFO]
-        else:  # Canvas matches a row by its SIS Login ID when it has no Canvas ID
-            info = [line.student, "", "", line.student, ""]
+        cells = matched.roster.rows[line.student] if matched is not None else {}
+        info = [cells.get(c, "") for c in CANVAS_INFO]
+        if not any(info[1:4]):  # no Canvas id of any kind: Canvas matches the SIS Login ID
+            info = [info[0] or line.student, "", "", line.student, info[4]]
         rows.append([*info, _points(line.score)])
     return _csv_text(rows)
 
