@@ -21,7 +21,7 @@ import numpy as np
 
 from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.errors import OccugridError
-from occugrid.numpy_compat import FAITHFUL
+from occugrid.numpy_compat import is_known
 from occugrid.sandbox_capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 
 MAX_JSON_BYTES = 64 * 1024
@@ -193,7 +193,7 @@ def _numpy_names(value: Any) -> tuple[str, ...]:
     """The removed numpy names a run reported resolving, those the kit resolves only."""
     if not isinstance(value, list):
         return ()
-    return tuple(dict.fromkeys(v for v in value if isinstance(v, str) and v in FAITHFUL))
+    return tuple(dict.fromkeys(v for v in value if isinstance(v, str) and is_known(v)))
 
 
 def _update_attributes(value: Any) -> tuple[str, ...]:

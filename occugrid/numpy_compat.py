@@ -6,8 +6,12 @@ calls `np.PINF`, which numpy 2 answers with "np.PINF was removed in the NumPy 2.
 not have) a table of the removed names that have one faithful numpy-1.x meaning (`np.PINF` is
 `np.inf`, `np.float_` is `np.float64`, `np.int` is Python's `int`, `np.product` is `np.prod`, ...);
 each name used is logged once on stderr and remembered for the run's report (`used()`).
-A removed name without a faithful meaning (a helper `numpy.testing` no longer has) still fails,
-and `explain(exc)` words the failure with the name and the numpy version the kit runs (both
+Real student code also imports helpers from numpy 1.x's private modules (an editor's
+auto-import picked `from numpy.testing._private.utils import rand`): `PRIVATE` gives those
+modules the same hook for the names they no longer have, with the definition of numpy 1.17 (the
+numpy of the course's Ubuntu 20.04), reported as `module.name`. A removed name without a
+faithful meaning (a helper `numpy.testing` no longer has) still fails, and `explain(exc)` words
+the failure with the name and the numpy version the kit runs (both
 labs' runners word a numpy failure with it: `occugrid.assignments.versions` defers to it).
 
 The processes that run a student's code install it: the sandboxed capture process
@@ -18,6 +22,8 @@ The processes that run a student's code install it: the sandboxed capture proces
 from __future__ import annotations
 
 import builtins
+import importlib
+import random
 import re
 import sys
 import sysconfig
@@ -98,7 +104,40 @@ FAITHFUL: dict[str, tuple[Callable[[], Any], str]] = {
     "msort": (lambda: _msort, "np.sort(a, axis=0)"),
 }
 
+
+def _rand(*args: int) -> np.ndarray:
+    """numpy 1.17's numpy.testing._private.utils.rand: a float64 array of shape `args` filled
+    element by element from Python's own `random.random()` (not numpy's generator: "this only
+    uses the standard library")."""
+    results = np.zeros(args, np.float64)
+    flat = results.flat
+    for i in range(len(flat)):
+        flat[i] = random.random()
+    return results
+
+
+# private module -> name -> (its numpy-1.17 value, what to write instead). Read from numpy
+# 1.17.0's numpy/testing/_private/utils.py (`def rand(*args)`, listed in its __all__); numpy
+# 1.24 (Debian's, under its ROS 1) and numpy 2 no longer have it.
+PRIVATE: dict[str, dict[str, tuple[Callable[[], Any], str]]] = {
+    "numpy.testing._private.utils": {
+        "rand": (lambda: _rand, "np.random.rand(*shape), or random.random()"),
+    },
+}
+
 _used: list[str] = []
+_hooked: list[tuple[Any, Any]] = []  # (private module, its own __getattr__ or None)
+
+
+def is_known(name: str) -> bool:
+    """Whether `name` (as `used()` reports it) is one this module resolves."""
+    module, _, attribute = name.rpartition(".")
+    return name in FAITHFUL or attribute in PRIVATE.get(module, {})
+
+
+def _spelling(name: str) -> str:
+    module, _, attribute = name.rpartition(".")
+    return FAITHFUL[name][1] if name in FAITHFUL else PRIVATE[module][attribute][1]
 
 
 def install() -> None:
@@ -122,6 +161,36 @@ def install() -> None:
         return original(name)
 
     np.__getattr__ = __getattr__  # type: ignore[attr-defined]
+    for module_name, names in PRIVATE.items():
+        _install_private(module_name, names)
+
+
+def _install_private(module_name: str, names: dict[str, tuple[Callable[[], Any], str]]) -> None:
+    """The same hook on a private numpy module, for the names of it numpy 1.17 had."""
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError:
+        return  # this numpy has no such module: an import of it fails as numpy says
+    original = vars(module).get("__getattr__")
+
+    def __getattr__(name: str) -> Any:  # noqa: N807  # the module hook Python calls
+        if name in names and name not in vars(module) and _asked_by_student_code():
+            value, spelled = names[name][0](), names[name][1]
+            setattr(module, name, value)
+            _used.append(f"{module_name}.{name}")
+            print(
+                f"occugrid: {module_name}.{name} is not in numpy {np.__version__}; resolved as "
+                f"numpy 1.17 defined it (write {spelled})",
+                file=sys.stderr,
+            )
+            return value
+        if original is None:
+            msg = f"module {module_name!r} has no attribute {name!r}"
+            raise AttributeError(msg)
+        return original(name)
+
+    _hooked.append((module, original))
+    module.__getattr__ = __getattr__  # type: ignore[attr-defined]
 
 
 @contextmanager
@@ -130,13 +199,21 @@ def installed() -> Iterator[None]:
     afterwards (the names resolved in the block are removed again; `used()` keeps them)."""
     had_hook = "__getattr__" in vars(np)
     original = vars(np).get("__getattr__")
-    before = len(_used)
+    before, hooked_before = len(_used), len(_hooked)
     install()
     try:
         yield
     finally:
         for name in _used[before:]:
-            vars(np).pop(name, None)
+            module_name, _, attribute = name.rpartition(".")
+            target = importlib.import_module(module_name) if module_name else np
+            vars(target).pop(attribute or name, None)
+        for module, own in reversed(_hooked[hooked_before:]):
+            if own is None:
+                vars(module).pop("__getattr__", None)
+            else:
+                module.__getattr__ = own
+        del _hooked[hooked_before:]
         if had_hook:
             np.__getattr__ = original  # type: ignore[attr-defined]
         else:
@@ -165,10 +242,22 @@ def used() -> list[str]:
 def describe(names: list[str]) -> str:
     """A line for a report: which removed names a run used and how they were resolved."""
     listed = ", ".join(f"np.{n} (as {FAITHFUL[n][1]})" for n in names if n in FAITHFUL)
-    return (
-        f"Your code uses names numpy 2 removed: {listed}. The kit (numpy {np.__version__}) "
-        "resolved them as numpy 1.x meant them; write the numpy 2 spelling to run anywhere."
+    private = ", ".join(
+        f"{n} (write {_spelling(n)})" for n in names if n not in FAITHFUL and is_known(n)
     )
+    lines = []
+    if listed:
+        lines.append(
+            f"Your code uses names numpy 2 removed: {listed}. The kit (numpy {np.__version__}) "
+            "resolved them as numpy 1.x meant them; write the numpy 2 spelling to run anywhere."
+        )
+    if private:
+        lines.append(
+            f"Your code imports from numpy 1.x's private modules: {private}. The kit (numpy "
+            f"{np.__version__}) resolved them as numpy 1.17 defined them; numpy 1.24 and later "
+            "(and ROS 1 on Debian, which runs 1.24) do not have them."
+        )
+    return " ".join(lines)
 
 
 _MISSING = (

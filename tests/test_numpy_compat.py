@@ -151,3 +151,60 @@ def test_occugrid_run_resolves_them_as_the_grader_does_and_puts_numpy_back(tmp_p
     assert np.load(tmp_path / "out" / "map.npy").dtype == np.float64
     assert "float_" not in vars(np)
     assert vars(np).get("__getattr__") is hook  # numpy's module hook as it was before the run
+
+
+def test_the_private_rand_resolves_as_numpy_1_17_defined_it():
+    # numpy 1.17's numpy.testing._private.utils.rand: float64, shape `args`, filled element by
+    # element from the standard library's random.random()
+    done = _run(
+        "from numpy.testing._private.utils import rand\n"
+        "import random\n"
+        "random.seed(5)\n"
+        "a = rand(2, 3)\n"
+        "random.seed(5)\n"
+        "assert a.dtype == np.float64 and a.shape == (2, 3)\n"
+        "assert a.ravel().tolist() == [random.random() for _ in range(6)]\n"
+        "assert rand().shape == ()\n"
+        "print(numpy_compat.used())\n"
+    )
+    assert done.stdout == "['numpy.testing._private.utils.rand']\n"
+    assert done.stderr == (
+        f"occugrid: numpy.testing._private.utils.rand is not in numpy {np.__version__}; resolved "
+        "as numpy 1.17 defined it (write np.random.rand(*shape), or random.random())\n"
+    )
+
+
+def test_library_code_gets_no_private_rand():
+    done = _run(
+        "import numpy.testing._private.utils as utils\n"
+        f"code = compile('found = hasattr(utils, \"rand\")', {KIT_FILE!r}, 'exec')\n"
+        "scope = {'utils': utils}\n"
+        "exec(code, scope)\n"
+        "print(scope['found'], numpy_compat.used())\n"
+    )
+    assert done.stdout == "False []\n"
+
+
+def test_the_berkeley_node_with_the_private_import_runs_sandboxed_and_the_grade_says_so(
+    tmp_path: Path,
+):
+    from grader.berkeley.grade import numpy_lines  # noqa: PLC0415
+    from grader.berkeley.runs import RunSpec, run_berkeley_plan  # noqa: PLC0415
+    from occugrid import paths  # noqa: PLC0415
+    from occugrid.cli import main  # noqa: PLC0415
+
+    bag = tmp_path / "lab.bag"
+    assert main(["sim", "berkeley", "--duration", "2", "--out", str(bag)]) == 0
+    launch = paths.template_solution("berkeley") / "launch" / "demo.launch"
+    solution = Path(__file__).parent / "submissions" / "berkeley" / "numpy1_private_rand.py"
+    outcome = run_berkeley_plan(solution, [RunSpec("drive", bag, launch)], tmp_path / "out")
+    assert outcome.problems == {}
+    run = outcome.runs["drive"]
+    assert (run.failure, run.numpy_names) == ("", ("numpy.testing._private.utils.rand",))
+    assert run.grid is not None and run.grid.dtype == np.float64
+    assert numpy_lines([run]) == [
+        "Your code imports from numpy 1.x's private modules: numpy.testing._private.utils.rand "
+        f"(write np.random.rand(*shape), or random.random()). The kit (numpy {np.__version__}) "
+        "resolved them as numpy 1.17 defined them; numpy 1.24 and later (and ROS 1 on Debian, "
+        "which runs 1.24) do not have them."
+    ]
