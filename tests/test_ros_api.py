@@ -363,6 +363,21 @@ def test_wait_for_message_times_out_on_bag_time(master: node.Master) -> None:
     assert master.now == 2 * SEC
 
 
+def test_wait_for_message_at_start_up_counts_its_timeout_from_the_bags_first_message(
+    master: node.Master,
+) -> None:
+    # real ROS 1 (tests/test_conformance_ros1.py): a node calling wait_for_message(timeout=60)
+    # before the bag plays gets the bag's first scan, stamped long after time 0 + 60 s
+    _mapper(master)
+    master.replay([("/b", 1000 * SEC, String("b")), ("/a", 1030 * SEC, String("a"))])
+    assert rospy.wait_for_message("/a", String, timeout=60).data == "a"
+    master = _mapper(node.reset())
+    master.replay([("/b", 1000 * SEC, String("b")), ("/a", 1100 * SEC, String("a"))])
+    with pytest.raises(rospy.ROSException, match="timeout exceeded"):
+        rospy.wait_for_message("/a", String, timeout=60)
+    assert master.now == 1060 * SEC
+
+
 def test_sleep_inside_a_callback_queues_that_subscribers_messages(master: node.Master) -> None:
     _mapper(master)
     events: list[str] = []

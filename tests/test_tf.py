@@ -267,6 +267,28 @@ def test_listener_fills_the_buffer_from_tf_and_tf_static(master: node.Master) ->
     ].startswith("Lookup would require extrapolation at time 2.000000000, but only time 1.0")
 
 
+def test_tf2_ros_buffer_keeps_stamps_as_tf2_py_hands_them_over(master: node.Master) -> None:
+    # Debian's tf2_py (tests/test_conformance_ros1.py) passes times to tf2 as to_sec() doubles,
+    # rounded back to the nanosecond: at today's epoch a stamp keeps about 240 ns of precision,
+    # and interpolation goes between the rounded stamps
+    buffer = tf2_ros.Buffer()
+    first, second = 1697036426 * SEC + 686128655, 1697036427 * SEC
+    buffer.set_transform(_stamped("odom", "base", first, (0, 0, 0), 0), "bag")
+    buffer.set_transform(_stamped("odom", "base", second, (1, 0, 0), 0), "bag")
+    latest = buffer.lookup_transform("odom", "base", rospy.Time())
+    assert latest.header.stamp.to_nsec() == second
+    earliest = buffer.lookup_transform("odom", "base", rospy.Time(0, first))
+    assert earliest.header.stamp.to_nsec() == 1697036426 * SEC + 686128616
+    between = buffer.lookup_transform("odom", "base", rospy.Time(1697036426, 800000001))
+    assert between.header.stamp.to_nsec() == 1697036426 * SEC + 799999952
+    # what real tf2 answered for the same three transforms and look-up
+    assert between.transform.translation.x == pytest.approx(0.3627961700388717, abs=1e-15)
+    # tf2_py's answer is an int, not a bool: a student printing it sees 1
+    ok, why = buffer.can_transform_core("odom", "base", rospy.Time(1697036428))
+    assert (type(ok), ok) == (int, 0) and why.startswith("Lookup would require extrapolation")
+    assert repr(buffer.can_transform("odom", "base", rospy.Time(1697036427))) == "1"
+
+
 def test_tf2_ros_exceptions_are_tf2s_and_tfs(master: node.Master) -> None:
     buffer = tf2_ros.Buffer()
     with pytest.raises(tf2_ros.LookupException):

@@ -31,7 +31,9 @@ Replay happens inside the node's own calls, on its own thread, so a run is deter
 - `rospy.is_shutdown()` is True once shut down. Called again with no replay since its previous
   call (a busy loop), it first delivers the next message; so `while not rospy.is_shutdown():`
   loops, with or without a sleep, end with the bag. A single call never consumes a message.
-- `rospy.wait_for_message()` delivers until one arrives on its topic.
+- `rospy.wait_for_message()` delivers until one arrives on its topic; its timeout counts bag time
+  from the call, or from the bag's first message when called before it (rospy counts wall time
+  while the bag plays).
 - These work inside callbacks too; a subscriber still inside its callback gets its new messages
   queued (at most `queue_size`, oldest dropped) as its rospy thread would. Otherwise every message
   is delivered: a slow callback never loses messages, unlike real ROS.
@@ -631,7 +633,14 @@ class Master:
         """rospy.wait_for_message: replay until a message arrives on `topic`."""
         got: list[Any] = []
         sub = self.subscribe(topic, msgtype, got.append)
-        deadline = None if timeout_ns is None else self.now + timeout_ns
+        # rospy counts the timeout in wall-clock time from the call, while the bag plays at its
+        # own rate: here bag time from now, or, before the bag's first message (a node waiting
+        # at start-up, with no clock yet), from that message, as the wait outlasts the bag's
+        # start under rosbag play (real ROS 1 gave the first scan where time 0 + timeout failed)
+        deadline = None
+        if timeout_ns is not None:
+            first = None if self.now or self._closed else self._peek()
+            deadline = (first[1] if first is not None else self.now) + timeout_ns
         try:
             self._flush()
             while not got:

@@ -6,6 +6,7 @@ TransformListener subscribes its Buffer to /tf and /tf_static, so the replayed b
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import rospy
@@ -55,6 +56,18 @@ def _stamp_ns(time: Any) -> int:
     return int(time.to_nsec())
 
 
+def _tf2_time_ns(time: Any) -> int:
+    """A time as tf2 gets it from Python: tf2_py hands it over as `to_sec()`, a double, which
+    tf2 makes a ros::Time again with `fromSec` (rounded to the nearest nanosecond). Stamps of
+    today's epoch keep about 240 ns of their precision: real ROS 1 stores a transform stamped
+    ...686128655 as ...686128616, looks up and returns times rounded alike, and interpolates
+    between the rounded stamps (tests/test_conformance_ros1.py, Debian's tf2_py 0.7)."""
+    secs, nsecs = divmod(_stamp_ns(time), 1_000_000_000)
+    seconds = float(secs) + float(nsecs) / 1e9  # genpy's to_sec
+    whole = math.floor(seconds)
+    return whole * 1_000_000_000 + math.floor((seconds - whole) * 1e9 + 0.5)
+
+
 def _filled(cls: type, *values: Any) -> Any:
     """`cls(*values)` with a value for every field, in field order, built without the
     constructor's argument checks: they cost more than the lookup itself (one per scan)."""
@@ -89,7 +102,7 @@ class Buffer:
         problem = self._core.set_transform(
             transform.header.frame_id,
             transform.child_frame_id,
-            _stamp_ns(transform.header.stamp),
+            _tf2_time_ns(transform.header.stamp),
             (t.x, t.y, t.z),
             (q.x, q.y, q.z, q.w),
             static=static,
@@ -117,13 +130,15 @@ class Buffer:
     # -- queries -----------------------------------------------------------------------------
 
     def lookup_transform_core(self, target_frame: str, source_frame: str, time: Any) -> Any:
-        value = self._core.lookup(target_frame, source_frame, _stamp_ns(time))
+        value = self._core.lookup(target_frame, source_frame, _tf2_time_ns(time))
         return _to_msg(target_frame, source_frame, value)
 
     def can_transform_core(
         self, target_frame: str, source_frame: str, time: Any
-    ) -> tuple[bool, str]:
-        return self._core.can_transform(target_frame, source_frame, _stamp_ns(time))
+    ) -> tuple[int, str]:
+        # tf2_py answers (1, "") or (0, why): an int, which can_transform passes on
+        ok, error = self._core.can_transform(target_frame, source_frame, _tf2_time_ns(time))
+        return int(ok), error
 
     def _wait(self, ready: Any, timeout: Any) -> None:
         """tf2_ros's wait: sleep 1/20 s of bag time (letting the replay go on) until `ready()`
@@ -160,7 +175,11 @@ class Buffer:
             timeout,
         )
         stamped = self._core.lookup_full(
-            target_frame, _stamp_ns(target_time), source_frame, _stamp_ns(source_time), fixed_frame
+            target_frame,
+            _tf2_time_ns(target_time),
+            source_frame,
+            _tf2_time_ns(source_time),
+            fixed_frame,
         )
         return _to_msg(target_frame, source_frame, stamped)
 
