@@ -25,6 +25,7 @@ HEAVY_MODULES = frozenset(
         "test_check",
         "test_check_berkeley",
         "test_class_report",
+        "test_conformance_ros1",
         "test_correct_maps",
         "test_docs",
         "test_grade_berkeley",
