@@ -159,7 +159,10 @@ def main():
                     break
                 if topic in scan_topics:
                     report["handled"][topic] = report["handled"].get(topic, 0) + 1
-        time.sleep(0.5)  # the Marker publisher's queue drains
+        # the node's Marker publisher has a queue (queue_size 10): let it drain, at most 0.5 s
+        drained = time.monotonic() + 0.5
+        while report["markers"] < sum(report["handled"].values()) and time.monotonic() < drained:
+            time.sleep(0.01)
 
     try:
         uri = node_uri(master, args.node)
