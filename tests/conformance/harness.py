@@ -93,18 +93,37 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _descendants(pid: int) -> list[int]:
+    """Every process below `pid` (from /proc): roslaunch starts each node, and roscore its
+    rosmaster, in a session of its own, outside the process group."""
+    parents: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            parents.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        children = parents.get(todo.pop(), [])
+        found += children
+        todo += children
+    return found
+
+
 def _stop_group(process: subprocess.Popen[Any], grace: float = 10.0) -> None:
-    """SIGINT to the process's group (what Ctrl-C does to roslaunch), then SIGKILL."""
+    """SIGINT to the process's group (what Ctrl-C does to roslaunch), then SIGKILL to the group
+    and to every process it had started that is still there."""
+    below = _descendants(process.pid)
     if process.poll() is None:
         try:
             os.killpg(process.pid, signal.SIGINT)
             process.wait(grace)
         except subprocess.TimeoutExpired:
             pass
-        except ProcessLookupError:
-            return
     with contextlib.suppress(ProcessLookupError):
         os.killpg(process.pid, signal.SIGKILL)
+    for pid in below:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
     process.wait()
 
 
