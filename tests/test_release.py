@@ -73,8 +73,13 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "__init__",
             "berkeley/__init__",
             "berkeley/check",
+            "berkeley/checkpoint1",
+            "berkeley/checkpoint2",
+            "berkeley/explain",
             "berkeley/grade",
             "berkeley/hints",  # the mistakes' hint texts and map comparisons: no reference code
+            "berkeley/lab",
+            "berkeley/reference",  # the reference's runs and their cache: no reference code
             "berkeley/runs",
             "berkeley/scenarios",
             "capture_validation",
