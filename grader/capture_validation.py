@@ -295,6 +295,9 @@ class BerkeleyRunCapture:
     declared: dict[str, tuple[ReportedValue, str]] = field(default_factory=dict)
     undeclared: tuple[str, ...] = ()
     unset: tuple[str, ...] = ()
+    # ROS 2: the parameters the launch handed the node (name -> value), and the launch file's name
+    handed: dict[str, ReportedValue] = field(default_factory=dict)
+    launch_file: str = ""
 
 
 MAX_PARAMETERS = 64  # a ROS 2 run's declared parameters, and the names of each list
@@ -324,6 +327,22 @@ def _ros2_parameters(
         name, kind = _typed(entry, "name", (str,))[:200], _typed(entry, "type", (str,))[:40]
         declared[name] = (_value(entry.get("value"), f"parameter {name[:60]!r}"), kind)
     return declared, _names(data, "undeclared"), _names(data, "unset")
+
+
+def _handed(data: dict[str, Any]) -> dict[str, ReportedValue]:
+    """A ROS 2 run's launch parameters as handed to the node (missing in older runs: none)."""
+    entries = data.get("handed", [])
+    if not isinstance(entries, list) or len(entries) > MAX_PARAMETERS:
+        msg = f"{RUN_FILE}: handed is not a list of at most {MAX_PARAMETERS} parameters"
+        raise CaptureError(msg)
+    handed = {}
+    for entry in entries:
+        if not isinstance(entry, dict):
+            msg = f"{RUN_FILE}: a handed parameter is {type(entry).__name__}"
+            raise CaptureError(msg)
+        name = _typed(entry, "name", (str,))[:200]
+        handed[name] = _value(entry.get("value"), f"parameter {name[:60]!r}")
+    return handed
 
 
 def _value(data: Any, where: str) -> ReportedValue:
@@ -435,6 +454,8 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         declared=declared,
         undeclared=undeclared,
         unset=unset,
+        handed=_handed(data) if ros == 2 else {},
+        launch_file=str(data.get("launch_file", ""))[:200] if ros == 2 else "",
     )
 
 

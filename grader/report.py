@@ -333,14 +333,16 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
         f"<p>{badges}</p>",
         f"<p>{total} of {len(gating)} gating tests passed (they decide the checkpoints); "
         f"{sum(r.passed for r in advice)} of {len(advice)} advice tests passed (reported with "
-        "their hints, counted for nothing). The node runs with the lab's own "
-        "demo.launch. Checkpoint 1: the parameters (launch defaults, command-line overrides, "
-        "Initialize() False when one is missing). Checkpoint 2: targeted scans exactly, "
-        "random_downsample statistically, and the bags within tolerance (at most "
+        "their hints, counted for nothing). The node runs with its package's own launch file "
+        "when it has one, else the course's. Checkpoint 1: the parameters (launch defaults, "
+        "command-line overrides, Initialize() False when one is missing). Checkpoint 2: "
+        "targeted scans exactly, random_downsample statistically, and the bags within tolerance "
+        "(at most "
         f"{grade.tolerance:.0%} of the updated voxels more than one update step off the "
         f"{right_name}'s, at most {grade.sign_tolerance:.0%} of another sign, none beyond the "
         "thresholds).</p>",
     ]
+    body.extend(f"<div class='hint'>{html.escape(n)}</div>" for n in grade.notes)
     body.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in grade.hints)
     body.append("<h2>Checkpoint 1: parameters</h2>")
     body.append("<table><tr><th>test</th><th></th><th>role</th><th>detail</th></tr>")

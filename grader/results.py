@@ -160,6 +160,7 @@ def berkeley_summary(grade: BerkeleyGrade) -> str:
     hidden = sum(r.hidden for r in grade.results)
     if hidden:
         lines.append(f"  {hidden} test(s) on hidden bags: shown when grades are published")
+    lines.extend(f"  note: {note}" for note in grade.notes)
     lines.extend(f"  hint: {hint}" for hint in grade.hints)
     if grade.isolation_note:
         lines.append(f"Sandbox: {grade.isolation_note}")
@@ -184,6 +185,7 @@ def berkeley_results(grade: BerkeleyGrade) -> dict[str, Any]:
             "bags": {b.bag: "pass" if b.passed else "fail" for b in grade.of(BagResult)},
             "callback_seconds": round(grade.callback_seconds, 3),
             "hints": list(grade.hints),
+            "notes": list(grade.notes),  # how it ran: its own launch file, aliased names
         },
     }
 

@@ -234,8 +234,14 @@ def ros2_parameters(run: Any) -> dict[str, Any]:
     """What run.json says of a ROS 2 run's parameters (a `Ros2Run`, or None when the node
     never started): bounded lists of names and values."""
     if run is None:
-        return {"declared": [], "undeclared": [], "unset": []}
+        return {"declared": [], "undeclared": [], "unset": [], "handed": []}
     return {
+        # what the launch handed the node: the grader runs the reference with the same values
+        "handed": [
+            {"name": str(name)[:NAME_LIMIT], "value": describe_value(value)}
+            for name, value in list(run.params.items())[:MAX_PARAMETERS]
+        ],
+        "launch_file": "" if run.launch is None else run.launch.name[:NAME_LIMIT],
         "declared": [
             {"name": name[:NAME_LIMIT], "value": describe_value(value), "type": str(kind)[:40]}
             for name, (value, kind) in list(run.declared.items())[:MAX_PARAMETERS]
@@ -259,6 +265,9 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
+    options: dict[str, Any] = {}
+    if ros == 2:
+        options["aliases"] = {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
         run = runner(
@@ -269,6 +278,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
             seed=spec.get("seed", 0),
             on_initialize=watch,
             on_first_callback=lambda: write_milestone(out, first.name, began),
+            **options,
         )
     except NodeError as exc:
         run = getattr(exc, "run", None)
@@ -322,7 +332,8 @@ def capture_berkeley(
     for spec in runs:
         folder = out / spec["name"]
         folder.mkdir(parents=True, exist_ok=True)
-        located = {**spec, "bag": files[spec["bag"]], "launch": files[spec["launch"]]}
+        launch = spec.get("launch")  # None: the solution's own launch file
+        located = {**spec, "bag": files[spec["bag"]], "launch": launch and files[launch]}
         _berkeley_run(located, solution, folder, ros)
 
 

@@ -28,6 +28,7 @@ HEAVY_MODULES = frozenset(
         "test_correct_maps",
         "test_docs",
         "test_grade_berkeley",
+        "test_grade_berkeley_launch",  # issue 17: packages graded with their own launch files
         "test_grade_berkeley_ros2",
         "test_grade_berkeley_ros2_submissions",
         "test_grade_kth",

@@ -77,7 +77,8 @@ def test_ros2_reference_passes_every_test_of_both_checkpoints(
     assert all(_verdicts(grade).values())
     assert grade.checkpoints == {"1": True, "2": True}
     assert grade.ros == 2
-    assert sum(r.points for r in grade.results if r.role == "gating") == 27.0
+    # the four declared/topics|frames/* tests advise (grader/roles.json): 27 tests, 23 points
+    assert sum(r.points for r in grade.results if r.role == "gating") == 23.0
     declared = next(r for r in grade.results if r.test_id == "declared/x/num")
     assert declared.detail == "The node declares 'x/num' (INTEGER) and got the launch file's 25."
 
@@ -97,18 +98,15 @@ def test_node_declaring_x_num_fails_the_grid_declarations_naming_both_names(
     grade = _grade(KNOWN / "declares_x_num", inputs, reference, [])
     failed = [test for test, ok in _verdicts(grade).items() if not ok]
     grid = [f"declared/{a}/{k}" for a in ("x", "y") for k in ("num", "min", "max")]
-    assert failed == ["parameters/defaults", "parameters/overrides", *grid] + [
-        f"scan/{s.name}" for s in SCENARIOS
-    ] + ["downsampling"]
+    # checkpoint 2's runs hand the values under the node's names too: only checkpoint 1 fails
+    assert failed == ["parameters/defaults", "parameters/overrides", *grid]
     declared = next(r for r in grade.results if r.test_id == "declared/x/num")
     assert declared.declared_as == "x_num"
     assert declared.detail == (
         "The launch file passes 'x/num' (25) but the node declares 'x_num' (default 100): "
         "rclpy ignores 'x/num' and the node ran with 100; declare 'x/num'."
     )
-    scan = next(r for r in grade.results if r.test_id == "scan/ray_along_x")
-    assert scan.detail.startswith("The map has shape (100, 100), expected (40, 40)")
-    assert grade.checkpoints == {"1": False, "2": False}
+    assert grade.checkpoints == {"1": False, "2": True}
 
 
 def test_handouts_ros2_walk_passes_both_checkpoints(
@@ -264,5 +262,5 @@ def test_gradescope_zip_of_berkeley_ros2_grades_the_reference_to_full_marks(
     results = run_autograder(root)
     assert results["extra_data"]["ros"] == 2
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
-    assert results["score"] == 27.0
+    assert results["score"] == 23.0
     assert [t["status"] for t in results["tests"]] == ["passed"] * 27

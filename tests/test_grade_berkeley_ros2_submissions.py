@@ -83,16 +83,17 @@ EXPECTED: dict[str, tuple[bool, bool, set[str]]] = {
         PARAMETERS | SCANS | {"downsampling", f"bag/{BAG}"},
     ),
     "bug_resolution_num_minus_1": (False, False, PARAMETERS | SCANS | {f"bag/{BAG}"}),
-    # x/num and y/num declared as x_num and y_num (default 25): the defaults hold, overrides not
+    # x/num and y/num declared as x_num and y_num (default 25): the defaults hold, overrides not;
+    # checkpoint 2 hands the values under x_num and y_num as well, and its maps are right
     "bug_param_not_read": (
         False,
-        False,
-        {"parameters/overrides", "declared/x/num", "declared/y/num", *SCANS, "downsampling"},
+        True,
+        {"parameters/overrides", "declared/x/num", "declared/y/num"},
     ),
     # topics/sensor declared as sensor_topic (default /scan): its maps are right
     "bug_sensor_topic_name": (False, True, {"parameters/overrides", "declared/topics/sensor"}),
-    # the whole grid declared as x_num ... (default 100 x 100)
-    "declares_x_num": (False, False, PARAMETERS | GRID | SCANS | {"downsampling", f"bag/{BAG}"}),
+    # the whole grid declared as x_num ... (default 100 x 100): checkpoint 1's tests only
+    "declares_x_num": (False, True, PARAMETERS | GRID),
     # roll is the heading: the map turns as soon as the robot does; random_downsample holds
     "bug_quaternion_xyzw": (True, False, SCANS | {f"bag/{BAG}"}),
     # the crashes: what was declared before the crash passes
@@ -129,8 +130,10 @@ TWINS = (
     "perray_walk", "bug_free_drift", "bug_no_clamping", "bug_not_once_per_ray",
     "bug_pose_ignored", "bug_position_not_added", "bug_sin_cos_swapped",
     "bug_thresholds_wrong_side", "bug_probabilities_not_log_odds", "bug_resolution_num_minus_1",
-    "bug_param_not_read", "walk_coarse_step", "walk_whole_voxel_step", "bug_numpy1_import",
+    "walk_coarse_step", "walk_whole_voxel_step", "bug_numpy1_import",
 )  # fmt: skip
+# bug_param_not_read's ROS 1 twin (~x_num read for ~x/num) still fails checkpoint 2: the ROS 1
+# runs do not hand a value under the name the node reads (issue 17, ROS 2 only so far)
 # checked with `check berkeley` too: one of each kind of verdict
 CHECKED = (
     "perray_walk", "walk_coarse_step", "bug_no_clamping", "bug_sin_cos_swapped",
@@ -209,7 +212,7 @@ def test_each_ros2_submission_fails_exactly_its_tests(graded_class: Path, name: 
     advice = {
         t["extra_data"]["id"] for t in results["tests"] if t["extra_data"]["role"] == "advice"
     }
-    assert advice == ({"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set())
+    assert advice == NAMES | ({"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set())
     assert results["score"] == len(EVERYTHING - advice) - len(failed - advice)
 
 

@@ -79,6 +79,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley/grade",
             "berkeley/hints",  # the mistakes' hint texts and map comparisons: no reference code
             "berkeley/lab",
+            "berkeley/launches",  # finds a package's launch file by name; never reads it
             "berkeley/reference",  # the reference's runs and their cache: no reference code
             "berkeley/runs",
             "berkeley/scenarios",

@@ -140,16 +140,18 @@ def check_berkeley(
     *,
     limits: Limits | None = None,
     ros: int = 1,
+    launch: Path | None = None,
 ) -> BerkeleyGrade:
     """Run the student's package (or occupancy_grid_2d.py) of the lab's ROS `ros` form on the
     grader's own inputs and the public `bags` in the sandbox, and grade it against the correct
     maps in `maps_dir` (ROS 2: the ROS 1 form's scenario and mistake maps unless `maps_dir`
-    has its own scenarios/)."""
+    has its own scenarios/); `launch`: the course's launch file (ROS 2; None: the kit's)."""
     shared = None
     if ros == 2 and not (maps_dir / SCENARIO_MAPS).is_dir():
         shared = paths.correct_maps_dir("berkeley")
     maps = ShippedMaps(maps_dir, bags, shared)
-    return grade_berkeley(solution, bags, maps, BerkeleyInputs(ros=ros), limits=limits)
+    inputs = BerkeleyInputs(ros=ros, launch=launch)
+    return grade_berkeley(solution, bags, maps, inputs, limits=limits)
 
 
 def check_summary(grade: BerkeleyGrade) -> str:
@@ -174,6 +176,7 @@ def check_summary(grade: BerkeleyGrade) -> str:
                 continue
             lines.extend(f"      {line}" for line in result.detail.splitlines())
             shown.add(result.detail)
+    lines.extend(f"note: {note}" for note in grade.notes)
     lines.extend(f"hint: {hint}" for hint in grade.hints)
     lines.append(
         "On these bags: "

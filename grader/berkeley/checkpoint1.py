@@ -30,7 +30,6 @@ or imports the node.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,9 +40,10 @@ from grader.berkeley.lab import (
     Result,
     first_line,
     initialize_story,
-    launch_parameters,
     logit,
+    name_words,
 )
+from grader.berkeley.launches import CourseLaunch
 from grader.berkeley.scenarios import PARAMETER_BAG_SCANS
 from grader.capture_validation import BerkeleyRunCapture, ReportedValue
 from occugrid.sandbox_capture import BERKELEY_ATTRIBUTES
@@ -65,29 +65,43 @@ class Expected:
         return repr(self.value) if self.kind != "number" else f"{self.value:.6g}"
 
 
-def expected_parameters(overrides: Mapping[str, str] | None = None, ros: int = 1) -> list[Expected]:
-    """The lab's table of attributes, with the values the launch file (and `overrides`) give;
-    the sources name ROS 1's private parameters (`~x/num`), ROS 2's as declared (`x/num`)."""
-    p = launch_parameters(overrides, ros)
+def expected_parameters(
+    overrides: Mapping[str, str] | None = None,
+    ros: int = 1,
+    course: CourseLaunch | None = None,
+    values: Mapping[str, Any] | None = None,
+) -> list[Expected]:
+    """The lab's table of attributes, with the values the course's launch file (`course`, None:
+    the kit's) gives under canonical `overrides`, or `values` (canonical name -> value: what a
+    submission's own launch handed its node); the sources name ROS 1's private parameters
+    (`~x/num`), ROS 2's as the course's launch file passes them (`x/num`, `x_num_param`)."""
+    course = course or CourseLaunch(ros)
+    p = dict(values) if values is not None else course.parameters(overrides)
     t = "~" if ros == 1 else ""
+
+    def n(key: str) -> str:
+        return t + course.source(key)
+
     table = [
         Expected(
             "_random_downsample",
-            f"{t}random_downsample",
+            n("random_downsample"),
             "number",
             float(p["random_downsample"]),
-            "random_downsample",
+            course.source("random_downsample"),
         )
     ]
     for axis in ("x", "y"):
         num, low, high = int(p[f"{axis}/num"]), float(p[f"{axis}/min"]), float(p[f"{axis}/max"])
         table += [
-            Expected(f"_{axis}_num", f"{t}{axis}/num", "int", num, f"{axis}/num"),
-            Expected(f"_{axis}_min", f"{t}{axis}/min", "number", low, f"{axis}/min"),
-            Expected(f"_{axis}_max", f"{t}{axis}/max", "number", high, f"{axis}/max"),
+            Expected(f"_{axis}_num", n(f"{axis}/num"), "int", num, course.source(f"{axis}/num")),
+            Expected(f"_{axis}_min", n(f"{axis}/min"), "number", low, course.source(f"{axis}/min")),
+            Expected(
+                f"_{axis}_max", n(f"{axis}/max"), "number", high, course.source(f"{axis}/max")
+            ),
             Expected(
                 f"_{axis}_res",
-                f"({t}{axis}/max - {t}{axis}/min) / {t}{axis}/num",
+                f"({n(f'{axis}/max')} - {n(f'{axis}/min')}) / {n(f'{axis}/num')}",
                 "number",
                 (high - low) / num,
             ),
@@ -98,14 +112,15 @@ def expected_parameters(overrides: Mapping[str, str] | None = None, ros: int = 1
         ("_free_update", "update/free"),
         ("_free_threshold", "update/free_threshold"),
     ):
-        table.append(Expected(attribute, f"logit({t}{key})", "number", logit(float(p[key])), key))
+        value = logit(float(p[key]))
+        table.append(Expected(attribute, f"logit({n(key)})", "number", value, course.source(key)))
     for attribute, key in (
         ("_sensor_topic", "topics/sensor"),
         ("_vis_topic", "topics/vis"),
         ("_sensor_frame", "frames/sensor"),
         ("_fixed_frame", "frames/fixed"),
     ):
-        table.append(Expected(attribute, f"{t}{key}", "str", str(p[key]), key))
+        table.append(Expected(attribute, n(key), "str", str(p[key]), course.source(key)))
     assert tuple(e.attribute for e in table) == BERKELEY_ATTRIBUTES
     return table
 
@@ -190,10 +205,14 @@ def check_parameters(
     run: BerkeleyRunCapture | None,
     problem: str,
     ros: int = 1,
+    *,
+    course: CourseLaunch | None = None,
+    values: Mapping[str, Any] | None = None,
 ) -> ParameterResult:
     """Initialize() (ROS 2: load_parameters()) True, every attribute right, the node on its
-    topics, the map's shape."""
-    expected = expected_parameters(overrides, ros)
+    topics, the map's shape; the attributes' values are the course launch's under `overrides`,
+    or `values` (what the submission's own launch handed the node)."""
+    expected = expected_parameters(overrides, ros, course, values)
     method, callback = INITIALIZE[ros], CALLBACK[ros]
     result = ParameterResult(
         checkpoint="1", name=name, passed=False, detail="", overrides=overrides, ros=ros
@@ -250,16 +269,6 @@ def check_parameters(
     return result
 
 
-_NAME_FILLERS = {"param", "params", "parameter", "arg", "args"}
-
-
-def _name_words(name: str) -> frozenset[str]:
-    """The words of a parameter's name, singular, without filler: `topics/sensor`,
-    `sensor_topic` and `topic/sensor` read alike, as do `x/num`, `x_num` and `x_num_param`."""
-    words = (w for w in re.split(r"[^a-z0-9]+", name.lower()) if w and w not in _NAME_FILLERS)
-    return frozenset(w[:-1] if len(w) > 3 and w.endswith("s") else w for w in words)
-
-
 def launch_name_match(
     parameter: str,
     attribute: ReportedValue | None,
@@ -268,8 +277,8 @@ def launch_name_match(
     """The node's declared name (of those the launch never set, `unset`: name -> the value it
     got) that stands for the launch's `parameter`: the one whose words are the parameter's;
     else the only one holding the value the parameter's attribute got; None when none does."""
-    words = _name_words(parameter)
-    alike = [name for name in unset if _name_words(name) == words]
+    words = name_words(parameter)
+    alike = [name for name in unset if name_words(name) == words]
     if alike:
         return alike[0]
     if attribute is None or attribute.kind not in ("int", "float", "str"):
@@ -279,12 +288,21 @@ def launch_name_match(
 
 
 def check_declared(
-    run: BerkeleyRunCapture | None, problem: str, overrides: Mapping[str, str] | None = None
+    run: BerkeleyRunCapture | None,
+    problem: str,
+    overrides: Mapping[str, str] | None = None,
+    *,
+    course: CourseLaunch | None = None,
+    values: Mapping[str, Any] | None = None,
 ) -> list[DeclaredResult]:
-    """ROS 2: one test per parameter the lab's launch file passes, from the run with its
-    `overrides`: the node declared it (rclpy ignores a launch parameter that is not declared)."""
-    launch = launch_parameters(overrides, 2)
-    attribute_of = {e.parameter: e.attribute for e in expected_parameters(overrides, 2)}
+    """ROS 2: one test per parameter the course's launch file passes (under its own name), from
+    the run with its `overrides` (or the `values` the submission's own launch handed): the node
+    declared it (rclpy ignores a launch parameter that is not declared)."""
+    course = course or CourseLaunch(2)
+    given = dict(values) if values is not None else course.parameters(overrides)
+    launch = {course.source(c): v for c, v in given.items()}
+    expected = expected_parameters(overrides, 2, course, values)
+    attribute_of = {e.parameter: e.attribute for e in expected}
     results = []
     for parameter, value in launch.items():
         result = DeclaredResult(
@@ -297,6 +315,9 @@ def check_declared(
         results.append(result)
         if run is None:
             result.detail = f"The run gave nothing to check: {problem}"
+            continue
+        if not run.initialize_called:  # the node never started: it declared nothing
+            result.detail = f"{initialize_story(run)}."
             continue
         if parameter in run.declared:
             got, kind = run.declared[parameter]

@@ -3,10 +3,13 @@
 Every run of the submission's node and of the reference's happens in the sandbox
 (`grader.berkeley.runs`); the grader reads back numbers and strings only, and decides. A grading
 (`grade_berkeley`), in order:
-1. the reference's runs of the targeted scans and the bags (`grader.berkeley.reference`, cached),
-   whose times set each of the submission's runs' time limit;
-2. the submission's checkpoint 1 runs on the grader's inputs (`BerkeleyInputs`), then, unless the
-   first of them never ended, its checkpoint 2 runs;
+1. the submission's checkpoint 1 runs on the grader's inputs (`BerkeleyInputs`), with its own
+   launch file and entry point when it has them, else the course's (`grader.berkeley.launches`);
+2. the reference's runs of the targeted scans and the bags (`grader.berkeley.reference`, cached),
+   with the values the submission's own launch hands its node, whose times set each of the
+   submission's runs' time limit; then, unless checkpoint 1's first run never ended, the
+   submission's checkpoint 2 runs, a launch parameter handed under the name the node declares
+   for it as well (a misnamed parameter costs checkpoint 1's tests of it, not the maps);
 3. checkpoint 1's tests (`grader.berkeley.checkpoint1`: `parameters/*`, ROS 2's `declared/*`,
    ROS 1's `missing/*`) and checkpoint 2's (`grader.berkeley.checkpoint2`: `scan/*`,
    `downsampling`, `bag/*`);
@@ -21,7 +24,9 @@ code or the reference.
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -62,6 +67,7 @@ from grader.berkeley.lab import (
     launch_parameters,
     logit,
 )
+from grader.berkeley.launches import CourseLaunch, handed_values, launch_notes, own_launch
 from grader.berkeley.reference import BerkeleyReference, RunSource
 from grader.berkeley.runs import (
     MODULE_FILE,
@@ -119,9 +125,14 @@ __all__ = [
 class BerkeleyInputs:
     """The grader's bags and launch files (written once per grading session) and its runs, for
     the lab's ROS `ros` form: the same bags, the form's own launch file (ROS 2: demo.launch.xml,
-    and no launch files without a parameter)."""
+    and no launch files without a parameter). `launch`: the course's launch file (None: the
+    kit's), whose names checkpoint 1 checks and which runs a submission without its own; the
+    reference's runs (`scenario_specs`, `bag_specs`) always use the kit's, in its names."""
 
-    def __init__(self, folder: Path | None = None, *, ros: int = 1) -> None:
+    def __init__(
+        self, folder: Path | None = None, *, ros: int = 1, launch: Path | None = None
+    ) -> None:
+        self.course = CourseLaunch(ros, launch)
         self._tmp = None
         if folder is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="occugrid-berkeley-inputs-")
@@ -142,18 +153,37 @@ class BerkeleyInputs:
             for p in (MISSING_PARAMETERS if ros == 1 else ())
         }
 
-    def parameter_specs(self) -> list[RunSpec]:
-        """The runs without a parameter first: they end at Initialize, before any callback that
-        could hang."""
+    def parameter_specs(self, own_launch: bool = False) -> list[RunSpec]:
+        """Checkpoint 1's runs of a submission, with its own launch file (`own_launch`) or the
+        course's. The runs without a parameter first: they end at Initialize, before any
+        callback that could hang."""
         bag = self.parameter_bag
         specs = [
             RunSpec(f"without_{p.replace('/', '_')}", bag, launch)
             for p, launch in self.launch_without.items()
         ]
+        launch = None if own_launch else self.course.file
+        overrides = self.course.overrides(PARAMETER_OVERRIDES)
         return [
             *specs,
-            RunSpec("parameters_defaults", bag, self.launch),
-            RunSpec("parameters_overrides", bag, self.launch, dict(PARAMETER_OVERRIDES)),
+            RunSpec("parameters_defaults", bag, launch),
+            RunSpec("parameters_overrides", bag, launch, overrides),
+        ]
+
+    def submission_specs(
+        self, specs: list[RunSpec], own_launch: bool, aliases: Mapping[str, str]
+    ) -> list[RunSpec]:
+        """The reference's runs `specs` as a submission's: its own launch file or the course's,
+        the overrides in that file's argument names, and `aliases` (ROS 2: a launch
+        parameter's value handed under the node's own name as well)."""
+        return [
+            dataclasses.replace(
+                spec,
+                launch=None if own_launch else self.course.file,
+                overrides=self.course.overrides(spec.overrides),
+                aliases=dict(aliases),
+            )
+            for spec in specs
         ]
 
     def scenario_specs(self) -> list[RunSpec]:
@@ -214,6 +244,9 @@ class BerkeleyGrade:
     callback_seconds: float = 0.0
     compared_with: str = "reference"  # whose maps the bags' maps were compared with
     ros: int = 1  # the lab's form the submission was graded in
+    # what the report says once about how it ran: its own launch file, defaults it changes,
+    # the names its node declares that checkpoint 2 handed the launch's values under
+    notes: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def checkpoints(self) -> dict[str, bool]:
@@ -276,25 +309,47 @@ def grade_berkeley(
     solution = find_berkeley_submission(submission, ros)
     roles = roles or load_roles()
     limits = limits or Limits()
-    scenario_specs = inputs.scenario_specs()
-    bag_specs = inputs.bag_specs(bags)
-    right = reference.runs(scenario_specs + bag_specs, slot)
-    # each run's time limit follows from the reference's time on it
-    allowed = {
-        name: min(limits.wall_seconds, WALL_PER_CPU * replay_seconds(limits, run.callback_seconds))
-        for name, run in right.items()
-    }
+    own = own_launch(solution, ros)
+    course = inputs.course
     results: list[Result] = []
     with tempfile.TemporaryDirectory(prefix="occugrid-grade-", dir=workdir) as tmp:
         first = run_berkeley_plan(
             solution,
-            inputs.parameter_specs(),
+            inputs.parameter_specs(own is not None),
             Path(tmp) / "checkpoint1",
             limits=limits,
             slot=slot,
             ros=ros,
         )
-        specs = [*scenario_specs, inputs.downsampling_spec(), *bag_specs]
+        handed = handed_values(first.runs, course) if own is not None else None
+        scenario_specs = inputs.scenario_specs()
+        bag_specs = inputs.bag_specs(bags)
+        if handed is not None:  # the reference runs with what the submission's launch hands
+            scenario_specs = [handed.reference_spec(s) for s in scenario_specs]
+            bag_specs = [handed.reference_spec(s) for s in bag_specs]
+        right = reference.runs(scenario_specs + bag_specs, slot)
+        # each run's time limit follows from the reference's time on it
+        allowed = {
+            name: min(
+                limits.wall_seconds, WALL_PER_CPU * replay_seconds(limits, run.callback_seconds)
+            )
+            for name, run in right.items()
+        }
+        defaults_run = first.runs.get("parameters_defaults")
+        declared = []
+        if ros == 2:
+            declared = check_declared(
+                defaults_run,
+                first.problems.get("parameters_defaults", ""),
+                course=course,
+                values=handed.under({}) if handed is not None else None,
+            )
+        # a name the node declares for one the launch passes is checkpoint 1's to count: the
+        # maps are measured with the value handed under the node's name as well
+        aliases = {own_name: r.parameter for r in declared if (own_name := r.declared_as)}
+        specs = inputs.submission_specs(
+            [*scenario_specs, inputs.downsampling_spec(), *bag_specs], own is not None, aliases
+        )
         if first.runs:
             second = run_berkeley_plan(
                 solution,
@@ -321,19 +376,21 @@ def grade_berkeley(
             {},
             *get("parameters_defaults"),
             ros=ros,
+            course=course,
+            values=handed.under({}) if handed is not None else None,
         )
     )
-    listed = " ".join(f"{k}:={v}" for k, v in PARAMETER_OVERRIDES.items())
+    listed = " ".join(f"{k}:={v}" for k, v in course.overrides(PARAMETER_OVERRIDES).items())
     results.append(
         check_parameters(
             f"Checkpoint 1: parameters under overrides ({listed})",
             dict(PARAMETER_OVERRIDES),
             *get("parameters_overrides"),
             ros=ros,
+            course=course,
         )
     )
-    if ros == 2:
-        results += check_declared(*get("parameters_defaults"))
+    results += declared
     for parameter in inputs.launch_without:
         results.append(check_missing(parameter, *get(f"without_{parameter.replace('/', '_')}")))
     basis = None
@@ -373,4 +430,5 @@ def grade_berkeley(
         callback_seconds=callback,
         compared_with=reference.compared_with,
         ros=ros,
+        notes=launch_notes(solution, own, handed, aliases, ros),
     )

@@ -9,6 +9,7 @@ it never runs a node, student code or the reference.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +55,16 @@ def launch_parameters(overrides: Mapping[str, str] | None = None, ros: int = 1) 
     mapper = next(n for n in config.nodes if n.type == "mapping_node.py")
     prefix = node.canonicalize(mapper.name) + "/"
     return {k[len(prefix) :]: v for k, v in config.params.items() if k.startswith(prefix)}
+
+
+_NAME_FILLERS = {"param", "params", "parameter", "arg", "args"}
+
+
+def name_words(name: str) -> frozenset[str]:
+    """The words of a parameter's name, singular, without filler: `topics/sensor`,
+    `sensor_topic` and `topic/sensor` read alike, as do `x/num`, `x_num` and `x_num_param`."""
+    words = (w for w in re.split(r"[^a-z0-9]+", name.lower()) if w and w not in _NAME_FILLERS)
+    return frozenset(w[:-1] if len(w) > 3 and w.endswith("s") else w for w in words)
 
 
 # -- results ------------------------------------------------------------------------------------

@@ -36,21 +36,27 @@ MODULE_FILE = "occupancy_grid_2d.py"
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of the node: a bag, the launch file, `name:=value` overrides and numpy's seed."""
+    """One run of the node: a bag, the launch file (None: the solution's own, found in its
+    package inside the sandbox as `ros2 launch` / `roslaunch` finds it), `name:=value` overrides,
+    numpy's seed, and `aliases`: ROS 2 parameters handed to the node under a second name (the
+    node's declared name -> the launch's name), so that a misnamed parameter costs checkpoint 1's
+    test of it and not every map."""
 
     name: str
     bag: Path
-    launch: Path
+    launch: Path | None
     overrides: dict[str, str] = field(default_factory=dict)
     seed: int = 0
+    aliases: dict[str, str] = field(default_factory=dict)
 
     def key(self) -> str:
         """What makes two runs of one solution give the same result: the bag's and the launch
-        file's bytes, the overrides and the seed."""
+        file's bytes, the overrides, the seed and the aliases."""
         digest = hashlib.sha256()
         for path in (self.bag, self.launch):
-            digest.update(tree_digest(path).encode())
-        digest.update(json.dumps([self.overrides, self.seed], sort_keys=True).encode())
+            digest.update(tree_digest(path).encode() if path is not None else b"own launch")
+        extra = [self.aliases] if self.aliases else []  # the keys of runs without stay as they were
+        digest.update(json.dumps([self.overrides, self.seed, *extra], sort_keys=True).encode())
         return digest.hexdigest()[:20]
 
 
@@ -158,7 +164,7 @@ def run_berkeley_plan(
         names: dict[Path, str] = {}  # the plan names its files; the command line places them
         for spec in specs:
             for kind, path in (("bags", spec.bag), ("launch", spec.launch)):
-                if path not in names:
+                if path is not None and path not in names:
                     names[path] = f"f{len(names)}"
                     readonly[path] = f"/{kind}/{len(names) - 1}_{path.name}"
         plan = {
@@ -166,9 +172,10 @@ def run_berkeley_plan(
                 {
                     "name": spec.name,
                     "bag": names[spec.bag],
-                    "launch": names[spec.launch],
+                    "launch": None if spec.launch is None else names[spec.launch],
                     "overrides": spec.overrides,
                     "seed": spec.seed,
+                    "aliases": spec.aliases,
                 }
                 for spec in specs
             ]

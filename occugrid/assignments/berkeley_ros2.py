@@ -53,6 +53,7 @@ from occugrid.assignments.versions import library_version_note
 from occugrid.errors import BagError, LaunchError, NodeError, SubmissionError
 from occugrid.recording import ReplayReport, read_for_replay
 from occugrid.ros import SITE_DIR, SITE_DIR_ROS2, graph_ros2, node
+from occugrid.ros.launch_description import yaml_text
 from occugrid.ros.launch_ros2 import load_launch_ros2
 from occugrid.ros.tfbuffer import TransformBuffer
 
@@ -129,10 +130,14 @@ def run_berkeley_ros2(
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
+    aliases: Mapping[str, str] | None = None,
 ) -> Ros2Run:
     """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
     would: the submission's package (None: the lab's), its launch file (or `launch`), the
-    launch's node run through its console_scripts entry point. `on_initialize(instance,
+    launch's node run through its console_scripts entry point. `aliases` (the node's name ->
+    the launch's) hand a launch parameter's value under a second name as well, as `-p` after
+    the launch's own arguments (the grader's way to measure a node's map when it declares a
+    name the launch does not pass). `on_initialize(instance,
     result, error)` is called when the class's `load_parameters` returns or raises,
     `on_first_callback()` when its first `sensor_callback` returned or raised. Raises
     `NodeError` when the node crashes or exits with an error status (the partial run is its
@@ -150,11 +155,19 @@ def run_berkeley_ros2(
         raise LaunchError(msg)
     launch_node = nodes[0]
     entry = package.entry_point(launch_node.executable)
+    argv = [launch_node.executable, *launch_node.ros_argv()]
+    also = [
+        arg
+        for own, name in (aliases or {}).items()
+        if name in launch_node.parameters
+        for arg in ("-p", f"{own}:={yaml_text(launch_node.parameters[name])}")
+    ]
+    argv += ["--ros-args", *also] if also else []
     run = run_ros2_node(
         bag,
         python_paths=package.python_paths,
         entry=entry,
-        argv=[launch_node.executable, *launch_node.ros_argv()],
+        argv=argv,
         params=launch_node.parameters,
         prepare=lambda: import_mapping(package),
         seed=seed,

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from occugrid import paths
 from occugrid.commands.grade import (
+    add_berkeley_launch_argument,
     add_berkeley_ros_argument,
     add_kth_map_arguments,
     add_startup_argument,
@@ -72,11 +73,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(berkeley_ros2: the lab's ROS 2 form)",
         description=(
             "Check a Berkeley lab 6 mapping package (or its occupancy_grid_2d.py) with the "
-            "grader's own tests, each a run of your node with the lab's demo.launch in the "
-            "sandbox. Checkpoint 1: the attributes LoadParameters sets, with the launch "
-            "defaults and with every arg overridden, and (advice, not counted) Initialize() "
-            "returning False when a parameter is missing. Checkpoint 2: the grader's targeted "
-            "scans voxel by voxel "
+            "grader's own tests, each a run of your node in the sandbox with your package's "
+            "own launch file (else the lab's demo.launch). Checkpoint 1: the attributes "
+            "LoadParameters sets, with the launch defaults and with every arg overridden, and "
+            "(advice, not counted) Initialize() returning False when a parameter is missing. "
+            "Checkpoint 2: the grader's targeted scans voxel by voxel "
             "against correct_maps/berkeley/scenarios, random_downsample, and each public bag's "
             "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
             "and DIR/<bag>/: map.png (yours) and map_diff.png (the correct map; light orange: "
@@ -98,6 +99,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         run="each checkpoint's run",
     )
     add_berkeley_ros_argument(berkeley)
+    add_berkeley_launch_argument(berkeley)
     # a self-check runs on public bags only: the grading commands' --hidden is never set
     berkeley.set_defaults(func=check_berkeley_command, hidden=None)
 
@@ -156,7 +158,8 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
     solution = args.solution or paths.template_solution(LAB_NAME[ros])
     bags, _ = berkeley_bags(args, ros)
     maps = args.maps or paths.correct_maps_dir(LAB_NAME[ros])
-    grade = check_berkeley(solution, bags, maps, limits=kth_limits(args), ros=ros)
+    launch = args.launch if ros == 2 else None
+    grade = check_berkeley(solution, bags, maps, limits=kth_limits(args), ros=ros, launch=launch)
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")

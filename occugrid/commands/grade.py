@@ -345,9 +345,23 @@ def add_berkeley_grading_arguments(parser: argparse.ArgumentParser) -> None:
         help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
     )
     add_berkeley_ros_argument(parser)
+    add_berkeley_launch_argument(parser)
     add_berkeley_tolerance_arguments(parser)
     add_roles_argument(parser)
     add_run_arguments(parser, "each checkpoint's run")
+
+
+def add_berkeley_launch_argument(parser: argparse.ArgumentParser) -> None:
+    """--launch of the Berkeley commands that grade: the course's launch file."""
+    parser.add_argument(
+        "--launch",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the course's demo.launch.xml (ROS 2 form), e.g. another term's starter's: its "
+        "parameter names are the ones checkpoint 1 checks (x_num_param grades as x/num), and a "
+        "submission without a launch file of its own runs with it (default: the kit's)",
+    )
 
 
 def add_berkeley_ros_argument(parser: argparse.ArgumentParser) -> None:
@@ -402,7 +416,8 @@ def berkeley_grading(
     reference = given if mine else paths.reference_solution(LAB_NAME[ros])
     folder = cache / LAB_NAME[ros] if cache is not None and ros == 2 else cache
     references = BerkeleyReference(reference, folder, limits, ros=ros)
-    return BerkeleyGrading(bags, hidden, references, BerkeleyInputs(ros=ros))
+    launch = getattr(args, "launch", None) if ros == 2 else None
+    return BerkeleyGrading(bags, hidden, references, BerkeleyInputs(ros=ros, launch=launch))
 
 
 def add_berkeley_tolerance_arguments(parser: argparse.ArgumentParser) -> None:

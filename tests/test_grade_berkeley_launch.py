@@ -1,0 +1,248 @@
+"""Grading a ROS 2 Berkeley package as it runs: its own launch file and console_scripts entry
+point, the values its launch hands the node (the reference gets the same), a misnamed parameter
+costing checkpoint 1's tests only, the course's launch names (`--launch`: the 2026-03 starter),
+and a broken launch file failing that submission's tests with one line while the class goes on.
+
+The known submissions are under tests/submissions/berkeley_ros2/ (packages written as a hurried
+student writes them); the bag is a 5-second drive (`berkeley_bags.drive_records`)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from berkeley_bags import drive_records, write
+
+from grader.berkeley.grade import BerkeleyGrade, BerkeleyInputs, BerkeleyReference, grade_berkeley
+from grader.berkeley.hints import HINT_ONCE_PER_RAY
+from grader.berkeley.scenarios import SCENARIOS
+from grader.sandbox import Limits
+from occugrid.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "reference_solution" / "berkeley_ros2" / "mapping"
+KNOWN = ROOT / "tests" / "submissions" / "berkeley_ros2"
+LAUNCH_2026 = ROOT / "tests" / "fixtures" / "berkeley_ros2" / "demo_2026_03.launch.xml"
+LIMITS = Limits(wall_seconds=300, startup_seconds=20, first_callback_seconds=20)
+GRID = [f"declared/{a}/{k}" for a in ("x", "y") for k in ("num", "min", "max")]
+SCANS = [f"scan/{s.name}" for s in SCENARIOS]
+OWN_LAUNCH = (
+    "Graded with your package's own launch file (launch/demo.launch.xml) and the console_scripts "
+    "entry point its node names, as the course's checkoff runs it."
+)
+
+
+@pytest.fixture(scope="module")
+def inputs() -> BerkeleyInputs:
+    return BerkeleyInputs(ros=2)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> BerkeleyReference:
+    return BerkeleyReference(REFERENCE, tmp_path_factory.mktemp("cache"), LIMITS, ros=2)
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write(tmp_path_factory.mktemp("bags") / "drive.bag", drive_records())
+
+
+def _grade(
+    submission: Path,
+    inputs: BerkeleyInputs,
+    reference: BerkeleyReference,
+    bags: list[Path] | None = None,
+) -> BerkeleyGrade:
+    return grade_berkeley(submission, bags or [], reference, inputs, limits=LIMITS)
+
+
+def _failed(grade: BerkeleyGrade) -> list[str]:
+    return [r.test_id for r in grade.results if not r.passed]
+
+
+def test_entry_point_named_mapper_with_a_matching_launch_passes_both_checkpoints(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    grade = _grade(KNOWN / "entry_point_mapper", inputs, reference)
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    assert grade.notes == [OWN_LAUNCH]
+
+
+def test_launch_changing_a_default_is_graded_by_the_values_it_hands_the_node(
+    inputs: BerkeleyInputs, reference: BerkeleyReference, drive: Path
+) -> None:
+    grade = _grade(KNOWN / "launch_changes_default", inputs, reference, [drive])
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    defaults = next(r for r in grade.results if r.test_id == "parameters/defaults")
+    rows = {row.expected.attribute: row.expected.value for row in defaults.rows}
+    assert (rows["_x_num"], rows["_y_num"], rows["_x_res"]) == (40, 40, 0.5)
+    bag = next(r for r in grade.results if r.test_id == "bag/drive")
+    # the reference ran with the launch's 40 x 40 grid too: the maps compare like with like
+    assert bag.mine is not None and bag.right is not None
+    assert bag.mine.shape == bag.right.shape == (40, 40)
+    assert grade.notes == [
+        OWN_LAUNCH,
+        "Your launch file changes the course's defaults (x/num 25 -> 40, y/num 25 -> 40): graded "
+        "with the values it hands your node, and the reference ran with them too.",
+    ]
+
+
+def test_x_num_declared_for_x_slash_num_costs_checkpoint_1_only(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    grade = _grade(KNOWN / "declares_x_num", inputs, reference)
+    assert _failed(grade) == ["parameters/defaults", "parameters/overrides", *GRID]
+    assert grade.checkpoints == {"1": False, "2": True}
+    declared = next(r for r in grade.results if r.test_id == "declared/x/num")
+    assert declared.detail == (
+        "The launch file passes 'x/num' (25) but the node declares 'x_num' (default 100): "
+        "rclpy ignores 'x/num' and the node ran with 100; declare 'x/num'."
+    )
+    # the same node default as the launch's value: invisible under the defaults, still a test
+    x_min = next(r for r in grade.results if r.test_id == "declared/x/min")
+    assert x_min.declared_as == "x_min" and x_min.role == "gating"
+    said = [n for n in grade.notes if n.startswith("Your node declares")]
+    assert said == [
+        "Your node declares 'x_num' for 'x/num', 'x_min' for 'x/min', 'x_max' for 'x/max', "
+        "'y_num' for 'y/num', 'y_min' for 'y/min', 'y_max' for 'y/max': checkpoint 1's "
+        "declared/* tests count that; checkpoint 2's runs handed the launch's values under your "
+        "names as well, so the map tests measure your mapping."
+    ]
+
+
+def test_x_num_declared_with_a_walk_not_once_per_ray_fails_both_checkpoints(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    grade = _grade(KNOWN / "declares_x_num_not_once_per_ray", inputs, reference)
+    failed = _failed(grade)
+    assert failed[: 2 + len(GRID)] == ["parameters/defaults", "parameters/overrides", *GRID]
+    assert "scan/ray_along_x" in failed and "scan/two_rays_same_voxels" in failed
+    assert grade.checkpoints == {"1": False, "2": False}
+    assert HINT_ONCE_PER_RAY in grade.hints
+    scan = next(r for r in grade.results if r.test_id == "scan/ray_along_x")
+    assert not scan.detail.startswith("The map has shape")  # measured on the launch's grid
+
+
+def test_topics_and_frames_declared_under_other_names_are_advice(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    grade = _grade(KNOWN / "declares_topic_names", inputs, reference)
+    advice = ["declared/frames/fixed", "declared/frames/sensor", "declared/topics/vis"]
+    advice.append("declared/topics/sensor")
+    assert sorted(_failed(grade)) == sorted(["parameters/overrides", *advice])
+    assert {r.test_id: r.role for r in grade.results if r.test_id in advice} == dict.fromkeys(
+        advice, "advice"
+    )
+    sensor = next(r for r in grade.results if r.test_id == "declared/topics/sensor")
+    assert sensor.declared_as == "sensor_topic"
+    # the override run (sensor_topic:=/scan_alt) still shows the node keeps /scan
+    overridden = next(r for r in grade.results if r.test_id == "parameters/overrides")
+    assert "self._sensor_topic = '/scan': expected '/scan_alt' (topics/sensor)" in overridden.detail
+    assert grade.checkpoints == {"1": False, "2": True}
+
+
+def test_package_without_a_launch_file_runs_with_the_courses(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    grade = _grade(KNOWN / "no_launch_file", inputs, reference)
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    assert grade.notes == []
+
+
+@pytest.mark.parametrize(
+    ("package", "line"),
+    [
+        (
+            "two_launch_files",
+            "/solution/mapping: 2 launch files named demo.launch.xml (demo.launch.xml, "
+            "launch/demo.launch.xml); ros2 launch refuses to choose: keep one",
+        ),
+        (
+            "launch_does_not_parse",
+            "/solution/mapping/launch/demo.launch.xml:49: malformed XML: mismatched tag (column 3)",
+        ),
+        (
+            "launch_exec_missing",
+            "/solution/mapping/setup.py: no console_scripts entry point 'mapping_node.py' (the "
+            "launch file's exec=); it has: mapping_node (ROS 2 runs the console script: "
+            'exec="mapping_node")',
+        ),
+    ],
+)
+def test_a_broken_launch_file_fails_every_test_with_one_line_naming_it(
+    inputs: BerkeleyInputs, reference: BerkeleyReference, package: str, line: str
+) -> None:
+    grade = _grade(KNOWN / package, inputs, reference)
+    assert all(not r.passed for r in grade.results)
+    assert grade.checkpoints == {"1": False, "2": False}
+    assert all(line in r.detail for r in grade.results), [r.detail for r in grade.results]
+
+
+def test_2026_03_starters_solved_twin_grades_c_with_its_launch_on_the_command_line(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "out"
+    args = ["grade", "berkeley_ros2", str(KNOWN / "solved_2026_03.py"), "--out", str(out)]
+    args += [
+        "--launch",
+        str(LAUNCH_2026),
+        "--bags",
+        str(write(tmp_path / "d.bag", drive_records())),
+    ]
+    assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
+    ids = [t["extra_data"]["id"] for t in results["tests"]]
+    assert "declared/x_num_param" in ids and "declared/x/num" not in ids
+    declared = next(t for t in results["tests"] if t["extra_data"]["id"] == "declared/x_num_param")
+    assert declared["output"].startswith("The node declares 'x_num_param' (INTEGER)")
+
+
+def test_grade_all_of_a_mixed_class_gives_each_package_its_own_checkpoints(
+    tmp_path: Path,
+) -> None:
+    class_dir = tmp_path / "class"
+    for name in ("entry_point_mapper", "declares_x_num", "launch_exec_missing"):
+        shutil.copytree(KNOWN / name, class_dir / name)
+    out = tmp_path / "out"
+    args = ["grade-all", "berkeley_ros2", str(class_dir), "--out", str(out), "--jobs", "1"]
+    args += ["--bags", str(write(tmp_path / "d.bag", drive_records()))]
+    assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
+    checkpoints = {
+        name: json.loads((out / name / "results.json").read_text())["extra_data"]["checkpoints"]
+        for name in ("entry_point_mapper", "declares_x_num", "launch_exec_missing")
+    }
+    assert checkpoints == {
+        "entry_point_mapper": {"1": True, "2": True},
+        "declares_x_num": {"1": False, "2": True},
+        "launch_exec_missing": {"1": False, "2": False},
+    }
+    with (out / "grades.csv").open() as f:
+        rows = {r["student"]: (r["checkpoint_1"], r["checkpoint_2"]) for r in csv.DictReader(f)}
+    assert rows == {
+        "entry_point_mapper": ("yes", "yes"),
+        "declares_x_num": ("no", "yes"),
+        "launch_exec_missing": ("no", "no"),
+    }
+
+
+def test_ros1_package_whose_launch_runs_a_script_named_mapper_passes_both_checkpoints(
+    tmp_path: Path,
+) -> None:
+    reference = BerkeleyReference(
+        ROOT / "reference_solution" / "berkeley" / "mapping", tmp_path / "cache", LIMITS
+    )
+    package = ROOT / "tests" / "submissions" / "berkeley" / "script_named_mapper"
+    grade = _grade(package, BerkeleyInputs(ros=1), reference)
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    assert grade.notes == [
+        "Graded with your package's own launch file (launch/demo.launch) and the script its "
+        "node names, as the course's checkoff runs it."
+    ]
