@@ -168,6 +168,12 @@ def test_package_without_a_launch_file_runs_with_the_courses(
             "/solution/mapping/launch/demo.launch.xml:49: malformed XML: mismatched tag (column 3)",
         ),
         (
+            "launch_includes_outside",
+            "/solution/mapping/launch/demo.launch.xml: includes /solution/mapping/launch/../../"
+            "shared/turtlebot_defaults.launch.xml, which is outside the package "
+            "(/solution/mapping): the grader runs the package's own files only",
+        ),
+        (
             "launch_exec_missing",
             "/solution/mapping/setup.py: no console_scripts entry point 'mapping_node.py' (the "
             "launch file's exec=); it has: mapping_node (ROS 2 runs the console script: "

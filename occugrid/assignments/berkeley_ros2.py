@@ -147,7 +147,13 @@ def run_berkeley_ros2(
     if not launch_file.is_file():
         msg = f"{launch_file}: no such launch file"
         raise LaunchError(msg)
-    config = load_launch_ros2(launch_file, dict(overrides or {}), {package.name: package.root})
+    own = launch is None and launch_file.resolve().is_relative_to(package.root.resolve())
+    config = load_launch_ros2(
+        launch_file,
+        dict(overrides or {}),
+        {package.name: package.root},
+        within=package.root if own else None,  # a package's own launch includes its own files
+    )
     nodes = [n for n in config.nodes if n.package == package.name] or config.nodes
     if len(nodes) != 1:
         listing = ", ".join(f"{n.name} ({n.package} {n.executable})" for n in config.nodes)

@@ -100,16 +100,30 @@ def load_launch_ros2(
     path: Path,
     overrides: Mapping[str, str] | None = None,
     packages: Mapping[str, Path] | None = None,
+    *,
+    within: Path | None = None,
 ) -> Ros2LaunchConfig:
     """Evaluate the ROS 2 launch file at `path` (XML or Python) with `overrides` (`{name:
     value}`, as `ros2 launch ... name:=value`); `$(find-pkg-share pkg)` looks `pkg` up in
-    `packages`, then among the folders above the launch file (their package.xml)."""
+    `packages`, then among the folders above the launch file (their package.xml). `within`: a
+    folder every included file must be in (a graded package's own launch file), else
+    LaunchError naming the include."""
     path = Path(path)
     given = {str(k): str(v) for k, v in (overrides or {}).items()}
+
+    def load_file(included: Path) -> ld.LaunchDescription:
+        if within is not None and not included.resolve().is_relative_to(within.resolve()):
+            msg = (
+                f"{context.current_file}: includes {included}, which is outside the package "
+                f"({within}): the grader runs the package's own files only"
+            )
+            raise LaunchError(msg)
+        return _load_file(included)
+
     context = ld.LaunchContext(
         launch_configurations=dict(given),
         files=[path],
-        load_file=_load_file,
+        load_file=load_file,
         packages={k: Path(v) for k, v in (packages or {}).items()},
     )
     with _ros2_imports(), ld.evaluating(context):
