@@ -7,15 +7,16 @@ point, the reference with the values it hands), side by side in one run.
 Each round grades the same package (default tests/submissions/berkeley_ros2/perray_walk, which
 carries its own demo.launch.xml) once with the kit at --before and once with this one, in
 alternating order, each in a fresh `python` whose imports come from that tree, with a warm
-reference cache of its own (a first, untimed grade fills it). Prints each round's seconds, the
-medians and their ratio (the issue asks at most 1.05). A measurement, not a test: nothing here
-asserts.
+reference cache of its own (a first, untimed grade fills it). Prints each round's wall and CPU
+seconds (the grading process and its sandboxes), the medians and their ratios (the issue asks
+at most 1.05). A measurement, not a test: nothing here asserts.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -41,13 +42,18 @@ print(time.perf_counter() - began, grade.checkpoints["1"], grade.checkpoints["2"
 """
 
 
-def grade_seconds(tree: Path, package: Path, cache: Path, bags: list[Path]) -> float:
+def grade_seconds(tree: Path, package: Path, cache: Path, bags: list[Path]) -> tuple[float, float]:
+    """The wall seconds of one grading, and the CPU seconds of its process and every sandbox it
+    started (steadier than wall time on a busy machine)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     argv = [sys.executable, "-c", GRADE, str(package), str(cache), *map(str, bags)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run(argv, env=env, cwd=tree, capture_output=True, text=True, check=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     seconds, one, two = done.stdout.split()[-3:]
-    print(f"    {tree}: {float(seconds):.2f} s (checkpoints {one}, {two})")
-    return float(seconds)
+    print(f"    {tree}: {float(seconds):.2f} s wall, {cpu:.2f} s CPU (checkpoints {one}, {two})")
+    return float(seconds), cpu
 
 
 def main() -> int:
@@ -58,7 +64,7 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     trees = {"before": args.before.resolve(), "after": ROOT}
-    times: dict[str, list[float]] = {name: [] for name in trees}
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
     with tempfile.TemporaryDirectory() as tmp:
         caches = {name: Path(tmp) / name for name in trees}
         print("warming each tree's reference cache")
@@ -69,8 +75,13 @@ def main() -> int:
             print(f"round {round_ + 1}")
             for name in order:
                 times[name].append(grade_seconds(trees[name], args.package, caches[name], args.bag))
-    before, after = (statistics.median(times[n]) for n in ("before", "after"))
-    print(f"median before {before:.2f} s, after {after:.2f} s: after/before {after / before:.3f}")
+    for index, what in ((0, "wall"), (1, "CPU")):
+        before, after = (statistics.median(t[index] for t in times[n]) for n in trees)
+        ratios = [a[index] / b[index] for a, b in zip(times["after"], times["before"], strict=True)]
+        print(
+            f"{what}: median before {before:.2f} s, after {after:.2f} s, after/before "
+            f"{after / before:.3f} (per round: {', '.join(f'{r:.3f}' for r in ratios)})"
+        )
     return 0
 
 

@@ -298,6 +298,8 @@ class BerkeleyRunCapture:
     # ROS 2: the parameters the launch handed the node (name -> value), and the launch file's name
     handed: dict[str, ReportedValue] = field(default_factory=dict)
     launch_file: str = ""
+    # ROS 1: the private names the node read with a default the launch did not set
+    defaulted: dict[str, ReportedValue] = field(default_factory=dict)
 
 
 MAX_PARAMETERS = 64  # a ROS 2 run's declared parameters, and the names of each list
@@ -329,16 +331,17 @@ def _ros2_parameters(
     return declared, _names(data, "undeclared"), _names(data, "unset")
 
 
-def _handed(data: dict[str, Any]) -> dict[str, ReportedValue]:
-    """A ROS 2 run's launch parameters as handed to the node (missing in older runs: none)."""
-    entries = data.get("handed", [])
+def _handed(data: dict[str, Any], key: str = "handed") -> dict[str, ReportedValue]:
+    """A run's list of parameters by name (`handed`: a ROS 2 run's launch parameters as handed
+    to the node; `defaulted`: a ROS 1 run's names read with a default); missing: none."""
+    entries = data.get(key, [])
     if not isinstance(entries, list) or len(entries) > MAX_PARAMETERS:
-        msg = f"{RUN_FILE}: handed is not a list of at most {MAX_PARAMETERS} parameters"
+        msg = f"{RUN_FILE}: {key} is not a list of at most {MAX_PARAMETERS} parameters"
         raise CaptureError(msg)
     handed = {}
     for entry in entries:
         if not isinstance(entry, dict):
-            msg = f"{RUN_FILE}: a handed parameter is {type(entry).__name__}"
+            msg = f"{RUN_FILE}: a {key} parameter is {type(entry).__name__}"
             raise CaptureError(msg)
         name = _typed(entry, "name", (str,))[:200]
         handed[name] = _value(entry.get("value"), f"parameter {name[:60]!r}")
@@ -456,6 +459,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         unset=unset,
         handed=_handed(data) if ros == 2 else {},
         launch_file=str(data.get("launch_file", ""))[:200] if ros == 2 else "",
+        defaulted=_handed(data, "defaulted") if ros == 1 else {},
     )
 
 

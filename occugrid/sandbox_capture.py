@@ -265,9 +265,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
-    options: dict[str, Any] = {}
-    if ros == 2:
-        options["aliases"] = {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}
+    options = {"aliases": {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}}
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
         run = runner(
@@ -312,6 +310,11 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     )
     if ros == 2:
         record.update(ros=2, **ros2_parameters(run))
+    elif run is not None:  # the private names read with a default: the grader pairs them
+        record["defaulted"] = [
+            {"name": str(name)[:NAME_LIMIT], "value": describe_value(value)}
+            for name, value in list(run.defaulted.items())[:MAX_PARAMETERS]
+        ]
     for milestone in (started, first):  # a run that ended before them is past them too
         if not milestone.exists():
             write_milestone(out, milestone.name, began)

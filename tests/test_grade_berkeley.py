@@ -56,12 +56,13 @@ EVERYTHING = CHECKPOINT_1 | SCANS | {"downsampling", "bag"}
 EXPECTED = {
     "perray_walk": (True, True, set(), None, 3),
     "reference": (True, True, set(), None, 3),
+    # reads ~x_num and ~y_num (default 25): checkpoint 2's runs set those too, its maps are right
     "bug_param_not_read": (
         False,
-        False,
-        {"overrides", "without ~x/num", *SCANS, "downsampling"},
+        True,
+        {"overrides", "without ~x/num"},
         "kept the launch file's default under command-line overrides: self._x_num (~x/num)",
-        2 * 8 + 3,
+        3,
     ),
     "bug_resolution_num_minus_1": (
         False,

@@ -130,10 +130,8 @@ TWINS = (
     "perray_walk", "bug_free_drift", "bug_no_clamping", "bug_not_once_per_ray",
     "bug_pose_ignored", "bug_position_not_added", "bug_sin_cos_swapped",
     "bug_thresholds_wrong_side", "bug_probabilities_not_log_odds", "bug_resolution_num_minus_1",
-    "walk_coarse_step", "walk_whole_voxel_step", "bug_numpy1_import",
+    "bug_param_not_read", "walk_coarse_step", "walk_whole_voxel_step", "bug_numpy1_import",
 )  # fmt: skip
-# bug_param_not_read's ROS 1 twin (~x_num read for ~x/num) still fails checkpoint 2: the ROS 1
-# runs do not hand a value under the name the node reads (issue 17, ROS 2 only so far)
 # checked with `check berkeley` too: one of each kind of verdict
 CHECKED = (
     "perray_walk", "walk_coarse_step", "bug_no_clamping", "bug_sin_cos_swapped",

@@ -40,6 +40,7 @@ from grader.berkeley.lab import (
     Result,
     first_line,
     initialize_story,
+    launch_parameters,
     logit,
     name_words,
 )
@@ -347,6 +348,20 @@ def check_declared(
                 f"self.declare_parameter('{parameter}', {value!r})."
             )
     return results
+
+
+def read_aliases(run: BerkeleyRunCapture | None) -> dict[str, str]:
+    """ROS 1: the private names the node read with a default of its own that stand for the
+    launch's private parameters, by their words (`~x_num` for `~x/num`): node's -> launch's."""
+    if run is None or not run.defaulted:
+        return {}
+    found = {}
+    for parameter in launch_parameters(ros=1):
+        others = {n: v for n, v in run.defaulted.items() if n != parameter}
+        own = launch_name_match(parameter, None, others)
+        if own is not None:
+            found[own] = parameter
+    return found
 
 
 def check_missing(parameter: str, run: BerkeleyRunCapture | None, problem: str) -> MissingResult:

@@ -38,6 +38,7 @@ from grader.berkeley.checkpoint1 import (
     check_declared,
     check_missing,
     check_parameters,
+    read_aliases,
 )
 from grader.berkeley.checkpoint2 import (
     BAG_OVERRIDES,
@@ -347,6 +348,8 @@ def grade_berkeley(
         # a name the node declares for one the launch passes is checkpoint 1's to count: the
         # maps are measured with the value handed under the node's name as well
         aliases = {own_name: r.parameter for r in declared if (own_name := r.declared_as)}
+        if ros == 1:
+            aliases = read_aliases(defaults_run)
         specs = inputs.submission_specs(
             [*scenario_specs, inputs.downsampling_spec(), *bag_specs], own is not None, aliases
         )

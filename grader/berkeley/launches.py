@@ -256,15 +256,16 @@ def launch_notes(
     aliases: Mapping[str, str],
     ros: int = 2,
 ) -> list[str]:
-    """What the report says once about the launch file a submission was graded with."""
-    if own is None:
-        return []
-    where = own.relative_to(solution) if own.is_relative_to(solution) else own.name
-    started = "the console_scripts entry point" if ros == 2 else "the script"
-    notes = [
-        f"Graded with your package's own launch file ({where}) and {started} its node names, "
-        "as the course's checkoff runs it."
-    ]
+    """What the report says once about the launch file a submission was graded with, and the
+    names its node uses for the launch's (`aliases`)."""
+    notes = []
+    if own is not None:
+        where = own.relative_to(solution) if own.is_relative_to(solution) else own.name
+        started = "the console_scripts entry point" if ros == 2 else "the script"
+        notes.append(
+            f"Graded with your package's own launch file ({where}) and {started} its node "
+            "names, as the course's checkoff runs it."
+        )
     if handed is not None:
         changed = handed.changed_defaults()
         if changed:
@@ -277,9 +278,11 @@ def launch_notes(
                 "values it hands your node, and the reference ran with them too."
             )
     if aliases:
-        listed = ", ".join(f"'{own_name}' for '{name}'" for own_name, name in aliases.items())
+        t = "~" if ros == 1 else ""
+        listed = ", ".join(f"'{t}{mine}' for '{t}{name}'" for mine, name in aliases.items())
+        verb, tests = ("declares", "declared/*") if ros == 2 else ("reads", "parameters/*")
         notes.append(
-            f"Your node declares {listed}: checkpoint 1's declared/* tests count that; checkpoint "
+            f"Your node {verb} {listed}: checkpoint 1's {tests} tests count that; checkpoint "
             "2's runs handed the launch's values under your names as well, so the map tests "
             "measure your mapping."
         )

@@ -120,6 +120,8 @@ class BerkeleyRun:
     visualize_seconds: float = 0.0
     replay_seconds: float = 0.0
     replay: ReplayReport = field(default_factory=ReplayReport)  # what the replay skipped, why
+    # ROS 1: the private names (`x_num`) the node read with a default the launch did not set
+    defaulted: dict[str, Any] = field(default_factory=dict)
 
     def stats(self) -> dict[str, Any]:
         return {
@@ -245,8 +247,12 @@ def run_berkeley(
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
+    aliases: Mapping[str, str] | None = None,
 ) -> BerkeleyRun:
     """Run the lab's node on `bag` as `roslaunch mapping demo.launch name:=value ...` would.
+    `aliases` (a private name the node reads -> the launch's private name, without `~`) put a
+    launch parameter's value under a second name as well (the grader's way to measure a node's
+    map when it reads a name the launch does not set).
 
     `seed` seeds numpy's global generator first (the lab's random_downsample draws from it;
     None leaves it alone). With `animate`, up to `max_frames` frames of the map building are
@@ -266,6 +272,10 @@ def run_berkeley(
 
     master = node.reset()
     master.params.update(config.params)
+    private = node.canonicalize(launch_node.name) + "/"
+    for own, name in (aliases or {}).items():
+        if private + name in config.params:
+            master.params.set(private + own, config.params[private + name])
     master.configure_node(launch_node.name, remaps=dict(launch_node.remaps))
     master.record_published = False  # a cube list per scan is large: keep only the last one
     run = BerkeleyRun(
@@ -304,6 +314,9 @@ def run_berkeley(
         if seed is not None:
             np.random.set_state(np_state)
         run.log = list(master.log)
+        run.defaulted = {
+            k[len(private) :]: v for k, v in master.defaulted.items() if k.startswith(private)
+        }
         run.callback_errors = list(master.callback_errors)
         run.scans = probe.scans
         run.callback_seconds = probe.callback_seconds

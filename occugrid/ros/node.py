@@ -386,6 +386,8 @@ class Master:
 
     def __init__(self) -> None:
         self.params = ParamServer()
+        # names get_param was asked for and did not have, with the default it answered
+        self.defaulted: dict[str, Any] = {}
         self.node_name: str | None = None
         self.namespace = SEP
         self.assigned_name: str | None = None

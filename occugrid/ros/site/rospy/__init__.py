@@ -210,6 +210,7 @@ def get_param(param_name: str, default: Any = _unspecified) -> Any:
     except KeyError:
         if default is _unspecified:
             raise
+        master.defaulted.setdefault(master.resolve(param_name), default)
         return default
 
 
