@@ -8,7 +8,7 @@ Each round grades the same package (default tests/submissions/berkeley_ros2/perr
 carries its own demo.launch.xml) once with the kit at --before and once with this one, in
 alternating order, each in a fresh `python` whose imports come from that tree, with a warm
 reference cache of its own (a first, untimed grade fills it). Prints each round's wall and CPU
-seconds (the grading process and its sandboxes), the medians and their ratios (the issue asks
+seconds (the grading process's own), the medians and their ratios (the issue asks
 at most 1.05). A measurement, not a test: nothing here asserts.
 """
 
@@ -43,8 +43,8 @@ print(time.perf_counter() - began, grade.checkpoints["1"], grade.checkpoints["2"
 
 
 def grade_seconds(tree: Path, package: Path, cache: Path, bags: list[Path]) -> tuple[float, float]:
-    """The wall seconds of one grading, and the CPU seconds of its process and every sandbox it
-    started (steadier than wall time on a busy machine)."""
+    """The wall seconds of one grading, and the CPU seconds of the grading process itself (what
+    RUSAGE_CHILDREN counts of it: the sandboxes it starts are not reaped into it)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     argv = [sys.executable, "-c", GRADE, str(package), str(cache), *map(str, bags)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -21,6 +21,8 @@ evaluated inside the sandbox, beside the node, and the runs report what it hande
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -58,6 +60,11 @@ def pair_names(wanted: Iterable[str], given: Iterable[str]) -> dict[str, str]:
 def kit_arguments(ros: int) -> dict[str, str]:
     """The kit's lab launch: each parameter (canonical name) -> the launch argument its value
     comes from (`x/num` -> `x_num`), read from the `<param name value="$(var ...)">` lines."""
+    return dict(_kit_arguments(ros))
+
+
+@functools.cache
+def _kit_arguments(ros: int) -> dict[str, str]:
     from xml.etree import ElementTree as ET  # noqa: PLC0415  # the kit's own file, plain XML
 
     found = {}
@@ -78,6 +85,8 @@ class CourseLaunch:
     path: Path | None = None
     parameter_names: dict[str, str] = field(init=False)
     argument_names: dict[str, str] = field(init=False)
+    # each set of overrides evaluated once: a grading asks for the same few many times
+    _evaluated: dict[str, dict[str, Any]] = field(init=False, default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         canonical = launch_parameters(ros=self.ros)
@@ -114,9 +123,15 @@ class CourseLaunch:
 
     def parameters(self, canonical: Mapping[str, str] | None = None) -> dict[str, Any]:
         """The mapper's parameters (canonical names) under canonical overrides."""
+        key = json.dumps(dict(canonical or {}), sort_keys=True)
+        if key not in self._evaluated:
+            self._evaluated[key] = self._evaluate(canonical or {})
+        return dict(self._evaluated[key])
+
+    def _evaluate(self, canonical: Mapping[str, str]) -> dict[str, Any]:
         if self.path is None:
             return launch_parameters(canonical, self.ros)
-        given = self.overrides(canonical or {})
+        given = self.overrides(canonical)
         config = load_launch_ros2(self.path, given, {"mapping": lab_package(2)})
         mapper = next(n for n in config.nodes if n.package == "mapping")
         return {c: mapper.parameters[name] for c, name in self.parameter_names.items()}
