@@ -572,11 +572,13 @@ def test_class_report_counts_checkpoints_and_each_checkpoint_test(graded_class: 
     results = load_results(graded_class, sorted(EXPECTED))
     both = sum(one and two for one, two, *_ in EXPECTED.values())
     first = sum(one and not two for one, two, *_ in EXPECTED.values())
+    second = sum(two and not one for one, two, *_ in EXPECTED.values())
+    assert second == 1  # bug_param_not_read: its maps are measured with ~x_num set as well
     assert grade_distribution("berkeley", results) == [
         ("both checkpoints", both),
         ("checkpoint 1 only", first),
-        ("checkpoint 2 only", 0),
-        ("neither checkpoint", len(EXPECTED) - both - first),
+        ("checkpoint 2 only", second),
+        ("neither checkpoint", len(EXPECTED) - both - first - second),
     ]
     rates = pass_rates(results)
     assert sorted(key(name) for name, _, _ in rates) == sorted(EVERYTHING)
