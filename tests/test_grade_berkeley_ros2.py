@@ -164,11 +164,13 @@ def test_ros2_node_declaring_nothing_fails_every_declared_test(
     assert verdicts["parameters/defaults"] is True  # its hard-coded values are the defaults'
     assert verdicts["parameters/overrides"] is False
     sensor = next(r for r in grade.results if r.test_id == "declared/topics/sensor")
-    assert sensor.detail == (
+    said, advice = sensor.detail.splitlines()
+    assert said == (
         "The launch file passes 'topics/sensor' ('/scan') but the node declares no parameter "
         "of that name, nor one like it (declared and not set by the launch: none): rclpy "
         "ignores 'topics/sensor'; declare it, self.declare_parameter('topics/sensor', '/scan')."
     )
+    assert advice.startswith("Advice, not counted for the checkpoint: the checkoff has students")
 
 
 def test_self_check_of_reference_and_template_gives_the_grades_verdicts(

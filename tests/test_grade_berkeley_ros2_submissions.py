@@ -239,7 +239,8 @@ def test_a_name_the_launch_does_not_pass_fails_naming_the_launchs_and_the_nodes(
 ) -> None:
     results = results_of(graded_class, "bug_sensor_topic_name")
     tests = {t["extra_data"]["id"]: t["output"] for t in results["tests"]}
-    assert tests["declared/topics/sensor"] == (
+    # a topic's name advises (grader/roles.json): the detail says so on a line of its own
+    assert tests["declared/topics/sensor"].splitlines()[0] == (
         "The launch file passes 'topics/sensor' ('/scan') but the node declares 'sensor_topic' "
         "(default '/scan'): rclpy ignores 'topics/sensor' and the node ran with '/scan'; declare "
         "'topics/sensor'."
