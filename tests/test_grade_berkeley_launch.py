@@ -217,7 +217,7 @@ def test_grade_all_of_a_mixed_class_gives_each_package_its_own_checkpoints(
     for name in ("entry_point_mapper", "declares_x_num", "launch_exec_missing"):
         shutil.copytree(KNOWN / name, class_dir / name)
     out = tmp_path / "out"
-    args = ["grade-all", "berkeley_ros2", str(class_dir), "--out", str(out), "--jobs", "1"]
+    args = ["grade-all", "berkeley_ros2", str(class_dir), "--out", str(out), "--jobs", "2"]
     args += ["--bags", str(write(tmp_path / "d.bag", drive_records()))]
     assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
     checkpoints = {
