@@ -56,12 +56,13 @@ EVERYTHING = CHECKPOINT_1 | SCANS | {"downsampling", "bag"}
 EXPECTED = {
     "perray_walk": (True, True, set(), None, 3),
     "reference": (True, True, set(), None, 3),
+    # reads ~x_num and ~y_num (default 25): checkpoint 2's runs set those too, its maps are right
     "bug_param_not_read": (
         False,
-        False,
-        {"overrides", "without ~x/num", *SCANS, "downsampling"},
+        True,
+        {"overrides", "without ~x/num"},
         "kept the launch file's default under command-line overrides: self._x_num (~x/num)",
-        2 * 8 + 3,
+        3,
     ),
     "bug_resolution_num_minus_1": (
         False,
@@ -571,11 +572,13 @@ def test_class_report_counts_checkpoints_and_each_checkpoint_test(graded_class: 
     results = load_results(graded_class, sorted(EXPECTED))
     both = sum(one and two for one, two, *_ in EXPECTED.values())
     first = sum(one and not two for one, two, *_ in EXPECTED.values())
+    second = sum(two and not one for one, two, *_ in EXPECTED.values())
+    assert second == 1  # bug_param_not_read: its maps are measured with ~x_num set as well
     assert grade_distribution("berkeley", results) == [
         ("both checkpoints", both),
         ("checkpoint 1 only", first),
-        ("checkpoint 2 only", 0),
-        ("neither checkpoint", len(EXPECTED) - both - first),
+        ("checkpoint 2 only", second),
+        ("neither checkpoint", len(EXPECTED) - both - first - second),
     ]
     rates = pass_rates(results)
     assert sorted(key(name) for name, _, _ in rates) == sorted(EVERYTHING)

@@ -83,16 +83,17 @@ EXPECTED: dict[str, tuple[bool, bool, set[str]]] = {
         PARAMETERS | SCANS | {"downsampling", f"bag/{BAG}"},
     ),
     "bug_resolution_num_minus_1": (False, False, PARAMETERS | SCANS | {f"bag/{BAG}"}),
-    # x/num and y/num declared as x_num and y_num (default 25): the defaults hold, overrides not
+    # x/num and y/num declared as x_num and y_num (default 25): the defaults hold, overrides not;
+    # checkpoint 2 hands the values under x_num and y_num as well, and its maps are right
     "bug_param_not_read": (
         False,
-        False,
-        {"parameters/overrides", "declared/x/num", "declared/y/num", *SCANS, "downsampling"},
+        True,
+        {"parameters/overrides", "declared/x/num", "declared/y/num"},
     ),
     # topics/sensor declared as sensor_topic (default /scan): its maps are right
     "bug_sensor_topic_name": (False, True, {"parameters/overrides", "declared/topics/sensor"}),
-    # the whole grid declared as x_num ... (default 100 x 100)
-    "declares_x_num": (False, False, PARAMETERS | GRID | SCANS | {"downsampling", f"bag/{BAG}"}),
+    # the whole grid declared as x_num ... (default 100 x 100): checkpoint 1's tests only
+    "declares_x_num": (False, True, PARAMETERS | GRID),
     # roll is the heading: the map turns as soon as the robot does; random_downsample holds
     "bug_quaternion_xyzw": (True, False, SCANS | {f"bag/{BAG}"}),
     # the crashes: what was declared before the crash passes
@@ -209,7 +210,7 @@ def test_each_ros2_submission_fails_exactly_its_tests(graded_class: Path, name: 
     advice = {
         t["extra_data"]["id"] for t in results["tests"] if t["extra_data"]["role"] == "advice"
     }
-    assert advice == ({"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set())
+    assert advice == NAMES | ({"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set())
     assert results["score"] == len(EVERYTHING - advice) - len(failed - advice)
 
 
@@ -238,7 +239,8 @@ def test_a_name_the_launch_does_not_pass_fails_naming_the_launchs_and_the_nodes(
 ) -> None:
     results = results_of(graded_class, "bug_sensor_topic_name")
     tests = {t["extra_data"]["id"]: t["output"] for t in results["tests"]}
-    assert tests["declared/topics/sensor"] == (
+    # a topic's name advises (grader/roles.json): the detail says so on a line of its own
+    assert tests["declared/topics/sensor"].splitlines()[0] == (
         "The launch file passes 'topics/sensor' ('/scan') but the node declares 'sensor_topic' "
         "(default '/scan'): rclpy ignores 'topics/sensor' and the node ran with '/scan'; declare "
         "'topics/sensor'."
