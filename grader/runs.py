@@ -1,6 +1,7 @@
 """What running a submission means for every lab: why a sandboxed run gave nothing, in words for
-the student; which file of a submission folder is the one the lab asks for; and the digest of
-files that keys the caches of reference runs.
+the student; which file of a submission folder is the one the lab asks for; the digest of
+files that keys the caches of reference runs; and the watch on deaths by a signal the kit did not
+send, which the class grader retries (a killed run may be the machine's fault, not the student's).
 
 Each lab runs its solutions in its own way (`grader.kth.runs`, `grader.berkeley.runs`); both
 turn a sandbox's result into a student's sentence here, so a run that hung, crashed or went over
@@ -9,12 +10,41 @@ a limit reads the same in both labs.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import hashlib
+from collections.abc import Iterator
 from pathlib import Path
 
 from grader.capture_validation import CaptureError, read_error
 from grader.sandbox import SandboxResult
 from occugrid.errors import SubmissionError
+
+# the deaths by an outside signal seen by the runs of the current grading, when one watches
+_deaths: contextvars.ContextVar[list[str] | None] = contextvars.ContextVar(
+    "occugrid_outside_deaths", default=None
+)
+
+
+@contextlib.contextmanager
+def watch_outside_deaths() -> Iterator[list[str]]:
+    """Collect, for the runs described in this context (this thread), each death by a signal
+    that none of the kit's own limits sent (an OOM killer, a preempted node, a `kill -9`, or the
+    student's code signalling itself): `it was killed by SIGKILL` and the like, in order."""
+    seen: list[str] = []
+    token = _deaths.set(seen)
+    try:
+        yield seen
+    finally:
+        _deaths.reset(token)
+
+
+def killed_from_outside(result: SandboxResult) -> bool:
+    """Whether a signal ended the run that the kit's limits did not send or cause."""
+    stopped = result.timed_out or result.stalled is not None or result.disk_exceeded
+    return result.signal is not None and not (
+        stopped or result.cpu_exceeded or result.file_size_exceeded
+    )
 
 
 def tree_digest(path: Path) -> str:
@@ -29,7 +59,12 @@ def tree_digest(path: Path) -> str:
 
 
 def describe_failure(result: SandboxResult, out: Path) -> str:
-    """Why a run gave no usable output, in words for the student; empty when it finished."""
+    """Why a run gave no usable output, in words for the student; empty when it finished.
+
+    A death by an outside signal is noted for `watch_outside_deaths`."""
+    seen = _deaths.get()
+    if seen is not None and killed_from_outside(result):
+        seen.append(f"it was killed by {result.signal}")
     if result.timed_out:
         return f"it did not finish within {result.limits.wall_seconds:g} s of wall-clock time"
     if result.stalled is not None:

@@ -30,6 +30,7 @@ HEAVY_MODULES = frozenset(
         "test_grade_berkeley",
         "test_grade_berkeley_ros2",
         "test_grade_berkeley_ros2_submissions",
+        "test_grade_all_executors",  # a small class on local, Dask and a single-node Slurm
         "test_grade_kth",
         "test_gradescope_berkeley",
         "test_kth_hints",

@@ -79,6 +79,12 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley/scenarios",
             "capture_validation",
             "class_report",  # grade-all's class.html: reads results.json only
+            # grade-all's executors, faults and class folder (cluster engines: instructor extra)
+            "classwork/__init__",
+            "classwork/executors",
+            "classwork/faults",
+            "classwork/options",
+            "classwork/status",
             "kth/__init__",
             "kth/check",
             "kth/compare",

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import shutil
+import socket
 import tempfile
 import threading
 from dataclasses import dataclass, field
@@ -212,7 +214,9 @@ class ReferenceRuns:
         return capture
 
     def _run(self, bag: Path, class_name: str, out: Path, slot: int) -> KthCapture:
-        partial = out.with_name(out.name + ".partial")
+        # grade-all's workers on other processes or nodes may run the same variant at once:
+        # each its own partial folder, and the first to finish is the one kept
+        partial = out.with_name(f"{out.name}.partial-{socket.gethostname()}-{os.getpid()}")
         shutil.rmtree(partial, ignore_errors=True)
         files = {self.reference: "mapping.py", MISTAKES_FILE: "kth_mistakes.py"}
         entry = "mapping.py" if class_name in ("Mapping", "MappingE") else "kth_mistakes.py"
@@ -230,8 +234,15 @@ class ReferenceRuns:
             msg = f"the reference ({class_name}) failed on {bag.name}: {outcome.problem}"
             raise SubmissionError(msg)
         (partial / "complete").write_text("")
+        if (out / "complete").exists():
+            shutil.rmtree(partial, ignore_errors=True)
+            return load_kth_capture(out, self.setup.shape)
         shutil.rmtree(out, ignore_errors=True)
-        partial.rename(out)
+        try:
+            partial.rename(out)
+        except OSError:  # another worker's finished the same capture first
+            shutil.rmtree(partial, ignore_errors=True)
+            return load_kth_capture(out, self.setup.shape)
         return outcome.capture
 
 

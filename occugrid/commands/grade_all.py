@@ -1,7 +1,10 @@
-"""`occugrid grade-all`: grade a whole class, resumably, several submissions at a time.
+"""`occugrid grade-all`: grade a whole class, resumably, on this machine or a cluster.
 
 Each student's results.json is written last and atomically, so a student with one is finished
-and skipped on a rerun; grades.csv is rebuilt from those files after every student.
+and skipped on a rerun; grades.csv is rebuilt from those files after every student. Where the
+work runs (`--executor local|slurm|dask`), what a machine's fault costs (`--retries`, the status
+`not_gradable`) and what a class folder holds are grader.classwork's; this module wires each
+lab's grader to it.
 """
 
 from __future__ import annotations
@@ -10,14 +13,8 @@ import argparse
 import csv
 import io
 import json
-import sys
-import threading
-import traceback
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
-
-from tqdm import tqdm
 
 from occugrid import paths
 from occugrid.commands.grade import (
@@ -31,7 +28,7 @@ from occugrid.commands.grade import (
     kth_limits,
     kth_setup,
 )
-from occugrid.errors import OccugridError
+from occugrid.errors import OccugridError, SandboxError
 
 SKIP = {"__MACOSX", ".DS_Store"}
 
@@ -48,13 +45,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "not redone. One broken submission never stops the rest."
         ),
     )
-    labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
+    parser.add_argument(
+        "--status",
+        type=Path,
+        metavar="DIR",
+        help="say how the class in DIR stands (graded, not gradable, running, waiting) and exit",
+    )
+    parser.set_defaults(func=status_command)
+    labs = parser.add_subparsers(dest="lab", metavar="LAB")
     kth = labs.add_parser("kth", help="DD2410 Mapping")
     kth.add_argument("submissions", type=Path, help="folder with one entry per student")
     kth.add_argument("--out", type=Path, required=True, help="folder for the results")
     kth.add_argument("--jobs", type=int, default=1, help="submissions graded at once (default 1)")
     add_kth_grading_arguments(kth)
     _add_similarity_flag(kth)
+    _add_class_arguments(kth)
     kth.set_defaults(func=grade_all_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -70,6 +75,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_berkeley_grading_arguments(berkeley)
     _add_similarity_flag(berkeley)
+    _add_class_arguments(berkeley)
     berkeley.set_defaults(func=grade_all_berkeley_command)
 
 
@@ -82,6 +88,24 @@ def _add_similarity_flag(parser: argparse.ArgumentParser) -> None:
             "threshold): DIR/similarity.csv, DIR/similarity.html, and the pairs in class.html"
         ),
     )
+
+
+def _add_class_arguments(parser: argparse.ArgumentParser) -> None:
+    from grader.classwork.options import add_class_arguments  # noqa: PLC0415
+
+    add_class_arguments(parser)
+
+
+def status_command(args: argparse.Namespace) -> int:
+    """`grade-all --status DIR`: the four counts, then who is not gradable and why."""
+    from grader.classwork.status import class_status  # noqa: PLC0415
+
+    if args.status is None:
+        msg = "grade-all: give a lab (grade-all kth|berkeley ...) or --status DIR"
+        raise OccugridError(msg)
+    for line in class_status(args.status).lines():
+        print(line)
+    return 0
 
 
 def write_class_files(lab: str, args: argparse.Namespace, everyone: dict[str, Path]) -> None:
@@ -117,16 +141,14 @@ def students(folder: Path) -> dict[str, Path]:
     return found
 
 
-def grade_all_kth_command(args: argparse.Namespace) -> int:
+def kth_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str]:
+    """The kth grader of a class: the reference's runs on every bag (from the cache in DIR once
+    they are there), and `grade_student(submission, folder, slot)` writing the student's files."""
     from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # keeps --help fast
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, write_json_atomically  # noqa: PLC0415
 
-    if args.jobs < 1:
-        msg = "--jobs must be at least 1"
-        raise OccugridError(msg)
     roles = grading_roles(args)
-    everyone = students(args.submissions)
     bags, hidden = kth_bags(args)
     limits = kth_limits(args)
     reference = args.reference or paths.reference_solution("kth")
@@ -148,6 +170,8 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
                 roles=roles,
                 update_rule=args.update_check,
             )
+        except SandboxError:
+            raise  # the machine's (no free sandbox uid, survivors): retried, never a grade
         except OccugridError as exc:
             write_json_atomically(_failed_results(str(exc)), out / "results.json")
             return "F"
@@ -155,67 +179,96 @@ def grade_all_kth_command(args: argparse.Namespace) -> int:
         write_json_atomically(kth_results(grade), out / "results.json")
         return grade.grade
 
-    status = grade_class(everyone, args.out, args.jobs, grade_student, write_gradebook)
-    write_class_files("kth", args, everyone)
+    return grade_student
+
+
+def grade_all_kth_command(args: argparse.Namespace) -> int:
+    status = grade_class("kth", args, "occugrid.commands.grade_all:kth_grader", write_gradebook)
+    write_class_files("kth", args, students(args.submissions))
     return status
 
 
+def _absolute_paths(args: argparse.Namespace) -> argparse.Namespace:
+    """The arguments with every path absolute: workers may start in another folder."""
+    fixed = argparse.Namespace(**vars(args))
+    for key, value in vars(args).items():
+        if isinstance(value, Path):
+            setattr(fixed, key, value.absolute())
+        elif isinstance(value, list) and value and all(isinstance(v, Path) for v in value):
+            setattr(fixed, key, [v.absolute() for v in value])
+    return fixed
+
+
 def grade_class(
-    everyone: dict[str, Path],
-    out: Path,
-    jobs: int,
-    grade_student: Callable[[Path, Path, int], str],
+    lab: str,
+    args: argparse.Namespace,
+    factory: str,
     write_book: Callable[[Path, dict[str, Path]], Path],
 ) -> int:
-    """Grade every student without a results.json yet, `jobs` at a time, each worker with its
-    own sandbox slot; `grade_student(submission, student_out, slot)` writes the student's files
-    and returns a verdict for the progress bar. The gradebook is rewritten after every student."""
-    todo = {s: p for s, p in everyone.items() if not (out / s / "results.json").exists()}
-    done_before = len(everyone) - len(todo)
+    """Grade every student of the class without a finished results.json yet (and those --only
+    or --regrade name) on the chosen executor; the gradebook is rewritten after every student.
+
+    `factory` ("module:function") builds the lab's grader from the arguments, here first (the
+    reference's runs are computed before the fan-out) and again on each remote worker."""
+    from grader.classwork import executors, status  # noqa: PLC0415
+    from grader.classwork.faults import read_results  # noqa: PLC0415
+    from grader.classwork.options import executor_options  # noqa: PLC0415
+
+    options = executor_options(args)
+    args = _absolute_paths(args)
+    everyone = students(args.submissions)
+    out = args.out
+    names = list(everyone)
+    if args.only:
+        status.unknown_names(args.only, names, args.submissions)
+    chosen = [n for n in names if not args.only or n in args.only]
+    # what a remote worker reads or writes: the folders it must see as this machine does
+    extra = [getattr(args, name, None) for name in ("hidden", "cache")]
+    shared = [out, args.submissions, *(getattr(args, "bags", None) or []), *extra]
+    executors.check_executor(options, [p for p in shared if p is not None])
+    out.mkdir(parents=True, exist_ok=True)
+    again = status.to_regrade(out, chosen, args.regrade)
+    if args.only:
+        again = [n for n in chosen if read_results(out / n) is not None]
+    for student in again:
+        kept = status.archive(out / student)
+        status.log(out, f"regrade ({args.regrade or 'only'}): {student}, earlier grade in {kept}")
+    if again:
+        print(f"regrading {len(again)} students; their earlier grades are in <student>/history/")
+    todo = [n for n in chosen if read_results(out / n) is None]
+    done_before = len(chosen) - len(todo)
     if done_before:
         print(
-            f"{done_before} of {len(everyone)} students already graded; grading the other "
-            f"{len(todo)}"
+            f"{done_before} of {len(chosen)} students already graded; grading the other {len(todo)}"
         )
-    slots = list(range(jobs))
-    lock = threading.Lock()
+    plan = executors.GradingPlan(lab, factory, args, args.retries)
+    executors.grader_for(plan)  # the reference's runs, once, before the fan-out
+    status.write_state(out, names, options.name, len(todo))
+    status.remove_stale_running(out, todo)
+    progress = status.Progress(len(todo))
+    not_gradable = 0
 
-    def grade_one(student: str, submission: Path) -> str:
-        with lock:
-            slot = slots.pop()
-        try:
-            (out / student).mkdir(parents=True, exist_ok=True)
-            return grade_student(submission, out / student, slot)
-        finally:
-            with lock:
-                slots.append(slot)
+    def on_done(outcome: executors.Outcome) -> None:
+        nonlocal not_gradable
+        not_gradable += outcome.status == "not_gradable"
+        if outcome.log:
+            status.log(out, f"{outcome.student}: {outcome.status}: {'; '.join(outcome.log)}")
+        progress.update(outcome)
+        write_book(out, everyone)
 
-    failures = 0
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(grade_one, s, p): s for s, p in todo.items()}
-        bar = tqdm(
-            as_completed(futures),
-            total=len(futures),
-            desc="grading",
-            unit="student",
-            disable=not sys.stderr.isatty(),
-        )
-        for future in bar:
-            student = futures[future]
-            try:
-                verdict = future.result()
-            except Exception:  # a grader bug must not stop the class: record it and go on
-                failures += 1
-                (out / student).mkdir(parents=True, exist_ok=True)
-                (out / student / "grader-error.txt").write_text(traceback.format_exc())
-                verdict = "error"
-            bar.set_postfix_str(f"{student}: {verdict}")
-            with lock:
-                write_book(out, everyone)
+    work = [(n, everyone[n], out / n) for n in todo]
+    try:
+        executors.run_class(plan, work, options, on_done, out)
+    finally:
+        progress.close()
+    status.finish_state(out)
     write_book(out, everyone)
     print(f"wrote {out / 'grades.csv'} ({len(everyone)} students)")
-    if failures:
-        print(f"{failures} students could not be graded: see DIR/<student>/grader-error.txt")
+    if not_gradable:
+        print(
+            f"{not_gradable} students could not be graded (a machine's fault, not theirs): "
+            "see grade-all --status DIR, then --regrade not_gradable"
+        )
     return 0
 
 
@@ -240,12 +293,15 @@ def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
         extra = data.get("extra_data", {})
         bags = extra.get("bags", {})
         bag_names += [b for b in bags if b not in bag_names]
-        rows.append((student, extra.get("grade", "F"), data.get("score", 0.0), bags))
+        state = extra.get("status", "graded")
+        grade = extra.get("grade", "F") if state == "graded" else ""
+        score = data.get("score", 0.0) if state == "graded" else ""
+        rows.append((student, grade, score, bags, state))
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["student", "grade", "score", *bag_names])
-    for student, grade, score, bags in rows:
-        writer.writerow([student, grade, score, *(bags.get(b, "") for b in bag_names)])
+    writer.writerow(["student", "grade", "score", *bag_names, "status"])
+    for student, grade, score, bags, state in rows:
+        writer.writerow([student, grade, score, *(bags.get(b, "") for b in bag_names), state])
     target = out / "grades.csv"
     tmp = target.with_name(".grades.csv.tmp")
     tmp.write_text(buffer.getvalue())
@@ -256,14 +312,13 @@ def write_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
 # -- berkeley -----------------------------------------------------------------------------------
 
 
-def grade_all_berkeley_command(args: argparse.Namespace) -> int:
+def berkeley_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str]:
+    """The berkeley grader of a class: each form's reference runs (from the cache in DIR once
+    they are there), and `grade_student(submission, folder, slot)` writing the student's files."""
     from grader.berkeley.grade import grade_berkeley  # noqa: PLC0415
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
 
-    if args.jobs < 1:
-        msg = "--jobs must be at least 1"
-        raise OccugridError(msg)
     roles = grading_roles(args)
     everyone = students(args.submissions)
     tolerance, sign = berkeley_tolerances(args)
@@ -290,6 +345,8 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
                 slot=slot,
                 roles=roles,
             )
+        except SandboxError:
+            raise  # the machine's (no free sandbox uid, survivors): retried, never a grade
         except OccugridError as exc:
             results = _failed_berkeley_results(str(exc))
             write_json_atomically(results, out / "results.json")
@@ -298,8 +355,13 @@ def grade_all_berkeley_command(args: argparse.Namespace) -> int:
         write_json_atomically(berkeley_results(grade), out / "results.json")
         return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
 
-    status = grade_class(everyone, args.out, args.jobs, grade_student, write_berkeley_gradebook)
-    write_class_files("berkeley", args, everyone)
+    return grade_student
+
+
+def grade_all_berkeley_command(args: argparse.Namespace) -> int:
+    factory = "occugrid.commands.grade_all:berkeley_grader"
+    status = grade_class("berkeley", args, factory, write_berkeley_gradebook)
+    write_class_files("berkeley", args, students(args.submissions))
     return status
 
 
@@ -326,13 +388,18 @@ def write_berkeley_gradebook(out: Path, everyone: dict[str, Path]) -> Path:
         checkpoints = extra.get("checkpoints", {})
         bags = extra.get("bags", {})
         bag_names += [b for b in bags if b not in bag_names]
-        rows.append((student, checkpoints, data.get("score", 0.0), bags))
+        state = extra.get("status", "graded")
+        rows.append((student, checkpoints, data.get("score", 0.0), bags, state))
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["student", "checkpoint_1", "checkpoint_2", "score", *bag_names])
-    for student, checkpoints, score, bags in rows:
+    writer.writerow(["student", "checkpoint_1", "checkpoint_2", "score", *bag_names, "status"])
+    for student, checkpoints, score, bags, state in rows:
         marks = ["yes" if checkpoints.get(k) else "no" for k in ("1", "2")]
-        writer.writerow([student, *marks, score, *(bags.get(b, "") for b in bag_names)])
+        mark = score
+        if state != "graded":  # the machine's fault: no mark at all, not a zero
+            marks, mark = ["", ""], ""
+        bag_cells = [bags.get(b, "") for b in bag_names]
+        writer.writerow([student, *marks, mark, *bag_cells, state])
     target = out / "grades.csv"
     tmp = target.with_name(".grades.csv.tmp")
     tmp.write_text(buffer.getvalue())

@@ -1,0 +1,432 @@
+"""grade-all on every executor and through its faults: one small kth class (three students, two
+seconds of stage 4) graded on this machine, on a Dask LocalCluster and on a single-node Slurm
+started for the module, with the same results; runs killed by their process id, a Dask worker
+killed, a Slurm task cancelled with scancel; resumes, regrades, --only, --status.
+
+The engines are real (tests/slurm_local.py starts Slurm as root, skipped with the reason where it
+cannot); every grading shares one reference cache, so the reference runs once for the module.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from grader.classwork.executors import check_shared
+from grader.classwork.status import class_status
+from occugrid.cli import main
+from occugrid.errors import OccugridError
+from tests.slurm_local import local_slurm, why_not
+
+ROOT = Path(__file__).resolve().parents[1]
+KNOWN = ROOT / "tests" / "submissions" / "kth"
+HOSTILE = ROOT / "tests" / "submissions" / "kth_hostile"
+CLASS = {"a": "percell_c.py", "b": "e_only.py", "c": "yaw_ignored.py"}
+GRADES = {"a": "C", "b": "E", "c": "F"}
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    bag = tmp_path_factory.mktemp("bags") / "short.bag"
+    assert main(["sim", "kth", "--stage", "4", "--duration", "2", "--out", str(bag)]) == 0
+    return bag
+
+
+@pytest.fixture(scope="module")
+def class_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("class")
+    for student, source in CLASS.items():
+        (folder / student).mkdir()
+        shutil.copy(KNOWN / source, folder / student / "mapping.py")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One reference cache for every grading of the module (the limits follow the reference's
+    measured CPU time, so sharing it is also what makes the results comparable)."""
+    return tmp_path_factory.mktemp("reference-cache")
+
+
+@pytest.fixture(scope="module")
+def grade(class_folder: Path, short_bag: Path, cache: Path) -> Callable[..., int]:
+    def run(out: Path, *extra: str, folder: Path = class_folder) -> int:
+        args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(short_bag)]
+        return main([*args, "--cache", str(cache), *extra])
+
+    return run
+
+
+@pytest.fixture(scope="module")
+def local_out(grade: Callable[..., int], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("local")
+    assert grade(out, "--jobs", "2") == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    reason = why_not()
+    if reason:
+        pytest.skip(f"no local Slurm: {reason}")
+    folder = tmp_path_factory.mktemp("slurm")
+    try:
+        cluster = local_slurm(folder)
+        env = cluster.__enter__()
+    except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
+        pytest.skip(f"the local Slurm did not start: {exc}")
+    before = os.environ.get("SLURM_CONF")
+    os.environ.update(env)
+    try:
+        yield
+    finally:
+        cluster.__exit__(None, None, None)
+        if before is None:
+            os.environ.pop("SLURM_CONF", None)
+        else:
+            os.environ["SLURM_CONF"] = before
+
+
+def comparable(folder: Path) -> str:
+    """A student's results.json without what may differ between two gradings of it: the time
+    its callbacks took and the sandbox uid it was leased."""
+    data = json.loads((folder / "results.json").read_text())
+    data["extra_data"].pop("callback_seconds", None)
+    return re.sub(r"uid \d+", "uid N", json.dumps(data, sort_keys=True))
+
+
+def grades_of(out: Path) -> dict[str, tuple[str, str]]:
+    with (out / "grades.csv").open() as handle:
+        return {r["student"]: (r["grade"], r["status"]) for r in csv.DictReader(handle)}
+
+
+def log_of(out: Path) -> str:
+    return (out / "grade-all.log").read_text() if (out / "grade-all.log").exists() else ""
+
+
+class Killer(threading.Thread):
+    """Kills, by its id, each new process `find` names, `times` times at most."""
+
+    def __init__(self, find: Callable[[], list[int]], times: int, act=None) -> None:
+        super().__init__(daemon=True)
+        self.find, self.times, self.killed = find, times, []
+        self.act = act or (lambda pid: os.kill(pid, signal.SIGKILL))
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop.is_set() and len(self.killed) < self.times:
+            for pid in self.find():
+                if pid not in self.killed and len(self.killed) < self.times:
+                    time.sleep(0.3)  # mid-run, not at its start
+                    try:
+                        self.act(pid)
+                    except (OSError, subprocess.CalledProcessError):
+                        continue
+                    self.killed.append(pid)
+            time.sleep(0.05)
+
+
+def sandboxed_student_runs() -> list[int]:
+    """The pids of the sandboxed Python processes capturing a `Mapping` (a student's run; the
+    reference's are cached), not their bubblewrap parents."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        capture = b"occugrid.sandbox_capture" in argv and not argv[0].endswith(b"bwrap")
+        if capture and b"--class" in argv and argv[argv.index(b"--class") + 1] == b"Mapping":
+            pids.append(int(entry.name))
+    return pids
+
+
+def worker_of(folder: Path) -> Callable[[], list[int]]:
+    """The pid of the process grading the student in `folder` now (its .running marker)."""
+
+    def find() -> list[int]:
+        try:
+            return [int(json.loads((folder / ".running").read_text())["pid"])]
+        except (OSError, ValueError, KeyError):
+            return []
+
+    return find
+
+
+# -- the same class on every executor ------------------------------------------------------------
+
+
+def test_local_pool_grades_the_class_with_a_status_column_and_progress(
+    local_out: Path, capsys
+) -> None:
+    assert grades_of(local_out) == {s: (g, "graded") for s, g in GRADES.items()}
+    for student in CLASS:
+        data = json.loads((local_out / student / "results.json").read_text())
+        assert data["extra_data"]["status"] == "graded"
+        assert not list((local_out / student).glob(".try-*"))
+    status = class_status(local_out)
+    assert (status.graded, status.not_gradable, status.waiting) == (["a", "b", "c"], [], [])
+
+
+def test_dask_local_cluster_gives_the_same_results_and_gradebook(
+    grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "dask"
+    assert grade(out, "--executor", "dask", "--jobs", "2") == 0
+    assert "graded 3 of 3 (0 not gradable), 0 to go, estimated finish" in capsys.readouterr().err
+    assert (out / "grades.csv").read_text() == (local_out / "grades.csv").read_text()
+    for student in CLASS:
+        assert comparable(out / student) == comparable(local_out / student)
+
+
+def test_slurm_job_array_gives_the_same_results_and_gradebook(
+    slurm: None, grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "slurm"
+    assert grade(out, "--executor", "slurm", "--per-task", "2") == 0
+    printed = capsys.readouterr()
+    assert "(2 tasks)" in printed.out  # three students, two per array task
+    assert "graded 3 of 3 (0 not gradable), 0 to go, estimated finish" in printed.err
+    assert (out / "grades.csv").read_text() == (local_out / "grades.csv").read_text()
+    for student in CLASS:
+        assert comparable(out / student) == comparable(local_out / student)
+
+
+# -- faults -------------------------------------------------------------------------------------
+
+
+def test_a_run_killed_from_outside_once_is_retried_and_keeps_its_grade(
+    grade: Callable[..., int], local_out: Path, tmp_path: Path
+) -> None:
+    killer = Killer(sandboxed_student_runs, times=1)
+    killer.start()
+    try:
+        assert grade(tmp_path, "--only", "a") == 0
+    finally:
+        killer.stop.set()
+    assert len(killer.killed) == 1
+    assert comparable(tmp_path / "a") == comparable(local_out / "a")  # C, not F
+    assert "a: graded: try 1: it was killed by SIGKILL; try 2: graded (C)" in log_of(tmp_path)
+
+
+def test_a_submission_that_kills_itself_on_every_try_gets_its_own_verdict(
+    grade: Callable[..., int], tmp_path: Path
+) -> None:
+    folder = tmp_path / "class"
+    (folder / "hammer").mkdir(parents=True)
+    shutil.copy(HOSTILE / "kills_itself.py", folder / "hammer" / "mapping.py")
+    out = tmp_path / "out"
+    assert grade(out, "--retries", "1", folder=folder) == 0
+    assert grades_of(out) == {"hammer": ("F", "graded")}
+    data = json.loads((out / "hammer" / "results.json").read_text())
+    assert data["extra_data"]["status"] == "graded"
+    assert all("it was killed by SIGKILL" in t["output"] for t in data["tests"])
+    assert "the same on all 2 tries: the submission's own verdict" in log_of(out)
+
+
+def test_a_dask_worker_killed_once_is_the_machines_and_killed_on_every_try_not_gradable(
+    grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "out"
+    once = Killer(worker_of(out / "a"), times=1)
+    always = Killer(worker_of(out / "b"), times=2)
+    for killer in (once, always):
+        killer.start()
+    try:
+        args = ("--executor", "dask", "--jobs", "2", "--retries", "1", "--only", "a", "b")
+        assert grade(out, *args) == 0
+    finally:
+        once.stop.set()
+        always.stop.set()
+    assert (len(once.killed), len(always.killed)) == (1, 2)
+    assert comparable(out / "a") == comparable(local_out / "a")
+    assert grades_of(out) == {"a": ("C", "graded"), "b": ("", "not_gradable")}
+    data = json.loads((out / "b" / "results.json").read_text())
+    assert data["extra_data"]["status"] == "not_gradable"
+    assert "its worker died on every try (KilledWorker" in data["extra_data"]["status_reason"]
+    assert "grade" not in data["extra_data"]
+    capsys.readouterr()
+    assert main(["grade-all", "--status", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    # c is in the class, never asked for (--only): waiting
+    assert lines[0] == ("not running: 3 students; 1 graded, 1 not gradable, 0 running, 1 waiting")
+    assert lines[1].startswith("  not gradable: b: its worker died on every try")
+
+    # the machine is fixed: regrade what it could not grade, the not_gradable kept in history
+    assert grade(out, "--regrade", "not_gradable", "--only", "a", "b") == 0
+    assert grades_of(out) == {"a": ("C", "graded"), "b": ("E", "graded")}
+    assert comparable(out / "b") == comparable(local_out / "b")
+    (kept,) = (out / "b" / "history").iterdir()
+    assert json.loads((kept / "results.json").read_text()) == data
+    assert re.search(r"regrade \(not_gradable\): b, earlier grade in .*history", log_of(out))
+
+
+def _cancel(task_of: Callable[[], list[str]]) -> Callable[[int], None]:
+    def act(_: int) -> None:
+        for task in task_of():
+            subprocess.run(["scancel", task], check=True, capture_output=True)
+
+    return act
+
+
+def _running_tasks() -> list[str]:
+    done = subprocess.run(
+        ["squeue", "--noheader", "--array", "--states=RUNNING", "--format=%i"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return done.stdout.split()
+
+
+def test_a_cancelled_slurm_task_is_submitted_again_and_then_not_gradable(
+    slurm: None, grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "once"
+    killer = Killer(worker_of(out / "a"), times=1, act=_cancel(_running_tasks))
+    killer.start()
+    try:
+        assert grade(out, "--executor", "slurm", "--only", "a") == 0
+    finally:
+        killer.stop.set()
+    assert len(killer.killed) == 1
+    assert "resubmitting 1 students whose Slurm tasks did not finish" in capsys.readouterr().out
+    assert comparable(out / "a") == comparable(local_out / "a")
+
+    out = tmp_path / "no-retries"
+    killer = Killer(worker_of(out / "a"), times=1, act=_cancel(_running_tasks))
+    killer.start()
+    try:
+        assert grade(out, "--executor", "slurm", "--only", "a", "--retries", "0") == 0
+    finally:
+        killer.stop.set()
+    assert grades_of(out) == {"a": ("", "not_gradable")}
+    reason = json.loads((out / "a" / "results.json").read_text())["extra_data"]["status_reason"]
+    # scancel's SIGTERM reaches the sandboxed run and the worker: the worker, which outlives it
+    # (submitit lets a task end its work), finds the death with no retry left; or Slurm's
+    # SIGKILL after KillWait ends the worker first, and the controller finds the task cancelled
+    pattern = (
+        r"1 try failed \(try 1: it was killed by SIGTERM\)"
+        r"|Slurm task \d+_0 ended unfinished \(CANCELLED.*\), on all 1 tries"
+    )
+    assert re.fullmatch(pattern, reason)
+
+
+def test_slurm_rejecting_the_partition_is_one_line_before_any_grading(
+    slurm: None, grade: Callable[..., int], tmp_path: Path, capsys
+) -> None:
+    assert grade(tmp_path, "--executor", "slurm", "--slurm-partition", "nosuch") == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("occugrid: error: Slurm rejected the job array (")
+    assert "check --slurm-partition" in err and "\n" not in err
+    assert not (tmp_path / "a" / "results.json").exists()
+
+
+# -- resume, regrade, --only, --status ------------------------------------------------------------
+
+
+def test_a_resumed_class_redoes_only_the_missing_and_the_half_written(
+    grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "out"
+    shutil.copytree(local_out, out)
+    whole = (out / "a" / "results.json").stat().st_mtime_ns
+    text = (out / "b" / "results.json").read_text()
+    (out / "b" / "results.json").write_text(text[: len(text) // 2])  # a writer cut off
+    (out / "c" / "results.json").unlink()
+    (out / "c" / ".try-1").mkdir()  # what a killed grade-all left
+    assert grade(out) == 0
+    assert "1 of 3 students already graded; grading the other 2" in capsys.readouterr().out
+    assert (out / "a" / "results.json").stat().st_mtime_ns == whole
+    assert (out / "grades.csv").read_text() == (local_out / "grades.csv").read_text()
+    assert comparable(out / "b") == comparable(local_out / "b")
+    assert not (out / "c" / ".try-1").exists()
+
+
+def test_regrade_failed_regrades_only_the_f_and_keeps_it_in_history(
+    grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "out"
+    shutil.copytree(local_out, out)
+    before = (out / "c" / "results.json").read_text()
+    stamps = {s: (out / s / "results.json").stat().st_mtime_ns for s in ("a", "b")}
+    assert grade(out, "--regrade", "failed") == 0
+    assert "regrading 1 students" in capsys.readouterr().out
+    assert {s: (out / s / "results.json").stat().st_mtime_ns for s in ("a", "b")} == stamps
+    (kept,) = (out / "c" / "history").iterdir()
+    assert (kept / "results.json").read_text() == before
+    assert (kept / "report.html").exists()
+    assert "regrade (failed): c, earlier grade in" in log_of(out)
+    assert grades_of(out) == grades_of(local_out)
+
+
+def test_only_an_unknown_student_is_one_line_naming_them(
+    grade: Callable[..., int], tmp_path: Path, capsys
+) -> None:
+    assert grade(tmp_path, "--only", "a", "zed") == 2
+    err = capsys.readouterr().err
+    assert err.startswith("occugrid: error: --only: no submission named zed in ")
+    assert err.count("\n") == 1
+
+
+def test_status_of_an_interrupted_class_says_waiting_not_running(tmp_path: Path, capsys) -> None:
+    state = {"students": ["a", "b"], "host": os.uname().nodename, "pid": 2**22 + 7}
+    (tmp_path / ".grade-all.json").write_text(json.dumps({**state, "finished": None}))
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / ".running").write_text("{}")  # its worker died with the grade-all
+    assert main(["grade-all", "--status", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        "not running: 2 students; 0 graded, 0 not gradable, 0 running, 2 waiting"
+    ]
+
+
+def test_status_of_a_folder_that_is_no_class_is_one_line(tmp_path: Path, capsys) -> None:
+    assert main(["grade-all", "--status", str(tmp_path)]) == 2
+    assert "not a grade-all folder" in capsys.readouterr().err
+
+
+# -- bad input, before any work ------------------------------------------------------------------
+
+
+def test_an_output_folder_not_shared_with_the_slurm_nodes_is_refused() -> None:
+    with pytest.raises(OccugridError, match=r"/scratch/out is on a ext4 filesystem of this mac"):
+        check_shared(Path("/scratch/out"), "ext4", {"node1", "node2"}, "login1")
+    check_shared(Path("/home/out"), "nfs4", {"node1", "node2"}, "login1")
+    check_shared(Path("/tmp/out"), "ext4", {"vm"}, "vm.example.org")  # a one-node cluster
+
+
+def test_a_missing_instructor_extra_is_one_line(
+    class_folder: Path, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    args = ["grade-all", "kth", str(class_folder), "--out", str(tmp_path), "--executor", "dask"]
+    assert main(args) == 2
+    assert capsys.readouterr().err == (
+        "occugrid: error: --executor dask needs distributed, in the instructor extra: "
+        "pip install 'occugrid[instructor]'\n"
+    )
+
+
+def test_an_unreachable_dask_scheduler_is_one_line(
+    class_folder: Path, tmp_path: Path, capsys
+) -> None:
+    args = ["grade-all", "kth", str(class_folder), "--out", str(tmp_path)]
+    assert main([*args, "--executor", "dask", "--dask-scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("occugrid: error: --dask-scheduler tcp://127.0.0.1:9: no scheduler ")
+    assert err.count("\n") == 1
+    assert not (tmp_path / ".reference-cache").exists()  # nothing ran
