@@ -227,9 +227,8 @@ def grade_class(
     shared = [out, args.submissions, *(getattr(args, "bags", None) or []), *extra]
     executors.check_executor(options, [p for p in shared if p is not None])
     out.mkdir(parents=True, exist_ok=True)
-    again = status.to_regrade(out, chosen, args.regrade)
-    if args.only:
-        again = [n for n in chosen if read_results(out / n) is not None]
+    # --regrade picks among the chosen; --only alone regrades the named who are finished
+    again = status.to_regrade(out, chosen, args.regrade or ("all" if args.only else None))
     for student in again:
         kept = status.archive(out / student)
         status.log(out, f"regrade ({args.regrade or 'only'}): {student}, earlier grade in {kept}")
