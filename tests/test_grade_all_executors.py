@@ -138,12 +138,27 @@ class Killer(threading.Thread):
             time.sleep(0.05)
 
 
+def _descends_from_this_test(pid: int) -> bool:
+    """Whether this test's process is an ancestor of `pid`: another grader on the same machine
+    runs the same sandboxed programs, and must never be touched."""
+    me = os.getpid()
+    while pid > 1:
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            return False
+        pid = int(stat.rsplit(")", 1)[1].split()[1])  # the parent's pid, after the name
+        if pid == me:
+            return True
+    return False
+
+
 def sandboxed_student_runs() -> list[int]:
-    """The pids of the sandboxed Python processes capturing a `Mapping` (a student's run; the
-    reference's are cached), not their bubblewrap parents."""
+    """The pids of this test's sandboxed Python processes capturing a `Mapping` (a student's
+    run; the reference's are cached), not their bubblewrap parents."""
     pids = []
     for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
+        if not entry.name.isdigit() or not _descends_from_this_test(int(entry.name)):
             continue
         try:
             argv = (entry / "cmdline").read_bytes().split(b"\0")
