@@ -1,7 +1,7 @@
 """`occugrid grade-all`: grade a whole class, resumably, on this machine or a cluster.
 
 Each student's results.json is written last and atomically, so a student with one is finished
-and skipped on a rerun; grades.csv is rebuilt from those files after every student. Where the
+and skipped on a rerun; grades.csv is rebuilt from those files as students finish. Where the
 work runs (`--executor local|slurm|dask`), what a machine's fault costs (`--retries`, the status
 `not_gradable`) and what a class folder holds are grader.classwork's; this module wires each
 lab's grader to it.
@@ -13,6 +13,7 @@ import argparse
 import csv
 import io
 import json
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from occugrid.commands.grade import (
 from occugrid.errors import OccugridError, SandboxError
 
 SKIP = {"__MACOSX", ".DS_Store"}
+BOOK_EVERY_SECONDS = 5.0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -206,7 +208,8 @@ def grade_class(
     write_book: Callable[[Path, dict[str, Path]], Path],
 ) -> int:
     """Grade every student of the class without a finished results.json yet (and those --only
-    or --regrade name) on the chosen executor; the gradebook is rewritten after every student.
+    or --regrade name) on the chosen executor; the gradebook is rewritten as they finish (every
+    BOOK_EVERY_SECONDS at most) and at the end.
 
     `factory` ("module:function") builds the lab's grader from the arguments, here first (the
     reference's runs are computed before the fan-out) and again on each remote worker."""
@@ -245,6 +248,7 @@ def grade_class(
     status.write_state(out, names, options.name, len(todo))
     status.remove_stale_running(out, todo)
     progress = status.Progress(len(todo))
+    last_book = [time.monotonic()]
     not_gradable = 0
 
     def on_done(outcome: executors.Outcome) -> None:
@@ -253,7 +257,11 @@ def grade_class(
         if outcome.log:
             status.log(out, f"{outcome.student}: {outcome.status}: {'; '.join(outcome.log)}")
         progress.update(outcome)
-        write_book(out, everyone)
+        # it reads every results.json: after each student, a class of thousands costs the
+        # square of its size; every BOOK_EVERY_SECONDS is as current for a reader
+        if time.monotonic() - last_book[0] >= BOOK_EVERY_SECONDS:
+            write_book(out, everyone)
+            last_book[0] = time.monotonic()
 
     work = [(n, everyone[n], out / n) for n in todo]
     try:
