@@ -445,3 +445,16 @@ def test_an_unreachable_dask_scheduler_is_one_line(
     assert err.startswith("occugrid: error: --dask-scheduler tcp://127.0.0.1:9: no scheduler ")
     assert err.count("\n") == 1
     assert not (tmp_path / ".reference-cache").exists()  # nothing ran
+
+
+@pytest.mark.skipif(shutil.which("sinfo") is None, reason="Slurm's clients are not installed")
+def test_a_slurm_that_does_not_answer_is_one_line(
+    class_folder: Path, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    monkeypatch.setenv("SLURM_CONF", str(tmp_path / "no-such-slurm.conf"))
+    args = ["grade-all", "kth", str(class_folder), "--out", str(tmp_path / "out")]
+    assert main([*args, "--executor", "slurm"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("occugrid: error: --executor slurm: sinfo failed (")
+    assert err.endswith("): is slurmctld reachable?\n") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()  # nothing graded, nothing written

@@ -256,7 +256,8 @@ def slurm_nodes() -> set[str]:
         ["sinfo", "--noheader", "--format=%n"], capture_output=True, text=True, check=False
     )
     if done.returncode:
-        msg = f"--executor slurm: sinfo failed ({done.stderr.strip()}): is slurmctld reachable?"
+        lines = done.stderr.strip().splitlines() or [f"exit status {done.returncode}"]
+        msg = f"--executor slurm: sinfo failed ({lines[-1]}): is slurmctld reachable?"
         raise OccugridError(msg)
     return {line.strip().split(".")[0] for line in done.stdout.splitlines() if line.strip()}
 
