@@ -63,6 +63,7 @@ SHARED_FILESYSTEMS = frozenset(
     }
 )
 SLURM_POLL_SECONDS = 2.0
+SLURM_POLL_READS = 500
 
 
 @dataclass(frozen=True)
@@ -382,7 +383,10 @@ def _run_slurm(
                     else:
                         report(item[0], data, outcomes.get(item[0]))
             if waiting:
-                time.sleep(SLURM_POLL_SECONDS)
+                # each poll reads every waiting student's folder: on a shared filesystem a
+                # class of thousands is polled more slowly, about SLURM_POLL_READS a second
+                left = sum(len(chunk) for _, chunk in waiting.values())
+                time.sleep(max(SLURM_POLL_SECONDS, left / SLURM_POLL_READS))
         if not lost:
             return
         if round_number < plan.retries:
