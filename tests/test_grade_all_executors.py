@@ -448,10 +448,12 @@ def test_an_unreachable_dask_scheduler_is_one_line(
 
 
 @pytest.mark.skipif(shutil.which("sinfo") is None, reason="Slurm's clients are not installed")
+@pytest.mark.skipif(Path("/etc/slurm/slurm.conf").exists(), reason="this machine has a Slurm")
 def test_a_slurm_that_does_not_answer_is_one_line(
     class_folder: Path, tmp_path: Path, monkeypatch, capsys
 ) -> None:
-    monkeypatch.setenv("SLURM_CONF", str(tmp_path / "no-such-slurm.conf"))
+    # no configuration at all fails at once (a SLURM_CONF naming a missing file takes ~60 s)
+    monkeypatch.delenv("SLURM_CONF", raising=False)
     args = ["grade-all", "kth", str(class_folder), "--out", str(tmp_path / "out")]
     assert main([*args, "--executor", "slurm"]) == 2
     err = capsys.readouterr().err

@@ -230,6 +230,9 @@ def grade_class(
     shared = [out, args.submissions, *(getattr(args, "bags", None) or []), *extra]
     executors.check_executor(options, [p for p in shared if p is not None])
     out.mkdir(parents=True, exist_ok=True)
+    plan = executors.GradingPlan(lab, factory, args, args.retries)
+    # the reference's runs, once, before the fan-out, and before a regrade moves any grade
+    executors.grader_for(plan)
     # --regrade picks among the chosen; --only alone regrades the named who are finished
     again = status.to_regrade(out, chosen, args.regrade or ("all" if args.only else None))
     for student in again:
@@ -243,8 +246,6 @@ def grade_class(
         print(
             f"{done_before} of {len(chosen)} students already graded; grading the other {len(todo)}"
         )
-    plan = executors.GradingPlan(lab, factory, args, args.retries)
-    executors.grader_for(plan)  # the reference's runs, once, before the fan-out
     status.write_state(out, names, options.name, len(todo))
     status.remove_stale_running(out, todo)
     progress = status.Progress(len(todo))
