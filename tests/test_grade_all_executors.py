@@ -319,7 +319,12 @@ def test_a_cancelled_slurm_task_is_submitted_again_and_then_not_gradable(
     finally:
         killer.stop.set()
     assert len(killer.killed) == 1
-    assert "resubmitting 1 students whose Slurm tasks did not finish" in capsys.readouterr().out
+    # scancel's SIGTERM kills the sandboxed run at once; the worker, which submitit lets finish,
+    # tries again: that try ends before Slurm's SIGKILL (KillWait later) or the task is
+    # submitted again. Either way the grade is the submission's, the fault recorded once.
+    in_task = "a: graded: try 1: it was killed by SIGTERM; try 2: graded (C)" in log_of(out)
+    resubmitted = "resubmitting 1 students whose Slurm tasks did not finish"
+    assert in_task != (resubmitted in capsys.readouterr().out)
     assert comparable(out / "a") == comparable(local_out / "a")
 
     out = tmp_path / "no-retries"

@@ -63,7 +63,6 @@ SHARED_FILESYSTEMS = frozenset(
     }
 )
 SLURM_POLL_SECONDS = 2.0
-SLURM_POLL_READS = 500
 
 
 @dataclass(frozen=True)
@@ -351,12 +350,7 @@ def _run_slurm(
         waiting = dict(enumerate(zip(jobs, chunks, strict=True)))
         gone: dict[int, int] = {}  # polls a task has been out of the queue without a result
         while waiting:
-            # a task's students are reported as their results appear, not when the task ends
-            for _, chunk in waiting.values():
-                for student, _, folder in chunk:
-                    data = read_results(folder) if student not in reported else None
-                    if data is not None:
-                        report(student, data)
+            # a task's students are reported when it ends, with what each try came to
             live = _queued_tasks(array_id)
             for index, (job, chunk) in list(waiting.items()):
                 finished = job.paths.result_pickle.exists()
@@ -383,10 +377,7 @@ def _run_slurm(
                     else:
                         report(item[0], data, outcomes.get(item[0]))
             if waiting:
-                # each poll reads every waiting student's folder: on a shared filesystem a
-                # class of thousands is polled more slowly, about SLURM_POLL_READS a second
-                left = sum(len(chunk) for _, chunk in waiting.values())
-                time.sleep(max(SLURM_POLL_SECONDS, left / SLURM_POLL_READS))
+                time.sleep(SLURM_POLL_SECONDS)
         if not lost:
             return
         if round_number < plan.retries:
