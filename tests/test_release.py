@@ -86,9 +86,14 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "capture_validation",
             "classwork/__init__",
             "classwork/class_page",  # grade-all's class.html: reads results.json only
+            # grade-all's executors, faults and class folder (cluster engines: instructor extra)
+            "classwork/executors",
+            "classwork/faults",
             "classwork/gradebook",  # export's gradebooks: reads results.json only
+            "classwork/options",
             "classwork/roster",
             "classwork/similarity",  # reads source text only
+            "classwork/status",
             "classwork/submissions",
             "kth/__init__",
             "kth/check",
