@@ -21,6 +21,7 @@ import numpy as np
 
 from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.errors import OccugridError
+from occugrid.grid import KTH_CELLS
 from occugrid.numpy_compat import FAITHFUL
 from occugrid.sandbox_capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
 
@@ -187,6 +188,45 @@ def load_kth_capture(out: Path, shape: tuple[int, int]) -> KthCapture:
         update_data_form=_data_form(stats.get("update_data_form"), n),
         numpy_names=_numpy_names(stats.get("numpy_names")),
     )
+
+
+_CHANGES_ARRAYS = {"diff_offsets": np.int64, "diff_cells": np.int32, "diff_values": np.int8}
+
+
+def load_scan_changes(
+    path: Path, shape: tuple[int, int], scans: int | None = None, *, cell_values: bool = False
+) -> tuple[Ragged, Ragged]:
+    """A map's per-scan changes (a crashed run's partial.npz, or `occugrid maps kth`'s
+    replay.npz) of a map of `shape`, checked like a capture: exact arrays and dtypes, offsets
+    that index their arrays (of exactly `scans` scans, when given), cells inside the map and,
+    with `cell_values`, the course's cell values only."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if set(npz.files) != set(_CHANGES_ARRAYS):
+                msg = (
+                    f"{path.name} holds {sorted(npz.files)[:5]}, expected {sorted(_CHANGES_ARRAYS)}"
+                )
+                raise CaptureError(msg)
+            arrays = {name: npz[name] for name in _CHANGES_ARRAYS}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        msg = f"{path.name} is unreadable ({exc})"
+        raise CaptureError(msg) from exc
+    for name, dtype in _CHANGES_ARRAYS.items():
+        if arrays[name].dtype != dtype:
+            msg = f"{path.name}: {name} is {arrays[name].dtype}, expected {np.dtype(dtype)}"
+            raise CaptureError(msg)
+    offsets = arrays["diff_offsets"]
+    if offsets.ndim != 1 or offsets.size == 0:
+        msg = f"{path.name}: diff_offsets is not a list of offsets"
+        raise CaptureError(msg)
+    n = offsets.size - 1 if scans is None else scans
+    diffs = _ragged(arrays, "diff_offsets", "diff_cells", n, shape[0] * shape[1])
+    values = arrays["diff_values"]
+    wrong_values = cell_values and not np.isin(values, list(KTH_CELLS)).all()
+    if values.shape != diffs.flat.shape or wrong_values:
+        msg = f"{path.name}: diff_values are not one cell value per changed cell"
+        raise CaptureError(msg)
+    return diffs, Ragged(diffs.offsets, values)
 
 
 def _numpy_names(value: Any) -> tuple[str, ...]:

@@ -222,6 +222,9 @@ def build_bundle(kit: Path, lab: str, out: Path) -> Bundle:
     needed = grader_files_for_students(kit)
     # the data a shipped grader module reads beside itself: the tests' roles
     needed += [kit / "grader" / "roles.json"] if kit / "grader" / "roles.py" in needed else []
+    # and the replay viewer's page script and style
+    viewer_files = ["viewer_page.js", "viewer_page.css"]
+    needed += [kit / "grader" / n for n in viewer_files if kit / "grader" / "viewer.py" in needed]
     copies += [(p, p.relative_to(kit).as_posix()) for p in needed]
     for path in _files(kit / "grader"):
         if path not in needed:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,12 +93,37 @@ def _criterion_row(name: str, criterion: Criterion, stamps: np.ndarray | None, r
     )
 
 
-def _bag_section(bag: BagGrade, roles: Roles) -> str:
+def viewer_link(entry: dict[str, Any] | None, missing: str | None = None) -> str:
+    """The report's line linking a run's replay viewer, opening at the first divergence (or
+    saying why the run has none)."""
+    if entry is None:
+        if missing is None:
+            return ""
+        return f"<p class='viewer'>No replay viewer for this run: {html.escape(missing)}</p>"
+    first = entry.get("first_divergence")
+    target = html.escape(str(entry["path"]), quote=True) + (
+        f"#scan={int(first)}" if first is not None else ""
+    )
+    where = (
+        f"it opens at scan {int(first)}, where your map first differs"
+        if first is not None
+        else "your map never differs from the reference's"
+    )
+    return (
+        f"<p class='viewer'><a href='{target}'>Replay this run scan by scan</a> ({where}; "
+        "the page works offline, straight from the folder)</p>"
+    )
+
+
+def _bag_section(
+    bag: BagGrade, roles: Roles, viewer: dict[str, Any] | None = None, missing: str | None = None
+) -> str:
     title = html.escape(bag.bag) + (" (hidden bag)" if bag.hidden else "")
     parts = [f"<h2>{title}</h2>"]
     if bag.comparison is None or bag.mine is None or bag.right is None:
         parts.append("<p class='fail'>No result for this bag: the run gave nothing to compare.</p>")
         parts.append(f"<pre>{html.escape(bag.problem)}</pre>")
+        parts.append(viewer_link(viewer, missing))
         return "\n".join(parts)
     c, mine, right = bag.comparison, bag.mine, bag.right
     names = ("occupied cells (E)", "map with free space (C)", "map updates (C)", "inflated map (C)")
@@ -111,6 +137,7 @@ def _bag_section(bag: BagGrade, roles: Roles) -> str:
     notes = [*bag.hints, *filter(None, [rule_contrast(c)])]
     parts.extend(f"<div class='hint'>{html.escape(h)}</div>" for h in notes)
     mine_occ, right_occ = _occupied_grid(occupied_mask(mine)), _occupied_grid(occupied_mask(right))
+    parts.append(viewer_link(viewer, missing))
     parts.append("<h3>Occupied cells (every cell some scan set occupied)</h3>")
     parts.append(_img(kth_rgb(mine_occ), "yours"))
     parts.append(_img(kth_rgb(right_occ), "correct"))
@@ -126,7 +153,15 @@ def _bag_section(bag: BagGrade, roles: Roles) -> str:
     return "\n".join(parts)
 
 
-def kth_report_html(grade: KthGrade) -> str:
+def kth_report_html(
+    grade: KthGrade,
+    viewers: list[dict[str, Any]] | None = None,
+    no_viewer: dict[str, str] | None = None,
+) -> str:
+    """The report; `viewers` (results.json's extra_data.viewers) and `no_viewer` (per run
+    without a viewer, why) add each bag's replay link."""
+    pages = {entry["run"]: entry for entry in viewers or []}
+    reasons = no_viewer or {}
     verdict = "pass" if grade.grade != "F" else "fail"
     legend = " &nbsp; ".join(
         [
@@ -154,13 +189,21 @@ def kth_report_html(grade: KthGrade) -> str:
     ]
     if grade.numpy_names:
         body.append(f"<div class='hint'>{html.escape(describe(grade.numpy_names))}</div>")
-    body.extend(_bag_section(bag, grade.roles) for bag in grade.bags)
+    body.extend(
+        _bag_section(bag, grade.roles, pages.get(bag.bag), reasons.get(bag.bag))
+        for bag in grade.bags
+    )
     body.append("</body></html>")
     return "\n".join(body)
 
 
-def write_kth_report(grade: KthGrade, path: Path) -> Path:
-    path.write_text(kth_report_html(grade), encoding="utf-8")
+def write_kth_report(
+    grade: KthGrade,
+    path: Path,
+    viewers: list[dict[str, Any]] | None = None,
+    no_viewer: dict[str, str] | None = None,
+) -> Path:
+    path.write_text(kth_report_html(grade, viewers, no_viewer), encoding="utf-8")
     return path
 
 

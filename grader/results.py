@@ -38,6 +38,15 @@ def _test(
     }
 
 
+def viewer_advice(run: str, lab: str = "kth") -> str:
+    """What a failed test says of its replay viewer (Gradescope's pages run no scripts, so the
+    student makes the page on their own machine)."""
+    return (
+        f"To watch your map grow beside the correct one scan by scan, run `occugrid check {lab}` "
+        f"on your solution and open check/viewers/{run}.html in a browser."
+    )
+
+
 def kth_tests(bag: BagGrade, roles: Roles) -> list[dict[str, Any]]:
     """The four tests of one bag: occupied cells (E), and the map, updates, inflation (C)."""
     names = (
@@ -49,6 +58,8 @@ def kth_tests(bag: BagGrade, roles: Roles) -> list[dict[str, Any]]:
     ids = [f"{criterion}/{bag.bag}" for criterion in CRITERIA]
     if bag.comparison is None:
         output = f"The run gave nothing to compare: {bag.problem}"
+        if bag.partial is not None and not bag.hidden:  # it failed after some scans
+            output += "\n" + viewer_advice(bag.bag)
         return [
             _test(name, False, output, bag.hidden, test_id=i, role=roles.of("kth", i))
             for name, i in zip(names, ids, strict=True)
@@ -66,6 +77,8 @@ def kth_tests(bag: BagGrade, roles: Roles) -> list[dict[str, Any]]:
             output += "".join(f"\n{note}" for note in filter(None, [rule_contrast(c)]))
         if hint and not criterion.passed:
             output += "\n" + hint
+        if not criterion.passed and not bag.hidden:
+            output += "\n" + viewer_advice(bag.bag)
         role = roles.of("kth", test_id)
         tests.append(_test(name, criterion.passed, output, bag.hidden, test_id=test_id, role=role))
     return tests

@@ -8,9 +8,11 @@ until the grader has validated it, and it never grades.
 JSON]` runs inside the sandbox (`--setup`: a `KthSetup` as JSON, the map and topics of the replay).
 It replays the bag through the solution and writes `DIR/capture.npz` (numeric arrays only, so
 `np.load(..., allow_pickle=False)` can read it) and `DIR/stats.json`; when the solution fails,
-`DIR/error.json` says how. Once the solution is imported and built it writes `DIR/started.json`,
-once its first callback returned `DIR/first_callback.json` (the seconds since the harness began,
-and its CPU seconds): the sandbox stops a run that misses one in time. The grader validates all of
+`DIR/error.json` says how, and `DIR/partial.npz` holds the map's changes of every scan that
+finished before (`diff_offsets`, `diff_cells`, `diff_values`, as in capture.npz). Once the
+solution is imported and built it writes `DIR/started.json`, once its first callback returned
+`DIR/first_callback.json` (the seconds since the harness began, and its CPU seconds): the
+sandbox stops a run that misses one in time. The grader validates all of
 it before it compares anything: this module runs next to untrusted code and decides nothing.
 
 `python -m occugrid.sandbox_capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB
@@ -50,6 +52,9 @@ from occugrid.errors import OccugridError
 from occugrid.grid import KTH_CELLS, GridMap, written_cells
 
 CAPTURE_FILE = "capture.npz"
+PARTIAL_FILE = (
+    "partial.npz"  # a DD2410 run that failed: its map's changes, scan by scan, until then
+)
 STATS_FILE = "stats.json"
 ERROR_FILE = "error.json"
 RUN_FILE = "run.json"
@@ -118,6 +123,14 @@ def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarra
     return offsets, flat
 
 
+def diff_arrays(recorder: KthRecorder) -> dict[str, np.ndarray]:
+    """The map's per-scan changes a recorder saw, as the capture's (and the shipped replay's)
+    arrays: `diff_offsets` (int64), `diff_cells` (int32 flat cells), `diff_values` (int8)."""
+    offsets, cells = _ragged(recorder.diff_cells, np.int32)
+    _, values = _ragged(recorder.diff_values, np.int8)
+    return {"diff_offsets": offsets, "diff_cells": cells, "diff_values": values}
+
+
 def write_milestone(out: Path, name: str, began: float) -> None:
     """`out/<name>`: the seconds since `began` (a perf_counter value) and the process's CPU
     seconds, written whole (renamed into place)."""
@@ -137,16 +150,19 @@ def capture_kth(
     began = time.perf_counter()
     recorder = KthRecorder()
     chosen = COURSE if setup is None else KthSetup.from_json(setup)
-    run = run_kth(
-        bag,
-        solution,
-        class_name,
-        recorder=recorder,
-        setup=chosen,
-        milestone=lambda name: write_milestone(out, MILESTONE_FILES[name], began),
-    )
-    diff_offsets, diff_cells = _ragged(recorder.diff_cells, np.int32)
-    _, diff_values = _ragged(recorder.diff_values, np.int8)
+    try:
+        run = run_kth(
+            bag,
+            solution,
+            class_name,
+            recorder=recorder,
+            setup=chosen,
+            milestone=lambda name: write_milestone(out, MILESTONE_FILES[name], began),
+        )
+    except BaseException:
+        # the map after each scan that finished: the replay viewer shows the run up to its crash
+        np.savez(out / PARTIAL_FILE, allow_pickle=False, **diff_arrays(recorder))
+        raise
     occ_offsets, occ_cells = _ragged(recorder.occupied_cells, np.int32)
     upd_offsets, upd_data = _ragged([u.data for u in run.updates], np.int8)
     meta = np.array([[u.x, u.y, u.width, u.height] for u in run.updates], dtype=np.int64).reshape(
@@ -159,9 +175,7 @@ def capture_kth(
         "update_rects": meta,
         "update_offsets": upd_offsets,
         "update_data": upd_data,
-        "diff_offsets": diff_offsets,
-        "diff_cells": diff_cells,
-        "diff_values": diff_values,
+        **diff_arrays(recorder),
         "occupied_offsets": occ_offsets,
         "occupied_cells": occ_cells,
     }

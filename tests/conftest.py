@@ -34,6 +34,8 @@ HEAVY_MODULES = frozenset(
         "test_gradescope_berkeley",
         "test_kth_hints",
         "test_notebooks",
+        # the replay viewer: grades short bags, then a real browser opens the pages
+        "test_viewer",
     }
 )
 

@@ -19,8 +19,10 @@ STAGES = [f"stage_{n}" for n in (1, 2, 3, 4)]
 def test_regenerating_reproduces_the_committed_maps(capsys) -> None:
     assert main(["maps", "kth", "--check"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    # per bag: the three correct maps and the map of each known mistake (what check compares)
-    assert len(lines) == 4 * (3 + len(MISTAKES))
+    # per bag: the three correct maps, the replay (the correct map's per-scan changes) and the
+    # map of each known mistake (what check compares)
+    assert len(lines) == 4 * (4 + len(MISTAKES))
+    assert f"{MAPS / 'stage_4' / 'replay.npz'}: same" in lines
     assert all(line.endswith(": same") for line in lines)
     assert f"{MAPS / 'stage_3' / 'mistakes' / 'SquareInflation.png'}: same" in lines
 

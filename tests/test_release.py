@@ -85,6 +85,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "kth/grade",
             "kth/runs",
             "kth/update_hints",
+            "kth/viewer",  # the self-check's replay viewers
             "limits",
             "report",
             "results",
@@ -93,6 +94,9 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "runs",
             "sandbox",
             "similarity",  # reads source text only
+            "viewer",
+            "viewer_page.css",  # the viewer page's style and script, inlined into each page
+            "viewer_page.js",
         )
     ]
     # a notebook that runs the reference solution cannot run in a student's kit

@@ -18,13 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.capture_validation import KthCapture, Ragged
+from grader.capture_validation import CaptureError, KthCapture, Ragged, load_scan_changes
 from grader.kth.compare import (
     BagComparison,
     Criterion,
     compare_maps,
     compare_occupied,
     compare_updates,
+    first_state_divergence,
     occupied_mask,
 )
 from grader.kth.grade import (
@@ -36,6 +37,7 @@ from grader.kth.grade import (
     rule_contrast,
 )
 from grader.kth.runs import run_kth_bags
+from grader.kth.viewer import has_scan_data, write_kth_viewers
 from grader.report import kth_report_html
 from grader.sandbox import Limits
 from occugrid.assignments.kth import COURSE, KthSetup, read_pairs
@@ -45,6 +47,7 @@ from occugrid.numpy_compat import describe
 from occugrid.render import kth_diff_rgb, load_kth_map, save_kth_map, save_png
 
 CORRECT_MAP_FILES = ("e_map.png", "c_map.png", "c_inflated_map.png")
+KTH_REPLAY = "replay.npz"  # the correct map's per-scan changes (`occugrid maps kth` writes it)
 CHECK_IMAGES = ("map", "inflated_map", "occupied_diff", "map_diff", "inflated_diff")
 _CRITERIA = ("occupied cells (E)", "map with free space (C)", "map updates (C)", "inflated map (C)")
 
@@ -113,6 +116,26 @@ def correct_capture(maps: CorrectMaps, scans: int) -> KthCapture:
         occupied_writes=Ragged(first_scan_only, occupied),
         stats={},
     )
+
+
+def with_shipped_replay(right: KthCapture, folder: Path, shape: tuple[int, int]) -> KthCapture:
+    """`right` with the correct map's per-scan changes from `folder/replay.npz` (what `occugrid
+    maps kth` ships for the replay viewer), validated; unchanged when the kit has none."""
+    path = folder / KTH_REPLAY
+    if not path.is_file():
+        return right
+    try:
+        diffs, values = load_scan_changes(path, shape, right.scans, cell_values=True)
+    except CaptureError as exc:
+        msg = f"{folder}/{exc}; remake it with `occugrid maps kth`"
+        raise CorrectMapsError(msg) from exc
+    replayed = dataclasses.replace(right, diffs=diffs, diff_values=values)
+    if not has_scan_data(replayed):
+        msg = (
+            f"{path}: does not rebuild {folder / 'c_map.png'}; remake both with `occugrid maps kth`"
+        )
+        raise CorrectMapsError(msg)
+    return replayed
 
 
 def first_wrong_occupied_scan(mine: KthCapture, expected: np.ndarray) -> int | None:
@@ -192,10 +215,13 @@ def check_kth(
         for bag, outcome in runs:
             scans = len(read_pairs(bag, setup)[0])
             isolation, note = outcome.sandbox.isolation, outcome.sandbox.isolation_note
-            right = correct_capture(correct[bag.stem], scans)
+            right = with_shipped_replay(
+                correct_capture(correct[bag.stem], scans), maps_dir / bag.stem, setup.shape
+            )
             result = BagGrade(bag.stem, hidden=False, right=right)
             if outcome.capture is None:
                 result.problem = outcome.problem
+                result.partial = outcome.partial
             elif outcome.capture.scans != scans:
                 result.problem = (
                     f"it replayed {outcome.capture.scans} scans where the bag has {scans}"
@@ -205,6 +231,11 @@ def check_kth(
                 result.comparison = compare_with_correct_maps(
                     outcome.capture, right, tolerance, update_rule
                 )
+                if result.comparison.c_map.differing and has_scan_data(right):
+                    # the grader's first scan where the maps part, from the shipped replay
+                    first = first_state_divergence(outcome.capture, right)
+                    c_map = dataclasses.replace(result.comparison.c_map, first_scan=first)
+                    result.comparison.c_map = c_map
                 shipped = ShippedMistakes(maps_dir, scans, setup.shape)
                 result.hints = hints(result, bag, shipped, tolerance, 0)  # type: ignore[arg-type]
             graded.append(result)
@@ -256,11 +287,16 @@ def _occupied_grid(mask: np.ndarray) -> np.ndarray:
     return np.where(mask, KTH_CELLS.occupied, KTH_CELLS.unknown).astype(np.int8)
 
 
-def write_check_files(grade: KthGrade, out: Path) -> list[Path]:
+def write_check_files(
+    grade: KthGrade, out: Path, bags: list[Path] | None = None, setup: KthSetup = COURSE
+) -> list[Path]:
     """report.html and, per bag with a result, the solution's maps and the diff images:
-    `out/<bag>/{map, inflated_map, occupied_diff, map_diff, inflated_diff}.png`."""
+    `out/<bag>/{map, inflated_map, occupied_diff, map_diff, inflated_diff}.png`; with `bags`
+    (those checked on), each bag's replay viewer `out/viewers/<bag>.html`."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    viewers, no_viewer = write_kth_viewers(grade, bags, out, setup) if bags else ([], {})
+    written_viewers = [out / entry["path"] for entry in viewers]
     for bag in grade.bags:
         folder = out / bag.bag
         for stale in CHECK_IMAGES:
@@ -277,7 +313,7 @@ def write_check_files(grade: KthGrade, out: Path) -> list[Path]:
             save_png(kth_diff_rgb(mine.final, right.final), folder / "map_diff.png"),
             save_png(kth_diff_rgb(mine.inflated, right.inflated), folder / "inflated_diff.png"),
         ]
-    report = kth_report_html(grade).replace(
+    report = kth_report_html(grade, viewers, no_viewer).replace(
         "<h1>DD2410 Mapping</h1>",
         "<h1>DD2410 Mapping: self-check</h1><p>On the public bags against the shipped correct "
         "maps. The course's grade also counts hidden bags.</p>",
@@ -285,4 +321,4 @@ def write_check_files(grade: KthGrade, out: Path) -> list[Path]:
     )
     path = out / "report.html"
     path.write_text(report, encoding="utf-8")
-    return [path, *written]
+    return [path, *written, *written_viewers]

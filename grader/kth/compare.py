@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grader.capture_validation import KthCapture
+from grader.capture_validation import KthCapture, Ragged
 from occugrid.grid import KTH_CELLS
 
 
@@ -87,17 +87,27 @@ def _first_divergence(sub: list[np.ndarray], ref: list[np.ndarray], size: int) -
     return None
 
 
-def _first_state_divergence(sub: KthCapture, ref: KthCapture) -> int | None:
+def first_state_divergence(sub: KthCapture, ref: KthCapture) -> int | None:
     """First scan after which the maps (as the scans' changes rebuild them) differ."""
-    size = sub.final.size
+    return first_changes_divergence(
+        (sub.diffs, sub.diff_values), (ref.diffs, ref.diff_values), sub.final.size
+    )
+
+
+def first_changes_divergence(
+    sub: tuple[Ragged, Ragged], ref: tuple[Ragged, Ragged], size: int
+) -> int | None:
+    """First scan after which two maps of `size` cells, each given as its per-scan changed
+    cells and their values, differ (over the scans both have: a crashed run has fewer)."""
     a = np.full(size, KTH_CELLS.unknown, dtype=np.int8)
     b = a.copy()
+    (sub_cells, sub_values), (ref_cells, ref_values) = sub, ref
     mismatched = 0
-    for k in range(sub.scans):
-        touched = np.union1d(sub.diffs.part(k), ref.diffs.part(k))
+    for k in range(min(len(sub_cells), len(ref_cells))):
+        touched = np.union1d(sub_cells.part(k), ref_cells.part(k))
         before = int(np.count_nonzero(a[touched] != b[touched]))
-        a[sub.diffs.part(k)] = sub.diff_values.part(k)
-        b[ref.diffs.part(k)] = ref.diff_values.part(k)
+        a[sub_cells.part(k)] = sub_values.part(k)
+        b[ref_cells.part(k)] = ref_values.part(k)
         mismatched += int(np.count_nonzero(a[touched] != b[touched])) - before
         if mismatched:
             return k
@@ -147,6 +157,14 @@ def map_states(capture: KthCapture) -> Iterator[tuple[int, np.ndarray, np.ndarra
         cells = capture.diffs.part(k)
         state[cells] = capture.diff_values.part(k)
         yield k, cells, state.reshape(height, width)
+
+
+def update_verdicts(capture: KthCapture, rule: str = "full") -> np.ndarray:
+    """Per scan, whether its update is right by `rule` (what the viewer marks on each scan)."""
+    right = np.zeros(capture.scans, dtype=bool)
+    for k, cells, state in map_states(capture):
+        right[k] = not _update_problem(capture, k, cells, state, rule)
+    return right
 
 
 def check_updates(capture: KthCapture, rule: str = "full") -> Criterion:
@@ -221,7 +239,7 @@ def compare_kth(
     c_map = compare_maps(sub.final, ref.final, tolerance, "cells of the final map")
     if c_map.differing:
         c_map = Criterion(
-            c_map.passed, c_map.differing, c_map.detail, _first_state_divergence(sub, ref)
+            c_map.passed, c_map.differing, c_map.detail, first_state_divergence(sub, ref)
         )
     updates, other = compare_updates(sub, update_rule)
     return BagComparison(

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import occugrid
-from grader.capture_validation import KthCapture, load_kth_capture
+from grader.capture_validation import KthCapture, Ragged, load_kth_capture
 from grader.kth.compare import (
     UPDATE_RULES,
     BagComparison,
@@ -109,6 +109,8 @@ class BagGrade:
     hints: list[str] = field(default_factory=list)
     mine: KthCapture | None = None
     right: KthCapture | None = None
+    # a run that failed: its map's changes scan by scan until then (for the replay viewer)
+    partial: tuple[Ragged, Ragged] | None = None
 
     @property
     def e_passed(self) -> bool:
@@ -298,6 +300,7 @@ def grade_kth(
             result = BagGrade(bag.stem, bag.stem in hidden, right=right)
             if outcome.capture is None:
                 result.problem = outcome.problem
+                result.partial = outcome.partial
             elif outcome.capture.scans != right.scans:
                 result.problem = (
                     f"it replayed {outcome.capture.scans} scans where the bag has {right.scans}"

@@ -12,11 +12,18 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from grader.capture_validation import CaptureError, KthCapture, load_kth_capture, read_milestone
+from grader.capture_validation import (
+    CaptureError,
+    KthCapture,
+    Ragged,
+    load_kth_capture,
+    load_scan_changes,
+    read_milestone,
+)
 from grader.runs import describe_failure
 from grader.sandbox import Limits, Milestone, SandboxResult, run_sandboxed
 from occugrid.assignments.kth import COURSE, KthSetup
-from occugrid.sandbox_capture import CAPTURE_FILE, MILESTONE_FILES
+from occugrid.sandbox_capture import CAPTURE_FILE, MILESTONE_FILES, PARTIAL_FILE
 
 SOLUTION_DIR = "/solution"
 BAG_DIR = "/bags"
@@ -30,6 +37,9 @@ class RunOutcome:
     problem: str  # empty when the run finished and its capture is valid
     sandbox: SandboxResult
     out: Path
+    # a run that failed: the map's changes of each scan that finished, validated (the replay
+    # viewer shows the run up to its failure); None when it left none or they were invalid
+    partial: tuple[Ragged, Ragged] | None = None
 
     @property
     def ok(self) -> bool:
@@ -60,6 +70,18 @@ def kth_milestones(limits: Limits, entry: str, class_name: str) -> list[Mileston
             "its first update_map call",
         ),
     ]
+
+
+def partial_changes(out: Path, shape: tuple[int, int]) -> tuple[Ragged, Ragged] | None:
+    """A failed run's per-scan changes (its partial.npz), validated; None when there are none
+    or they fail validation (the run is then shown without a replay)."""
+    path = out / PARTIAL_FILE
+    if not path.is_file() or path.is_symlink():
+        return None
+    try:
+        return load_scan_changes(path, shape)
+    except CaptureError:
+        return None
 
 
 def run_kth_capture(
@@ -107,7 +129,7 @@ def run_kth_capture(
     )
     problem = describe_failure(result, out)
     if problem:
-        return RunOutcome(None, problem, result, out)
+        return RunOutcome(None, problem, result, out, partial_changes(out, setup.shape))
     if not (out / CAPTURE_FILE).exists():
         when = (
             "before the end of the replay"

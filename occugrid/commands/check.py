@@ -138,9 +138,13 @@ def check_kth_command(args: argparse.Namespace) -> int:
         setup=kth_setup(args),
         update_rule=args.update_check,
     )
-    written = write_check_files(grade, args.out)
+    written = write_check_files(grade, args.out, bags, kth_setup(args))
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")
+    for viewer in (p for p in written if p.parent.name == "viewers"):
+        print(
+            f"wrote {viewer}: your map beside the correct one, scan by scan (open it in a browser)"
+        )
     return 0
 
 

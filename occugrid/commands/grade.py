@@ -291,6 +291,7 @@ def kth_limits(args: argparse.Namespace) -> Limits:
 
 def grade_kth_command(args: argparse.Namespace) -> int:
     from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415
+    from grader.kth.viewer import write_kth_viewers  # noqa: PLC0415
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, summary, write_json_atomically  # noqa: PLC0415
 
@@ -310,8 +311,11 @@ def grade_kth_command(args: argparse.Namespace) -> int:
         update_rule=args.update_check,
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    report = write_kth_report(grade, args.out / "report.html")
-    results = write_json_atomically(kth_results(grade), args.out / "results.json")
+    viewers, no_viewer = write_kth_viewers(grade, bags, args.out, references.setup)
+    report = write_kth_report(grade, args.out / "report.html", viewers, no_viewer)
+    results = kth_results(grade)
+    results["extra_data"]["viewers"] = viewers
+    results = write_json_atomically(results, args.out / "results.json")
     print(summary(grade))
     print(f"wrote {results}")
     print(f"wrote {report}")

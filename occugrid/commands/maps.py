@@ -38,8 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Run the reference solution on every bag and write the correct maps: for kth, "
             "DIR/stage_N/e_map.png (reference class MappingE: occupied cells only), c_map.png "
-            "and c_inflated_map.png (class Mapping). With --check, compare with the maps "
-            "already in DIR instead and exit 1 when any pixel differs."
+            "and c_inflated_map.png (class Mapping), and replay.npz (the correct map's changes "
+            "scan by scan, for the self-check's replay viewer). With --check, compare with the "
+            "maps already in DIR instead and exit 1 when any pixel differs."
         ),
     )
     labs = parser.add_subparsers(dest="lab", metavar="LAB", required=True)
@@ -133,13 +134,16 @@ def make_kth_maps(
     known mistake (grader.kth.grade.MISTAKES) into `out/mistakes/<mistake>.png` (maps only: what
     lets `occugrid check` name a student's mistake without the reference; a hidden stage, which no
     student checks on, needs none)."""
+    from grader.kth.check import KTH_REPLAY  # noqa: PLC0415
     from grader.kth.grade import MISTAKES_DIR, ReferenceRuns, mistake_maps  # noqa: PLC0415
     from grader.sandbox import Limits  # noqa: PLC0415
     from occugrid.assignments.kth import COURSE, run_kth  # noqa: PLC0415  # keeps --help fast
+    from occugrid.sandbox_capture import KthRecorder, diff_arrays  # noqa: PLC0415
 
     setup = setup or COURSE
     e_run = run_kth(bag, reference, "MappingE", setup=setup)
-    c_run = run_kth(bag, reference, "Mapping", setup=setup)
+    recorder = KthRecorder()
+    c_run = run_kth(bag, reference, "Mapping", recorder=recorder, setup=setup)
     if c_run.inflated is None:
         msg = f"{reference}: inflate_map returned no map"
         raise OccugridError(msg)
@@ -148,6 +152,10 @@ def make_kth_maps(
         save_kth_map(c_run.grid, out / "c_map.png"),
         save_kth_map(c_run.inflated, out / "c_inflated_map.png"),
     ]
+    # the correct map after every scan, as changes (data, never code): check's replay viewer
+    replay = out / KTH_REPLAY
+    np.savez_compressed(replay, allow_pickle=False, **diff_arrays(recorder))
+    written.append(replay)
     if mistakes:
         for name, grid in mistake_maps(
             bag, ReferenceRuns(reference, None, Limits(), setup)
@@ -210,12 +218,25 @@ def _maps_command(
                 committed = out / name / fresh.relative_to(Path(tmp) / name)
                 if fresh.suffix == ".npy":
                     diff, unit = _differing_values(fresh, committed), "values"
+                elif fresh.suffix == ".npz":
+                    diff, unit = _differing_arrays(fresh, committed), "arrays"
                 else:
                     diff, unit = _differing_pixels(fresh, committed), "pixels"
                 differing += diff != 0
                 state = "missing" if diff < 0 else f"{diff} {unit} differ" if diff else "same"
                 print(f"{committed}: {state}")
     return 1 if differing else 0
+
+
+def _differing_arrays(fresh: Path, committed: Path) -> int:
+    """How many arrays of two .npz files differ (-1: the committed file is missing or holds
+    other arrays)."""
+    if not committed.exists():
+        return -1
+    with np.load(fresh, allow_pickle=False) as a, np.load(committed, allow_pickle=False) as b:
+        if sorted(a.files) != sorted(b.files):
+            return -1
+        return sum(not np.array_equal(a[name], b[name]) for name in a.files)
 
 
 def _differing_pixels(fresh: Path, committed: Path) -> int:
