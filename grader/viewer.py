@@ -130,6 +130,7 @@ class ViewerRun:
     first_wrong_update: int | None = None
     update_rects: np.ndarray | None = None  # DD2410: (n, 4) x, y, width, height
     update_ok: np.ndarray | None = None  # DD2410: (n,) bool, the update of scan k was right
+    update_data: Ragged | None = None  # DD2410: each update's data (the mcap export has them)
     crash_scan: int | None = None
     crash_message: str = ""
     step: float = 0.0  # Berkeley: the update step the diff's light orange admits

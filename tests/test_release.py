@@ -49,11 +49,18 @@ def test_bundle_holds_template_bags_maps_readme_and_the_kit(bundle: Path) -> Non
     assert [f for f in files if f.endswith(".bag")] == [
         f"bags/kth/stage_{n}.bag" for n in range(1, 5)
     ]
-    # the correct maps, and the map each known mistake makes (maps only: check names them)
+    # the correct maps, and the map each known mistake makes (maps only: check names them), and
+    # the correct map's changes scan by scan (data: check's replay viewer)
     assert [f for f in files if f.startswith("correct_maps/")] == [
-        f"correct_maps/kth/stage_{n}/{m}.png"
+        f"correct_maps/kth/stage_{n}/{m}"
         for n in range(1, 5)
-        for m in ("c_inflated_map", "c_map", "e_map", *(f"mistakes/{k}" for k in sorted(MISTAKES)))
+        for m in (
+            "c_inflated_map.png",
+            "c_map.png",
+            "e_map.png",
+            *(f"mistakes/{k}.png" for k in sorted(MISTAKES)),
+            "replay.npz",
+        )
     ]
     assert (bundle / "README.md").read_text() == (ROOT / "docs" / "students.md").read_text()
     assert (bundle / "student_template/kth/mapping.py").read_bytes() == (
@@ -95,6 +102,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "sandbox",
             "similarity",  # reads source text only
             "viewer",
+            "viewer_mcap",  # check's --export mcap
             "viewer_page.css",  # the viewer page's style and script, inlined into each page
             "viewer_page.js",
         )
@@ -131,7 +139,7 @@ def test_no_distinctive_reference_line_is_in_the_bundle(bundle: Path) -> None:
     assert all(line in reference for line in DISTINCTIVE[:-1])
     found = []
     for path in bundle.rglob("*"):
-        if path.is_file() and path.suffix not in (".bag", ".png"):
+        if path.is_file() and path.suffix not in (".bag", ".png", ".npz"):  # .npz: numbers
             text = path.read_text()
             found += [(path.name, line) for line in DISTINCTIVE if line in text]
     assert found == []
@@ -189,6 +197,7 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
         "stage_2",
         "stage_3",
         "stage_4",
+        "viewers",  # each bag's replay viewer
     ]
     where = subprocess.run(
         [bin_dir / "python", "-c", "import occugrid, grader; print(grader.__file__)"],

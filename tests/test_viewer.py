@@ -7,7 +7,6 @@ from __future__ import annotations
 import base64
 import io
 import json
-import shutil
 from contextlib import redirect_stdout
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from PIL import Image
 from grader.capture_validation import CaptureError, Ragged, load_scan_changes
 from grader.kth.grade import BagGrade, KthGrade, ReferenceRuns, grade_kth
 from grader.kth.runs import partial_changes
-from grader.kth.viewer import kth_geometry, timeline, write_kth_viewers
+from grader.kth.viewer import kth_geometry, kth_view, timeline, write_kth_viewers
 from grader.report import kth_report_html
 from grader.sandbox import Limits
 from grader.viewer import (
@@ -31,7 +30,8 @@ from grader.viewer import (
     viewer_html,
     write_viewer,
 )
-from occugrid import paths
+from grader.viewer_mcap import write_replay_mcap
+from occugrid import bags, paths
 from occugrid.assignments.kth import COURSE
 from occugrid.cli import main
 from occugrid.commands.maps import make_kth_maps
@@ -351,17 +351,15 @@ def test_check_writes_viewers_whose_first_divergence_is_the_graders(
 ) -> None:
     """`occugrid check` (no reference: the shipped replay.npz) of the E-only submission."""
     grade, _ = graded["e_only"]
-    bags = tmp_path / "bags"
-    bags.mkdir()
-    shutil.copy(short_bag, bags / short_bag.name)
     maps = tmp_path / "maps"
     # what `occugrid maps kth` ships but the known mistakes' maps, which these pages never read
     make_kth_maps(short_bag, paths.reference_solution("kth"), maps / short_bag.stem, mistakes=False)
     out = tmp_path / "check"
     args = ["check", "kth", "--solution", str(KNOWN / "e_only.py"), "--out", str(out)]
     with redirect_stdout(io.StringIO()) as printed:
-        assert main([*args, "--bags", str(bags), "--maps", str(maps)]) == 0
+        assert main([*args, "--bags", str(short_bag), "--maps", str(maps), "--export", "mcap"]) == 0
     page = out / "viewers" / "stage_4_short.html"
+    assert bags.message_counts(out / "viewers" / "stage_4_short_replay")["/reference/map"] == 28
     assert f"wrote {page}: your map beside the correct one" in printed.getvalue()
     first = grade.bags[0].comparison.c_map.first_scan
     assert f"(first wrong after scan {first})" in printed.getvalue()
@@ -392,3 +390,34 @@ def test_grade_lists_its_viewers_in_results_and_links_them_from_the_report(
         in t["output"]
         for t in failed
     )
+
+
+def test_the_mcap_export_reads_back_as_the_replay(graded, short_bag: Path, tmp_path: Path) -> None:
+    grade, _ = graded["e_only"]
+    bag = grade.bags[0]
+    view = kth_view(short_bag, bag, title="e_only")
+    replay = write_replay_mcap(view, tmp_path)
+    assert replay == tmp_path / "viewers" / "stage_4_short_replay"
+    assert bags.message_counts(replay) == {
+        "/tf": 28,
+        "/scan": 28,
+        "/student/map": 28,
+        "/reference/map": 28,
+        "/student/map_updates": 28,
+    }
+    records = list(bags.read_messages(replay))
+    maps = [r.msg for r in records if r.topic == "/student/map"]
+    reference = [r.msg for r in records if r.topic == "/reference/map"]
+    assert maps[-1].info.width == 300 and maps[-1].info.origin.position.x == -3.75
+    assert np.array_equal(np.array(maps[-1].data, dtype=np.int8), bag.mine.final.reshape(-1))
+    assert np.array_equal(np.array(reference[-1].data, dtype=np.int8), bag.right.final.reshape(-1))
+    size = SHAPE[0] * SHAPE[1]
+    assert np.array_equal(np.array(maps[9].data), timeline(bag.mine).state_after(9, size))
+    updates = [r.msg for r in records if r.topic == "/student/map_updates"]
+    assert [[u.x, u.y, u.width, u.height] for u in updates] == bag.mine.update_rects.tolist()
+    scans = [r.msg for r in records if r.topic == "/scan"]
+    assert scans[3].header.frame_id == "base_scan"
+    assert len(scans[3].ranges) == 90
+    tf = [r.msg for r in records if r.topic == "/tf"][3].transforms[0]
+    assert (tf.header.frame_id, tf.child_frame_id) == ("odom", "base_scan")
+    assert tf.transform.translation.x == pytest.approx(view.track.poses[3][0])

@@ -288,14 +288,22 @@ def _occupied_grid(mask: np.ndarray) -> np.ndarray:
 
 
 def write_check_files(
-    grade: KthGrade, out: Path, bags: list[Path] | None = None, setup: KthSetup = COURSE
+    grade: KthGrade,
+    out: Path,
+    bags: list[Path] | None = None,
+    setup: KthSetup = COURSE,
+    *,
+    mcap: bool = False,
 ) -> list[Path]:
     """report.html and, per bag with a result, the solution's maps and the diff images:
     `out/<bag>/{map, inflated_map, occupied_diff, map_diff, inflated_diff}.png`; with `bags`
-    (those checked on), each bag's replay viewer `out/viewers/<bag>.html`."""
+    (those checked on), each bag's replay viewer `out/viewers/<bag>.html` (with `mcap`, also as
+    a ROS 2 bag `out/viewers/<bag>_replay/`)."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    viewers, no_viewer = write_kth_viewers(grade, bags, out, setup) if bags else ([], {})
+    viewers, no_viewer = ([], {})
+    if bags:
+        viewers, no_viewer = write_kth_viewers(grade, bags, out, setup, mcap=mcap)
     written_viewers = [out / entry["path"] for entry in viewers]
     for bag in grade.bags:
         folder = out / bag.bag

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from grader.capture_validation import KthCapture
+from grader.capture_validation import KthCapture, Ragged
 from grader.kth.compare import first_changes_divergence, first_state_divergence, update_verdicts
 from grader.kth.grade import BagGrade, KthGrade
 from grader.viewer import (
@@ -25,8 +25,17 @@ from grader.viewer import (
     viewer_entry,
     write_viewer,
 )
-from occugrid.assignments.kth import COURSE, KthSetup, laser_mounting, laser_pose, read_pairs
+from grader.viewer_mcap import write_replay_mcap
+from occugrid.assignments.kth import (
+    COURSE,
+    KthRun,
+    KthSetup,
+    laser_mounting,
+    laser_pose,
+    read_pairs,
+)
 from occugrid.grid import KTH_CELLS
+from occugrid.sandbox_capture import KthRecorder, diff_arrays
 
 
 def kth_geometry(setup: KthSetup) -> MapGeometry:
@@ -43,6 +52,37 @@ def kth_geometry(setup: KthSetup) -> MapGeometry:
 def timeline(capture: KthCapture) -> MapTimeline:
     """A capture's map scan by scan, as the viewer replays it."""
     return MapTimeline(KTH_CELLS.unknown, capture.diffs, capture.diff_values)
+
+
+def capture_of_run(run: KthRun, recorder: KthRecorder) -> KthCapture:
+    """An in-process run (`occugrid run kth` of the student's own code on their own machine, or a
+    bench) as the capture a page is made from; the grader's pages come from validated sandbox
+    captures only."""
+    arrays = diff_arrays(recorder)
+    offsets = arrays["diff_offsets"]
+    updates = np.concatenate([[0], np.cumsum([u.data.size for u in run.updates])])
+    data = [u.data for u in run.updates]
+    written = recorder.occupied_cells
+    occupied = np.concatenate([[0], np.cumsum([c.size for c in written])]).astype(np.int64)
+    return KthCapture(
+        final=run.grid.astype(np.int8),
+        inflated=(run.inflated if run.inflated is not None else run.grid).astype(np.int8),
+        stamps=np.asarray(run.stamps, dtype=np.int64),
+        update_rects=np.array(
+            [[u.x, u.y, u.width, u.height] for u in run.updates], dtype=np.int64
+        ).reshape(-1, 4),
+        update_data=Ragged(
+            updates.astype(np.int64),
+            np.concatenate(data).astype(np.int8) if data else np.zeros(0, dtype=np.int8),
+        ),
+        diffs=Ragged(offsets, arrays["diff_cells"]),
+        diff_values=Ragged(offsets, arrays["diff_values"]),
+        occupied_writes=Ragged(
+            occupied,
+            np.concatenate(written).astype(np.int32) if written else np.zeros(0, dtype=np.int32),
+        ),
+        stats={},
+    )
 
 
 def has_scan_data(capture: KthCapture) -> bool:
@@ -108,16 +148,23 @@ def kth_view(
     comparison = result.comparison
     view.first_wrong_update = None if comparison is None else comparison.updates.first_scan
     view.update_rects = mine.update_rects
+    view.update_data = mine.update_data
     view.update_ok = update_verdicts(mine, update_rule)
     return view
 
 
 def write_kth_viewers(
-    grade: KthGrade, bags: list[Path], out: Path, setup: KthSetup = COURSE
+    grade: KthGrade,
+    bags: list[Path],
+    out: Path,
+    setup: KthSetup = COURSE,
+    *,
+    mcap: bool = False,
 ) -> tuple[list[dict[str, Any]], dict[str, str]]:
     """`out/viewers/<bag>.html` for every bag whose run gave a capture, or failed after leaving
-    valid per-scan changes; returns the entries of results.json's extra_data.viewers and, per
-    bag without a page, why."""
+    valid per-scan changes (with `mcap`, also the replay as a ROS 2 bag,
+    `out/viewers/<bag>_replay/`); returns the entries of results.json's extra_data.viewers and,
+    per bag without a page, why."""
     by_name = {bag.stem: bag for bag in bags}
     entries: list[dict[str, Any]] = []
     missing: dict[str, str] = {}
@@ -131,5 +178,7 @@ def write_kth_viewers(
             by_name[result.bag], result, title=title, setup=setup, update_rule=grade.update_rule
         )
         write_viewer(view, out)
+        if mcap:
+            write_replay_mcap(view, out)
         entries.append(viewer_entry(view))
     return entries, missing

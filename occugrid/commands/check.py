@@ -12,6 +12,7 @@ from pathlib import Path
 from occugrid import paths
 from occugrid.commands.grade import (
     add_berkeley_ros_argument,
+    add_export_argument,
     add_kth_map_arguments,
     add_startup_argument,
     add_update_check_argument,
@@ -64,6 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_kth_map_arguments(kth)
     add_update_check_argument(kth)
+    add_export_argument(kth)
     kth.set_defaults(func=check_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -138,7 +140,8 @@ def check_kth_command(args: argparse.Namespace) -> int:
         setup=kth_setup(args),
         update_rule=args.update_check,
     )
-    written = write_check_files(grade, args.out, bags, kth_setup(args))
+    mcap = args.export == "mcap"
+    written = write_check_files(grade, args.out, bags, kth_setup(args), mcap=mcap)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")
     for viewer in (p for p in written if p.parent.name == "viewers"):

@@ -202,6 +202,18 @@ def add_update_check_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_export_argument(parser: argparse.ArgumentParser) -> None:
+    """--export mcap: each replay viewer's data also as a ROS 2 bag (grader/viewer_mcap.py)."""
+    parser.add_argument(
+        "--export",
+        choices=("mcap",),
+        default=None,
+        help="mcap: also write each run's replay as a ROS 2 bag, DIR/viewers/<run>_replay/ "
+        "(mcap storage: /tf, /scan, /student/map, /reference/map, /student/map_updates), which "
+        "RViz 2, Foxglove and Lichtblick open",
+    )
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "grade",
@@ -227,6 +239,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     kth.add_argument("submission", type=Path, help="the student's mapping.py or its folder")
     kth.add_argument("--out", type=Path, required=True, help="folder for results and report")
     add_kth_grading_arguments(kth)
+    add_export_argument(kth)
     kth.set_defaults(func=grade_kth_command)
     berkeley = labs.add_parser(
         "berkeley",
@@ -311,7 +324,8 @@ def grade_kth_command(args: argparse.Namespace) -> int:
         update_rule=args.update_check,
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    viewers, no_viewer = write_kth_viewers(grade, bags, args.out, references.setup)
+    mcap = getattr(args, "export", None) == "mcap"
+    viewers, no_viewer = write_kth_viewers(grade, bags, args.out, references.setup, mcap=mcap)
     report = write_kth_report(grade, args.out / "report.html", viewers, no_viewer)
     results = kth_results(grade)
     results["extra_data"]["viewers"] = viewers

@@ -6,11 +6,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from occugrid import numpy_compat, paths
-from occugrid.commands.grade import add_kth_map_arguments, kth_setup
+from occugrid.commands.grade import add_export_argument, add_kth_map_arguments, kth_setup
 from occugrid.errors import NodeError
 from occugrid.render import (
     cube_list_rgb,
@@ -53,7 +54,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="Mapping",
         help="the class to use (default: Mapping; the reference's MappingE gives E-level maps)",
     )
+    kth.add_argument(
+        "--viewer",
+        action="store_true",
+        help="also write DIR/viewers/<bag>.html, the replay viewer: your map scan by scan beside "
+        "the shipped correct one when the kit has the bag's (correct_maps/kth/<bag>/), with "
+        "your rays, pose and updates",
+    )
     add_kth_map_arguments(kth)
+    add_export_argument(kth)
     kth.set_defaults(func=run_kth_command)
     _register_berkeley(labs)
 
@@ -62,8 +71,15 @@ def run_kth_command(args: argparse.Namespace) -> int:
     from occugrid.assignments.kth import run_kth  # noqa: PLC0415  # keeps --help fast
 
     solution = args.solution or paths.template_solution("kth")
+    recorder = None
+    if args.viewer or args.export:
+        from occugrid.sandbox_capture import KthRecorder  # noqa: PLC0415
+
+        recorder = KthRecorder()
     with numpy_compat.installed():  # numpy 1.x's names, as in the grader's sandbox
-        result = run_kth(args.bag, solution, args.class_name, setup=kth_setup(args))
+        result = run_kth(
+            args.bag, solution, args.class_name, recorder=recorder, setup=kth_setup(args)
+        )
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     written = _save(result.grid, out / "map")
@@ -83,7 +99,39 @@ def run_kth_command(args: argparse.Namespace) -> int:
     for path in written:
         print(f"wrote {path}")
     print(f"wrote {out / 'stats.json'}")
+    if recorder is not None:
+        print(f"wrote {_write_run_viewer(args, Path(solution), result, recorder)}")
     return 0
+
+
+def _write_run_viewer(args: argparse.Namespace, solution: Path, result: Any, recorder: Any) -> Path:
+    """The replay viewer of a plain run, beside the shipped correct map's replay when the kit
+    has one for a bag of this name."""
+    from grader.kth.check import (  # noqa: PLC0415
+        compare_with_correct_maps,
+        correct_capture,
+        load_correct_maps,
+        with_shipped_replay,
+    )
+    from grader.kth.grade import BagGrade  # noqa: PLC0415
+    from grader.kth.viewer import capture_of_run, kth_view  # noqa: PLC0415
+    from grader.viewer import write_viewer  # noqa: PLC0415
+    from grader.viewer_mcap import write_replay_mcap  # noqa: PLC0415
+
+    setup = kth_setup(args)
+    name = args.bag.stem if args.bag.is_file() else args.bag.name
+    mine = capture_of_run(result, recorder)
+    bag = BagGrade(name, hidden=False, mine=mine)
+    shipped = paths.correct_maps_dir("kth") / name
+    if (shipped / "c_map.png").is_file():
+        maps = load_correct_maps(shipped, setup.shape)
+        bag.right = with_shipped_replay(correct_capture(maps, result.scans), shipped, setup.shape)
+        bag.comparison = compare_with_correct_maps(mine, bag.right)
+    title = f"DD2410 Mapping replay: {solution.name} on {name}"
+    view = kth_view(args.bag, bag, title=title, setup=setup)
+    if args.export == "mcap":
+        print(f"wrote {write_replay_mcap(view, args.out)}")
+    return write_viewer(view, args.out)
 
 
 def _save(grid: np.ndarray, stem: Path) -> list[Path]:
