@@ -100,6 +100,8 @@ class KthRecorder:
         self.occupied_cells: list[np.ndarray] = []
 
     def on_write(self, grid_map: GridMap, x: Any, y: Any, value: Any) -> None:
+        if isinstance(value, int | np.integer) and value != KTH_CELLS.occupied:
+            return  # a per-cell solution's free cells: one value, none of it occupied
         cells, values = written_cells(grid_map, x, y, value)
         self._occupied_now.append(cells[values == KTH_CELLS.occupied])
 

@@ -32,11 +32,11 @@ from grader.viewer import (
 )
 from grader.viewer_mcap import write_replay_mcap
 from occugrid import bags, paths
-from occugrid.assignments.kth import COURSE
+from occugrid.assignments.kth import COURSE, new_map
 from occugrid.cli import main
 from occugrid.commands.maps import make_kth_maps
 from occugrid.render import kth_diff_rgb, kth_rgb
-from occugrid.sandbox_capture import PARTIAL_FILE
+from occugrid.sandbox_capture import PARTIAL_FILE, KthRecorder
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN = ROOT / "tests" / "submissions" / "kth"
@@ -421,3 +421,18 @@ def test_the_mcap_export_reads_back_as_the_replay(graded, short_bag: Path, tmp_p
     tf = [r.msg for r in records if r.topic == "/tf"][3].transforms[0]
     assert (tf.header.frame_id, tf.child_frame_id) == ("odom", "base_scan")
     assert tf.transform.translation.x == pytest.approx(view.track.poses[3][0])
+
+
+def test_the_recorder_keeps_every_occupied_write_of_a_per_cell_solution() -> None:
+    """Its scalar free writes are skipped unread (they cost a per-cell solution's capture 3x);
+    an occupied one, as a Python int or a numpy int8, and any array write are still read."""
+    grid_map = new_map()
+    recorder = KthRecorder()
+    for x, y, value in ((1, 0, 0), (2, 0, -2), (3, 0, np.int8(-2)), (4, 0, -1), (5, 0, True)):
+        grid_map[x, y] = value
+        recorder.on_write(grid_map, x, y, value)
+    grid_map[[6, 7], 0] = np.array([-2, 0], dtype=np.int8)
+    recorder.on_write(grid_map, [6, 7], 0, np.array([-2, 0], dtype=np.int8))
+    recorder.after_scan(0, grid_map)
+    assert recorder.occupied_cells[0].tolist() == [2, 3, 6]
+    assert recorder.diff_cells[0].tolist() == [1, 2, 3, 5, 6, 7]
