@@ -38,6 +38,8 @@ HEAVY_MODULES = frozenset(
         "test_kth_hints",
         "test_notebooks",
         "test_prairielearn",
+        # the replay viewer: grades short bags, then a real browser opens the pages
+        "test_viewer",
     }
 )
 
