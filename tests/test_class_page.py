@@ -203,7 +203,11 @@ def test_class_page_roster_has_a_row_per_student_in_the_rosters_order(graded: Pa
     assert order == sorted(order)  # the roster's order, then the submission it lacks
     assert "<p>6 students (1 missing).</p>" in page
     ann = _roster_cells(page, "ann")
-    assert ann.startswith("<td data-sort='ann'><a href='ann/report.html'>ann</a></td>")
+    # the report, then the bag's replay viewer: a C solution's opens at its first scan
+    assert ann.startswith(
+        "<td data-sort='ann'><a href='ann/report.html'>ann</a> "
+        "<small><a href='ann/viewers/stage_4_short.html'>stage_4_short</a></small></td>"
+    )
     assert "<td>Andersson, Ann</td>" in ann
     assert f"<td data-sort='{GRADE_ORDER['C']}'>C</td>" in ann
     assert ann.count("class='passed'") == 4  # the bag's four criteria
@@ -317,6 +321,39 @@ def test_a_students_name_opens_their_report_in_chromium(graded: Path, browser: A
     browser.find_element(By.LINK_TEXT, "cat").click()
     assert browser.current_url == (graded / "cat" / "report.html").as_uri()
     assert browser.title == "DD2410 Mapping: cat.py"
+
+
+def test_grade_all_writes_each_students_viewer_and_the_class_page_opens_it_where_maps_part(
+    graded: Path, browser: Any
+) -> None:
+    import json  # noqa: PLC0415
+
+    from selenium.webdriver.common.by import By  # noqa: PLC0415
+    from selenium.webdriver.support.ui import WebDriverWait  # noqa: PLC0415
+
+    def viewers(student: str) -> list[dict]:
+        return json.loads((graded / student / "results.json").read_text())["extra_data"]["viewers"]
+
+    ann, ben = viewers("ann"), viewers("ben")
+    assert [v["path"] for v in ann] == ["viewers/stage_4_short.html"]
+    assert ann[0]["first_divergence"] is None  # a C solution's map never parts from the reference's
+    first = ben[0]["first_divergence"]  # E only: no free space from the first scan with any
+    assert [v["run"] for v in ben] == ["stage_4_short"] and isinstance(first, int)
+    assert (graded / "ben" / ben[0]["path"]).is_file()
+    browser.get((graded / "class.html").as_uri())
+    row = next(
+        r
+        for r in browser.find_elements(By.CSS_SELECTOR, "#roster tbody tr")
+        if r.find_elements(By.LINK_TEXT, "ben")
+    )
+    row.find_element(By.LINK_TEXT, "stage_4_short").click()
+    assert browser.current_url == (graded / "ben" / ben[0]["path"]).as_uri() + f"#scan={first}"
+    WebDriverWait(browser, 60).until(
+        lambda d: d.find_element(By.ID, "viewer").get_attribute("data-ready") != "false"
+    )
+    root = browser.find_element(By.ID, "viewer")
+    assert root.get_attribute("data-first-divergence") == str(first)
+    assert root.get_attribute("data-scan") == str(first)
 
 
 def test_the_charts_are_inline_svg_with_whole_labels_drawn_in_chromium(

@@ -256,6 +256,13 @@ class RosterRow:
 _SAFE_VIEWER = re.compile(r"\Aviewers/[\w.\-]+\.html\Z")
 
 
+def _opening_scan(viewer: dict[str, Any]) -> str:
+    """The fragment that opens a viewer where the student's map parts from the reference's, as
+    the student's report.html links it (nothing when the maps never part)."""
+    first = viewer.get("first_divergence")
+    return f"#scan={first}" if isinstance(first, int) and not isinstance(first, bool) else ""
+
+
 def _roster_name(cells: dict[str, str]) -> str:
     if cells.get("Student"):  # Canvas: "Last, First"
         return cells["Student"]
@@ -291,7 +298,7 @@ def roster_rows(
             None,
         )
         viewers = [
-            (str(v.get("run", "")), f"{folder}/{quote(v['path'])}")
+            (str(v.get("run", "")), f"{folder}/{quote(v['path'])}{_opening_scan(v)}")
             for v in extra.get("viewers", [])
             if isinstance(v, dict)
             and _SAFE_VIEWER.match(str(v.get("path", "")))

@@ -133,6 +133,7 @@ def kth_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str]:
     """The kth grader of a class: the reference's runs on every bag (from the cache in DIR once
     they are there), and `grade_student(submission, folder, slot)` writing the student's files."""
     from grader.kth.grade import ReferenceRuns, grade_kth  # noqa: PLC0415  # keeps --help fast
+    from grader.kth.viewer import write_kth_viewers  # noqa: PLC0415
     from grader.report import write_kth_report  # noqa: PLC0415
     from grader.results import kth_results, write_json_atomically  # noqa: PLC0415
 
@@ -163,8 +164,12 @@ def kth_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str]:
         except OccugridError as exc:
             write_json_atomically(_failed_results(str(exc)), out / "results.json")
             return "F"
-        write_kth_report(grade, out / "report.html")
-        write_json_atomically(kth_results(grade), out / "results.json")
+        # as `grade kth` does: a replay viewer per bag, linked from the report and the class page
+        viewers, no_viewer = write_kth_viewers(grade, bags, out, references.setup)
+        write_kth_report(grade, out / "report.html", viewers, no_viewer)
+        results = kth_results(grade)
+        results["extra_data"]["viewers"] = viewers
+        write_json_atomically(results, out / "results.json")
         return grade.grade
 
     return grade_student
