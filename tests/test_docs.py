@@ -156,6 +156,7 @@ def test_students_quick_start_runs_in_a_released_bundle(tmp_path: Path) -> None:
         "stage_2",
         "stage_3",
         "stage_4",
+        "viewers",  # one replay viewer per stage
     ]
 
 

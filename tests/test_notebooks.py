@@ -609,6 +609,7 @@ def test_hidden_stage_tests_wait_for_publication() -> None:
         f"correct_maps/{HIDDEN}/c_inflated_map.png",
         f"correct_maps/{HIDDEN}/c_map.png",
         f"correct_maps/{HIDDEN}/e_map.png",
+        f"correct_maps/{HIDDEN}/replay.npz",  # the correct map scan by scan, for viewers
         f"{HIDDEN}.bag",
     ]
     assert found["round_visibility"] == {SHORT: ["visible"]}
