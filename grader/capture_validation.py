@@ -138,25 +138,32 @@ def _read_json(path: Path) -> dict[str, Any]:
     return data
 
 
+def _exact_arrays(path: Path, dtypes: dict[str, type]) -> dict[str, np.ndarray]:
+    """The arrays of the .npz at `path`, when it holds exactly the names of `dtypes`, each of
+    its dtype (a hostile file's list of names is cut to five in the message)."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if set(npz.files) != set(dtypes):
+                msg = f"{path.name} holds {sorted(npz.files)[:5]}, expected {sorted(dtypes)}"
+                raise CaptureError(msg)
+            arrays = {name: npz[name] for name in dtypes}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        msg = f"{path.name} is unreadable ({exc})"
+        raise CaptureError(msg) from exc
+    for name, dtype in dtypes.items():
+        if arrays[name].dtype != dtype:
+            msg = f"{path.name}: {name} is {arrays[name].dtype}, expected {np.dtype(dtype)}"
+            raise CaptureError(msg)
+    return arrays
+
+
 def load_kth_capture(out: Path, shape: tuple[int, int]) -> KthCapture:
     """The validated capture in `out` of a map of `shape` (height, width)."""
     path = out / CAPTURE_FILE
     if not path.is_file():
         msg = f"the run wrote no {CAPTURE_FILE}"
         raise CaptureError(msg)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            if set(npz.files) != set(_KTH_ARRAYS):
-                msg = f"{CAPTURE_FILE} holds {sorted(npz.files)}, expected {sorted(_KTH_ARRAYS)}"
-                raise CaptureError(msg)
-            arrays = {name: npz[name] for name in _KTH_ARRAYS}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        msg = f"{CAPTURE_FILE} is unreadable ({exc})"
-        raise CaptureError(msg) from exc
-    for name, dtype in _KTH_ARRAYS.items():
-        if arrays[name].dtype != dtype:
-            msg = f"{CAPTURE_FILE}: {name} is {arrays[name].dtype}, expected {np.dtype(dtype)}"
-            raise CaptureError(msg)
+    arrays = _exact_arrays(path, _KTH_ARRAYS)
     for name in ("final", "inflated"):
         if arrays[name].shape != shape:
             msg = f"{CAPTURE_FILE}: {name} has shape {arrays[name].shape}, expected {shape}"
@@ -200,21 +207,7 @@ def load_scan_changes(
     replay.npz) of a map of `shape`, checked like a capture: exact arrays and dtypes, offsets
     that index their arrays (of exactly `scans` scans, when given), cells inside the map and,
     with `cell_values`, the course's cell values only."""
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            if set(npz.files) != set(_CHANGES_ARRAYS):
-                msg = (
-                    f"{path.name} holds {sorted(npz.files)[:5]}, expected {sorted(_CHANGES_ARRAYS)}"
-                )
-                raise CaptureError(msg)
-            arrays = {name: npz[name] for name in _CHANGES_ARRAYS}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        msg = f"{path.name} is unreadable ({exc})"
-        raise CaptureError(msg) from exc
-    for name, dtype in _CHANGES_ARRAYS.items():
-        if arrays[name].dtype != dtype:
-            msg = f"{path.name}: {name} is {arrays[name].dtype}, expected {np.dtype(dtype)}"
-            raise CaptureError(msg)
+    arrays = _exact_arrays(path, _CHANGES_ARRAYS)
     offsets = arrays["diff_offsets"]
     if offsets.ndim != 1 or offsets.size == 0:
         msg = f"{path.name}: diff_offsets is not a list of offsets"
