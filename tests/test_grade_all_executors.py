@@ -465,3 +465,79 @@ def test_a_slurm_that_does_not_answer_is_one_line(
     assert err.startswith("occugrid: error: --executor slurm: sinfo failed (")
     assert err.endswith("): is slurmctld reachable?\n") and err.count("\n") == 1
     assert not (tmp_path / "out").exists()  # nothing graded, nothing written
+
+
+# -- a Berkeley class on every executor ----------------------------------------------------------
+
+BERKELEY = ROOT / "tests" / "submissions" / "berkeley"
+# student -> its checkpoints on three seconds of the lab room
+BERKELEY_CHECKPOINTS = {
+    "reference": {"1": True, "2": True},
+    "pose_ignored": {"1": True, "2": False},
+    "template": {"1": False, "2": False},
+}
+
+
+@pytest.fixture(scope="module")
+def berkeley_graded(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Callable[..., Path]:
+    """The reference's package, the template as shipped and bug_pose_ignored.py graded with
+    `grade-all berkeley` on three seconds of the lab room, one reference cache for all."""
+    bag = tmp_path_factory.mktemp("berkeley-bags") / "lab_short.bag"
+    assert main(["sim", "berkeley", "--duration", "3", "--out", str(bag)]) == 0
+    folder = tmp_path_factory.mktemp("berkeley-class")
+    shutil.copytree(ROOT / "reference_solution" / "berkeley" / "mapping", folder / "reference")
+    shutil.copytree(ROOT / "student_template" / "berkeley" / "mapping", folder / "template")
+    shutil.copy(BERKELEY / "bug_pose_ignored.py", folder / "pose_ignored.py")
+    cache = tmp_path_factory.mktemp("berkeley-cache")
+    done: dict[tuple[str, ...], Path] = {}
+
+    def run(*extra: str) -> Path:
+        if extra not in done:
+            out = tmp_path_factory.mktemp("berkeley-out")
+            args = ["grade-all", "berkeley", str(folder), "--out", str(out), "--bags", str(bag)]
+            assert main([*args, "--cache", str(cache), *extra]) == 0
+            done[extra] = out
+        return done[extra]
+
+    return run
+
+
+def test_berkeley_local_pool_gives_each_submission_its_checkpoints(
+    berkeley_graded: Callable[..., Path],
+) -> None:
+    out = berkeley_graded("--executor", "local", "--jobs", "2")
+    for student, checkpoints in BERKELEY_CHECKPOINTS.items():
+        data = json.loads((out / student / "results.json").read_text())
+        assert data["extra_data"]["status"] == "graded"
+        assert data["extra_data"]["checkpoints"] == checkpoints
+    with (out / "grades.csv").open() as handle:
+        book = {
+            r["student"]: (r["checkpoint_1"], r["checkpoint_2"], r["status"])
+            for r in csv.DictReader(handle)
+        }
+    yes = {True: "yes", False: "no"}
+    assert book == {
+        s: (yes[c["1"]], yes[c["2"]], "graded") for s, c in BERKELEY_CHECKPOINTS.items()
+    }
+
+
+def test_berkeley_on_dask_gives_the_same_results_and_gradebook(
+    berkeley_graded: Callable[..., Path],
+) -> None:
+    local = berkeley_graded("--executor", "local", "--jobs", "2")
+    out = berkeley_graded("--executor", "dask", "--jobs", "2")
+    assert (out / "grades.csv").read_text() == (local / "grades.csv").read_text()
+    for student in BERKELEY_CHECKPOINTS:
+        assert comparable(out / student) == comparable(local / student)
+
+
+def test_berkeley_on_slurm_gives_the_same_results_and_gradebook(
+    slurm: None, berkeley_graded: Callable[..., Path]
+) -> None:
+    local = berkeley_graded("--executor", "local", "--jobs", "2")
+    out = berkeley_graded("--executor", "slurm")
+    assert (out / "grades.csv").read_text() == (local / "grades.csv").read_text()
+    for student in BERKELEY_CHECKPOINTS:
+        assert comparable(out / student) == comparable(local / student)
