@@ -45,7 +45,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "student) into DIR/<student>/ and write the gradebook DIR/grades.csv and the class "
             "report DIR/class.html. The reference "
             "runs once per bag. Interrupted? Run the same command again: finished students are "
-            "not redone. One broken submission never stops the rest."
+            "not redone. One broken submission never stops the rest. --executor grades on "
+            "this machine (local, --jobs at a time), on a Slurm job array (slurm) or on a Dask "
+            "cluster (dask); --retries tries again a run killed from outside or a worker that "
+            "died, before the student is marked not gradable; --only NAME... and --regrade "
+            "all|failed|not_gradable grade chosen students again (earlier grades kept in "
+            "history/), and --status DIR says how a class stands."
         ),
     )
     parser.add_argument(
