@@ -261,14 +261,15 @@ def test_roster_rows_link_reports_and_only_the_viewers_that_exist(graded: Path) 
     roster = read_roster(write(graded.parent / "r.csv", "SIS Login ID\nann\nben\nzed\n"))
     rows = roster_rows(graded, ["ann", "ben"], loaded, match(roster, ["ann", "ben"]))
     assert [(r.student, r.status, r.report, r.viewers) for r in rows] == [
-        ("ann", "graded", "ann/report.html", [("stage_1", "ann/viewers/stage_1.html")]),
+        # a viewer opens where the maps part, as the student's report.html links it
+        ("ann", "graded", "ann/report.html", [("stage_1", "ann/viewers/stage_1.html#scan=3")]),
         ("ben", "graded", "ben/results.json", []),  # no report.html was written
         ("zed", "missing", None, []),
     ]
     page = class_report_html("kth", loaded, rows=rows)
     assert (
         "<td data-sort='ann'><a href='ann/report.html'>ann</a> "
-        "<small><a href='ann/viewers/stage_1.html'>stage_1</a></small></td>"
+        "<small><a href='ann/viewers/stage_1.html#scan=3'>stage_1</a></small></td>"
     ) in page
     assert "passwd" not in page
 
