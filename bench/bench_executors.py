@@ -2,21 +2,29 @@
 LocalCluster of 2 workers and the single-node Slurm of tests/slurm_local.py (2 CPUs, one array
 task per CPU at a time), each from an empty output folder with the reference's runs cached.
 
-    python bench/bench_executors.py [--copies 40] [--per-task 5] [--duration 3]
+    python bench/bench_executors.py [--copies 40] [--per-task 10] [--duration 10] [--rounds 3]
         [--submission tests/submissions/kth/percell_c.py] [--executors local dask slurm]
 
 The class is COPIES copies of SUBMISSION (a C submission by default: no hint variants to run),
-graded on DURATION seconds of stage 4. Prints each executor's wall time, its throughput in
-submissions per minute and the ratio to local's (the issue asks each within 10 % of local), and
-whether its grades.csv equals local's. Slurm needs root and Debian's slurmctld, slurmd and munge
-(it is left out with the reason otherwise). Measurements, not tests: nothing here asserts.
+graded on DURATION seconds of stage 4 (10 s: about 3 worker-seconds a submission, near a real
+stage-4 grading's 4.8; at 3 s a submission costs 1.3 s and an engine's fixed start, its workers'
+imports and the reference's load in each, weighs more than in any real class).
+
+The engines take turns, ROUNDS times (local, dask, slurm, local, dask, slurm, ...), so that a
+machine whose load changes during the run weighs on each alike; each engine's figure is its
+median round. Prints each executor's wall time per round, its median, throughput in submissions
+per minute and the ratio to local's (the issue asks each within 10 % of local), and whether every
+round's grades.csv equals local's. Slurm needs root and Debian's slurmctld, slurmd and munge (it
+is left out with the reason otherwise). Measurements, not tests: nothing here asserts.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -42,8 +50,10 @@ def _class(folder: Path, submission: Path, copies: int) -> Path:
     return folder
 
 
-def _grade(tmp: Path, name: str, base: list[str], extra: list[str]) -> tuple[float, str]:
-    out = tmp / f"out-{name}"
+def _grade(
+    tmp: Path, name: str, base: list[str], extra: list[str], round_number: int
+) -> tuple[float, str]:
+    out = tmp / f"out-{name}-{round_number}"
     t0 = time.perf_counter()
     status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
     wall = time.perf_counter() - t0
@@ -55,14 +65,17 @@ def _grade(tmp: Path, name: str, base: list[str], extra: list[str]) -> tuple[flo
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--copies", type=int, default=40)
-    parser.add_argument("--per-task", type=int, default=5)
-    parser.add_argument("--duration", type=float, default=3.0)
+    parser.add_argument("--per-task", type=int, default=10)
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument(
         "--submission", type=Path, default=ROOT / "tests/submissions/kth/percell_c.py"
     )
     parser.add_argument("--executors", nargs="+", default=list(EXECUTOR_ARGS))
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as name:
+    walls: dict[str, list[float]] = {name: [] for name in args.executors}
+    books: dict[str, list[str]] = {name: [] for name in args.executors}
+    with tempfile.TemporaryDirectory() as name, contextlib.ExitStack() as stack:
         tmp = Path(name)
         bag = tmp / "short.bag"
         occugrid(
@@ -73,27 +86,34 @@ def main() -> None:
         base = ["grade-all", "kth", str(folder), "--bags", str(bag), "--cache", str(cache)]
         # the reference's runs, once, outside every timing
         occugrid([*base, "--out", str(tmp / "warm"), "--only", "student000"])
-        results: dict[str, tuple[float, str]] = {}
-        for executor in args.executors:
-            if executor == "slurm":
-                reason = why_not()
-                if reason:
-                    print(f"slurm: left out ({reason})")
-                    continue
-                with local_slurm(tmp / "slurm") as env:
-                    os.environ.update(env)
-                    extra = ["--per-task", str(args.per_task)]
-                    results[executor] = _grade(tmp, executor, base, extra)
-            else:
-                results[executor] = _grade(tmp, executor, base, [])
-    local = results.get("local")
-    print(f"\n{args.copies} copies of {args.submission.name}, {args.duration:g} s of stage 4")
-    for executor, (wall, book) in results.items():
+        if "slurm" in walls:
+            reason = why_not()
+            if reason:
+                print(f"slurm: left out ({reason})")
+                del walls["slurm"]
+            else:  # one cluster for every round: its start is not the grading's
+                os.environ.update(stack.enter_context(local_slurm(tmp / "slurm")))
+        for round_number in range(args.rounds):
+            for executor, times in walls.items():
+                extra = ["--per-task", str(args.per_task)] if executor == "slurm" else []
+                wall, book = _grade(tmp, executor, base, extra, round_number)
+                times.append(wall)
+                books[executor].append(book)
+                print(f"round {round_number + 1}: {executor} {wall:.1f} s")
+    median = {executor: statistics.median(times) for executor, times in walls.items()}
+    print(
+        f"\n{args.copies} copies of {args.submission.name}, {args.duration:g} s of stage 4, "
+        f"{args.rounds} rounds taking turns, Slurm --per-task {args.per_task}"
+    )
+    local = median.get("local")
+    for executor, wall in median.items():
+        rounds = ", ".join(f"{t:.1f}" for t in walls[executor])
         per_minute = args.copies / wall * 60
-        line = f"{executor:6s} {wall:7.1f} s  {per_minute:6.1f} submissions/min"
+        line = f"{executor:6s} median {wall:6.1f} s ({rounds})  {per_minute:6.1f} submissions/min"
         if local is not None:
-            line += f"  throughput {local[0] / wall:.2f} x local's"
-            line += "  grades.csv same as local's" if book == local[1] else "  grades.csv DIFFERS"
+            same = all(book == books["local"][0] for book in books[executor])
+            line += f"  throughput {local / wall:.2f} x local's"
+            line += "  grades.csv same as local's" if same else "  grades.csv DIFFERS"
         print(line)
 
 
