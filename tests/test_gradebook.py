@@ -18,6 +18,7 @@ from grader.classwork.roster import RosterError, match, read_roster
 from occugrid.cli import main
 from occugrid.errors import MissingExtraError
 from occugrid.extras import require_extra
+from tests.canvas_importer import InvalidHeaderRowError, Student, read_canvas_csv
 
 MOODLE_INFO = ["First name", "Last name", "ID number", "Institution", "Department", "Email address"]
 KTH_TESTS = ["stage_1: occupied cells (E)", "stage_1: map with free space (C)"]
@@ -366,3 +367,60 @@ def test_canvas_file_from_a_roster_without_canvas_ids_names_the_key_as_sis_login
         "Ann Ek,,,ann,,2",
         "Ben Berg,,,ben,,1",
     ]
+
+
+COURSE = [
+    Student(1, "Ek, Ann", "u1", "ann"),
+    Student(2, "Berg, Ben", "u2", "ben"),
+    Student(4, "Dahl, Dee", "u4", "dee"),
+    Student(6, "Falk, Fia", "u6", "fia"),
+]
+
+
+def test_canvas_importer_takes_the_file_with_the_roster_as_one_assignment_and_its_points(
+    graded: Path, tmp_path: Path
+) -> None:
+    roster = write(tmp_path / "gradebook.csv", CANVAS_ROSTER)
+    target = tmp_path / "canvas.csv"
+    args = ["--out", str(target), "--roster", str(roster), "--assignment", "Mapping (7)"]
+    assert export("canvas", str(graded), *args) == 0
+    imported = read_canvas_csv(
+        target.read_text(encoding="utf-8"), COURSE, {7: "Mapping", 8: "Quiz"}
+    )
+    assert imported.assignments == [("Mapping", 7)]  # no new assignment created
+    assert imported.points_possible == {"Mapping (7)": "2"}
+    assert imported.unmatched_rows == []
+    assert imported.grades == {
+        "Ek, Ann": {"Mapping (7)": "2"},
+        "Berg, Ben": {"Mapping (7)": "1"},
+        "Dahl, Dee": {"Mapping (7)": ""},  # not gradable: no score, never a zero
+        "Falk, Fia": {"Mapping (7)": ""},
+    }
+
+
+def test_canvas_importer_matches_a_file_without_roster_by_sis_login_id(
+    graded: Path, tmp_path: Path
+) -> None:
+    target = tmp_path / "canvas.csv"
+    assert export("canvas", str(graded), "--out", str(target), "--assignment", "Mapping (7)") == 0
+    imported = read_canvas_csv(target.read_text(encoding="utf-8"), COURSE, {7: "Mapping"})
+    assert imported.assignments == [("Mapping", 7)]
+    # cy is in no course: Canvas reports the row as a student it cannot find
+    assert imported.unmatched_rows == ["cy"]
+    assert {name: cells["Mapping (7)"] for name, cells in imported.grades.items()} == {
+        "Ek, Ann": "2",
+        "Berg, Ben": "1",
+        "Dahl, Dee": "",
+    }
+
+
+def test_canvas_importer_port_refuses_what_canvas_refuses() -> None:
+    # the port can fail: a header without SIS Login ID before Section, and a stray column
+    with pytest.raises(InvalidHeaderRowError):
+        read_canvas_csv("Student,ID,SIS User ID,Section,Mapping (7)\n", COURSE, {7: "Mapping"})
+    stray = "Student,ID,SIS User ID,SIS Login ID,Section,Mapping (7),Notes,Final Score\n"
+    imported = read_canvas_csv(stray + '"Ek, Ann",1,u1,ann,S1,2,ok,\n', COURSE, {7: "Mapping"})
+    assert imported.assignments == [("Mapping", 7), ("Notes", None)]  # Notes: a new assignment
+    semicolons = "\ufeffStudent;ID;SIS User ID;SIS Login ID;Section;Mapping (7)\nX;;;fia;;1,5\n"
+    imported = read_canvas_csv(semicolons, COURSE, {7: "Mapping"})
+    assert imported.grades == {"Falk, Fia": {"Mapping (7)": "1,5"}}
