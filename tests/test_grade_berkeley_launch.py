@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from autograder_root import run_autograder, unpack
 from berkeley_bags import drive_records, write
 
 from grader.berkeley.grade import BerkeleyGrade, BerkeleyInputs, BerkeleyReference, grade_berkeley
@@ -208,6 +209,47 @@ def test_2026_03_starters_solved_twin_grades_c_with_its_launch_on_the_command_li
     assert "declared/x_num_param" in ids and "declared/x/num" not in ids
     declared = next(t for t in results["tests"] if t["extra_data"]["id"] == "declared/x_num_param")
     assert declared["output"].startswith("The node declares 'x_num_param' (INTEGER)")
+
+
+def test_gradescope_zip_built_with_the_2026_03_launch_gives_its_solved_twin_full_marks(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "autograder.zip"
+    args = ["gradescope", "berkeley_ros2", "--out", str(out), "--launch", str(LAUNCH_2026)]
+    args += ["--bags", str(write(tmp_path / "d.bag", drive_records())), "--wall-seconds", "300"]
+    assert main(args) == 0
+    root = unpack(
+        out, tmp_path / "root", {"occupancy_grid_2d.py": (KNOWN / "solved_2026_03.py").read_text()}
+    )
+    config = json.loads((root / "source" / "autograder.json").read_text())
+    assert config["launch"] == "course_launch/demo_2026_03.launch.xml"
+    shipped = root / "source" / config["launch"]
+    assert shipped.read_bytes() == LAUNCH_2026.read_bytes()
+    results = run_autograder(root)
+    assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 27
+    assert results["score"] == 23.0
+    ids = [t["extra_data"]["id"] for t in results["tests"]]
+    assert "declared/x_num_param" in ids and "declared/x/num" not in ids
+
+
+def test_gradescope_of_the_ros1_form_refuses_a_launch_file_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = [
+        "gradescope",
+        "berkeley",
+        "--out",
+        str(tmp_path / "a.zip"),
+        "--launch",
+        str(LAUNCH_2026),
+    ]
+    assert main(args) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"occugrid: error: {LAUNCH_2026}: --launch grades the ROS 2 form of the lab "
+        "(berkeley_ros2), not berkeley"
+    )
+    assert not (tmp_path / "a.zip").exists()
 
 
 def test_grade_all_of_a_mixed_class_gives_each_package_its_own_checkpoints(

@@ -1,6 +1,7 @@
 """The autograder zip for Gradescope: `setup.sh` and `run_autograder` at its root, the kit to
 install, the reference solution, the public and hidden bags, the reference's runs on them (made
-here, so that no container has to make them again) and the settings (`autograder.json`).
+here, so that no container has to make them again), the settings (`autograder.json`) and, for
+the ROS 2 lab, the course's launch file when the instructor gives one (`--launch`).
 
 One builder serves both labs; a `LabSpec` says what differs. Only instructors make the zip and
 upload it: it holds the reference, so it is never a student's.
@@ -26,6 +27,7 @@ from grader.berkeley.grade import (
     BerkeleyReference,
     bag_name,
 )
+from grader.berkeley.launches import CourseLaunch
 from grader.gradescope.run import CONFIG, FAILED_VERDICTS, KIT
 from grader.kth.grade import ReferenceRuns
 from grader.roles import Roles, load_roles
@@ -111,6 +113,8 @@ class LabSpec:
     cache_reference: Callable[[Path, Path, list[Path], Limits, Mapping[str, float | str]], None]
     # another reference the zip holds (its place in the zip and the kit's), if any
     other_reference: str | None = None
+    # the ROS form whose course launch file (`--launch`) the zip may carry, if any
+    launch_ros: int | None = None
 
 
 LABS = {
@@ -147,8 +151,12 @@ LABS = {
             reference, cache, bags, limits
         ),
         other_reference=MISTAKES_REFERENCE,
+        launch_ros=2,
     ),
 }
+
+# where the zip keeps the course's launch file (`--launch`), under its own name
+COURSE_LAUNCH = "course_launch"
 
 
 @dataclass(frozen=True)
@@ -194,6 +202,22 @@ def _reference_name(spec: LabSpec, reference: Path) -> str:
     raise OccugridError(msg)
 
 
+def _course_launch(spec: LabSpec, launch: Path | None) -> str | None:
+    """The course launch file's place in the zip (None: the kit's runs every submission without
+    its own), after reading it as the container's grading will: a file the grading would refuse
+    is refused here, with the same line."""
+    if launch is None:
+        return None
+    if spec.launch_ros is None:
+        msg = f"{launch}: --launch grades the ROS 2 form of the lab (berkeley_ros2), not {spec.lab}"
+        raise OccugridError(msg)
+    if not launch.is_file():
+        msg = f"{launch}: no such launch file"
+        raise OccugridError(msg)
+    CourseLaunch(spec.launch_ros, launch)
+    return f"{COURSE_LAUNCH}/{launch.name}"
+
+
 def time_budget(runs: int, limits: Limits) -> int:
     """Seconds `run_autograder` lets one grading take: every sandboxed run at its wall-clock
     limit."""
@@ -219,12 +243,13 @@ def build_autograder(
     settings: Mapping[str, float | str] | None = None,
     limits: Limits | None = None,
     roles: Roles | None = None,
+    launch: Path | None = None,
 ) -> Autograder:
     """Write `lab`'s autograder zip `out` for grading on `bags` (files, or ROS2 bag folders;
     those whose names are in `hidden` are hidden bags: their tests show once grades are
     published) with `settings` (kth: tolerance, update_check, setup: a `KthSetup`'s JSON;
-    berkeley: tolerance, sign_tolerance) and the tests' `roles` (default: the kit's), which
-    the config carries."""
+    berkeley: tolerance, sign_tolerance), the tests' `roles` (default: the kit's) and the
+    course's `launch` file (berkeley_ros2; None: the kit's), which the config carries."""
     spec = LABS[lab]
     limits = limits or Limits()
     if not bags:
@@ -235,12 +260,15 @@ def build_autograder(
         raise OccugridError(msg)
     config_settings = _settings(spec, settings)
     reference_name = _reference_name(spec, reference)
+    launch_name = _course_launch(spec, launch)
     budget = time_budget(spec.runs(len(bags)), limits)
     with tempfile.TemporaryDirectory(prefix="occugrid-autograder-") as tmp:
         stage = Path(tmp)
         files = _kit_files(kit, spec.kit_folders) + _tree_files(reference, reference_name)
         if spec.other_reference is not None:
             files += _tree_files(kit / spec.other_reference, spec.other_reference)
+        if launch is not None and launch_name is not None:
+            files.append((launch, launch_name))
         placed = []
         for bag in bags:
             folder = "hidden" if bag_name(bag) in hidden else "bags"
@@ -258,6 +286,7 @@ def build_autograder(
             "kit_version": occugrid.__version__,
             "reference": reference_name,
             **({"other_reference": spec.other_reference} if spec.other_reference else {}),
+            **({"launch": launch_name} if launch_name else {}),
             "cache": CACHE,
             "bags": placed,
             **config_settings,

@@ -91,6 +91,7 @@ def grade_berkeley_submission(
     bags, hidden = _bags(config, source)
     ros = 2 if config["lab"] == "berkeley_ros2" else 1  # a zip is built for one form
     other = config.get("other_reference")
+    launch = config.get("launch")  # the course's launch file the zip carries, if any
     references = BerkeleyReference(
         source / config["reference"],
         source / config["cache"],
@@ -102,7 +103,7 @@ def grade_berkeley_submission(
         submission,
         bags,
         references,
-        BerkeleyInputs(ros=ros),
+        BerkeleyInputs(ros=ros, launch=source / launch if launch else None),
         tolerance=config["tolerance"],
         sign_tolerance=config["sign_tolerance"],
         hidden=hidden,

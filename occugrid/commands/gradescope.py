@@ -15,6 +15,7 @@ from typing import Any
 from occugrid import paths
 from occugrid.commands.grade import (
     HIDDEN_ENV,
+    add_berkeley_launch_argument,
     add_berkeley_tolerance_arguments,
     add_kth_map_arguments,
     add_kth_tolerance_argument,
@@ -65,6 +66,11 @@ def _berkeley_settings(args: argparse.Namespace) -> dict[str, float | str]:
     return {"tolerance": tolerance, "sign_tolerance": sign}
 
 
+def _add_berkeley_settings(parser: argparse.ArgumentParser) -> None:
+    add_berkeley_tolerance_arguments(parser)
+    add_berkeley_launch_argument(parser)
+
+
 LABS = {
     "kth": LabCommand(
         help="DD2410 Mapping: grades E, C or F",
@@ -94,7 +100,7 @@ LABS = {
         reference_help="the reference mapping package or occupancy_grid_2d.py (default: the kit's)",
         runs="each checkpoint's run",
         make_hidden="occugrid sim berkeley --seed S --out DIR/hidden_1.bag",
-        add_settings=add_berkeley_tolerance_arguments,
+        add_settings=_add_berkeley_settings,
         bags=berkeley_bags,
         settings=_berkeley_settings,
     ),
@@ -112,7 +118,7 @@ LABS = {
         reference_help="the ROS 2 reference mapping package (default: the kit's)",
         runs="each checkpoint's run",
         make_hidden="occugrid sim berkeley --ros 2 --seed S --out DIR/hidden_1",
-        add_settings=add_berkeley_tolerance_arguments,
+        add_settings=_add_berkeley_settings,
         bags=lambda args: berkeley_bags(args, 2),
         settings=_berkeley_settings,
     ),
@@ -200,6 +206,7 @@ def autograder_inputs(args: argparse.Namespace) -> dict[str, Any]:
         "settings": command.settings(args),
         "limits": kth_limits(args),
         "roles": grading_roles(args),
+        **({"launch": args.launch} if getattr(args, "launch", None) is not None else {}),
     }
 
 
