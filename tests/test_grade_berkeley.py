@@ -47,7 +47,9 @@ MISSING = {
     f"without ~{p}"
     for p in ("x/num", "y/max", "update/free_threshold", "topics/sensor", "frames/fixed")
 }
-CHECKPOINT_1 = {"defaults", "overrides"} | MISSING
+# the topics and frames under overrides advise (the checkoff never changes them)
+NAMES = {"overrides/topics", "overrides/frames"}
+CHECKPOINT_1 = {"defaults", "overrides"} | NAMES | MISSING
 EVERYTHING = CHECKPOINT_1 | SCANS | {"downsampling", "bag"}
 
 # student -> (checkpoint 1, checkpoint 2, the tests that fail, a hint the results must give,
@@ -154,6 +156,8 @@ def key(test_name: str) -> str:
         return "defaults"
     if name.startswith("parameters under overrides"):
         return "overrides"
+    if name.startswith(("topics under overrides", "frames under overrides")):
+        return f"overrides/{name.split()[0]}"
     if name.startswith("Initialize() returns False without "):
         return name.removeprefix("Initialize() returns False ")
     if name == "random_downsample honoured":
@@ -224,7 +228,8 @@ def test_each_submission_fails_exactly_its_tests(graded_class: Path, name: str) 
     tests = results["tests"]
     assert sorted(key(t["name"]) for t in tests) == sorted(EVERYTHING)
     advice = {key(t["name"]) for t in tests if t["extra_data"]["role"] == "advice"}
-    assert advice == MISSING | ({"ray_at_45_degrees"} if name == "walk_coarse_step" else set())
+    coarse = {"ray_at_45_degrees"} if name == "walk_coarse_step" else set()
+    assert advice == MISSING | NAMES | coarse
     for test in tests:
         assert set(test) == {
             *("name", "score", "max_score", "status", "output", "visibility", "extra_data")
@@ -277,8 +282,8 @@ def test_get_param_raising_keyerror_passes_checkpoint_1_with_advice(graded_class
         in results["output"].splitlines()
     )
     report = (folder / "report.html").read_text()
-    assert report.count("<td class='role'>advice</td>") == 5
-    assert report.count("<td class='role'>gating (1 point)</td>") == len(EVERYTHING) - 5
+    assert report.count("<td class='role'>advice</td>") == 7  # the five, topics and frames
+    assert report.count("<td class='role'>gating (1 point)</td>") == len(EVERYTHING) - 7
     assert "12 of 12 gating tests passed" in report
 
 
@@ -293,8 +298,10 @@ def test_an_instructors_roles_make_the_missing_parameter_tests_gate_again(
     assert main(args) == 0
     results = json.loads((out / "results.json").read_text())
     assert results["extra_data"]["checkpoints"] == {"1": False, "2": True}
-    assert results["score"] == len(EVERYTHING) - 5
-    assert {t["extra_data"]["role"] for t in results["tests"]} == {"gating"}
+    assert results["score"] == len(EVERYTHING - NAMES) - 5
+    # the instructor's rule matches missing/* only: the topics and frames still advise
+    advice = {key(t["name"]) for t in results["tests"] if t["extra_data"]["role"] == "advice"}
+    assert advice == NAMES
     assert "  failed: Checkpoint 1: Initialize() returns False without ~x/num" in (
         capsys.readouterr().out.splitlines()
     )
@@ -544,10 +551,7 @@ def test_hostile_submissions_each_get_a_verdict(
     never = json.loads((out / "never_returns" / "results.json").read_text())
     outputs = {key(t["name"]): t for t in never["tests"]}
     # the runs that end at Initialize finish before the first callback that hangs
-    assert {k for k, t in outputs.items() if t["status"] == "passed"} == CHECKPOINT_1 - {
-        "defaults",
-        "overrides",
-    }
+    assert {k for k, t in outputs.items() if t["status"] == "passed"} == MISSING
     # each checkpoint's process stops at its first hanging callback, and runs nothing after it
     hung = {
         "defaults": "the first SensorCallback of run parameters_defaults did not end within 20 s",
@@ -557,6 +561,8 @@ def test_hostile_submissions_each_get_a_verdict(
         first = "defaults" if name in CHECKPOINT_1 else "ray_along_x"
         said = hung[first] if name == first else f"not run: {hung[first]}"
         assert outputs[name]["output"].endswith(said), name
+    for name in NAMES:  # the override run's advice parts: the same line, then the advice's why
+        assert outputs[name]["output"].splitlines()[0].endswith(hung["defaults"]), name
     crash = json.loads((out / "crashes_in_callback" / "results.json").read_text())
     visibility = {t["name"].split(": ")[1]: t["visibility"] for t in crash["tests"]}
     assert visibility[bag.stem] == "visible" and visibility["hidden_lab"] == "after_published"

@@ -134,17 +134,36 @@ def test_topics_and_frames_declared_under_other_names_are_advice(
 ) -> None:
     grade = _grade(KNOWN / "declares_topic_names", inputs, reference)
     advice = ["declared/frames/fixed", "declared/frames/sensor", "declared/topics/vis"]
-    advice.append("declared/topics/sensor")
-    assert sorted(_failed(grade)) == sorted(["parameters/overrides", *advice])
+    advice += ["declared/topics/sensor", "parameters/overrides/topics"]
+    advice.append("parameters/overrides/frames")
+    assert sorted(_failed(grade)) == sorted(advice)
     assert {r.test_id: r.role for r in grade.results if r.test_id in advice} == dict.fromkeys(
         advice, "advice"
     )
     sensor = next(r for r in grade.results if r.test_id == "declared/topics/sensor")
     assert sensor.declared_as == "sensor_topic"
-    # the override run (sensor_topic:=/scan_alt) still shows the node keeps /scan
+    # the override run (sensor_topic:=/scan_alt) still shows the node keeps /scan: advice, as
+    # the checkoff never changes a topic from the command line; the grid's overrides gate
+    topics = next(r for r in grade.results if r.test_id == "parameters/overrides/topics")
+    assert topics.name == (
+        "Checkpoint 1: topics under overrides (sensor_topic:=/scan_alt vis_topic:=/vis/alt)"
+    )
+    assert topics.detail.splitlines()[:2] == [
+        "self._sensor_topic = '/scan': expected '/scan_alt' (topics/sensor)",
+        "self._vis_topic = '/vis/map': expected '/vis/alt' (topics/vis)",
+    ]
+    frames = next(r for r in grade.results if r.test_id == "parameters/overrides/frames")
+    assert frames.detail.splitlines()[0] == (
+        "self._sensor_frame = 'base_link': expected 'base_footprint' (frames/sensor)"
+    )
     overridden = next(r for r in grade.results if r.test_id == "parameters/overrides")
-    assert "self._sensor_topic = '/scan': expected '/scan_alt' (topics/sensor)" in overridden.detail
-    assert grade.checkpoints == {"1": False, "2": True}
+    assert overridden.passed and overridden.role == "gating"
+    assert overridden.detail == (
+        "load_parameters() returned True; the 13 attributes of the grid, the update constants "
+        "and random_downsample hold the values the command line set, and the map has shape "
+        "(50, 40)."
+    )
+    assert grade.checkpoints == {"1": True, "2": True}
 
 
 def test_package_without_a_launch_file_runs_with_the_courses(
@@ -227,7 +246,7 @@ def test_gradescope_zip_built_with_the_2026_03_launch_gives_its_solved_twin_full
     assert shipped.read_bytes() == LAUNCH_2026.read_bytes()
     results = run_autograder(root)
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
-    assert [t["status"] for t in results["tests"]] == ["passed"] * 27
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 29
     assert results["score"] == 23.0
     ids = [t["extra_data"]["id"] for t in results["tests"]]
     assert "declared/x_num_param" in ids and "declared/x/num" not in ids

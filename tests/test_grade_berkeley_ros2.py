@@ -42,6 +42,8 @@ LAUNCH_PARAMETERS = [
 TEST_IDS = [
     "parameters/defaults",
     "parameters/overrides",
+    "parameters/overrides/topics",
+    "parameters/overrides/frames",
     *(f"declared/{name}" for name in LAUNCH_PARAMETERS),
     *(f"scan/{s.name}" for s in SCENARIOS),
     "downsampling",
@@ -77,7 +79,8 @@ def test_ros2_reference_passes_every_test_of_both_checkpoints(
     assert all(_verdicts(grade).values())
     assert grade.checkpoints == {"1": True, "2": True}
     assert grade.ros == 2
-    # the four declared/topics|frames/* tests advise (grader/roles.json): 27 tests, 23 points
+    # the four declared/topics|frames/* tests and the topics and frames under overrides advise
+    # (grader/roles.json): 29 tests, 23 points
     assert sum(r.points for r in grade.results if r.role == "gating") == 23.0
     declared = next(r for r in grade.results if r.test_id == "declared/x/num")
     assert declared.detail == "The node declares 'x/num' (INTEGER) and got the launch file's 25."
@@ -265,4 +268,4 @@ def test_gradescope_zip_of_berkeley_ros2_grades_the_reference_to_full_marks(
     assert results["extra_data"]["ros"] == 2
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
     assert results["score"] == 23.0
-    assert [t["status"] for t in results["tests"]] == ["passed"] * 27
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 29

@@ -46,7 +46,9 @@ DECLARED = {f"declared/{name}" for name in LAUNCH_PARAMETERS}
 GRID = {f"declared/{axis}/{k}" for axis in ("x", "y") for k in ("num", "min", "max")}
 NAMES = {f"declared/{name}" for name in ("frames/fixed", "frames/sensor", "topics/vis",
                                           "topics/sensor")}  # fmt: skip
-EVERYTHING = PARAMETERS | DECLARED | SCANS | {"downsampling", f"bag/{BAG}"}
+# the override run's topics and frames: advice, as the declared/topics|frames/* tests
+OVERRIDDEN = {"parameters/overrides/topics", "parameters/overrides/frames"}
+EVERYTHING = PARAMETERS | OVERRIDDEN | DECLARED | SCANS | {"downsampling", f"bag/{BAG}"}
 OVERRIDES_KEPT = "These kept the launch file's default under command-line overrides"
 
 # student -> (checkpoint 1, checkpoint 2, the tests that fail); a walk of 0.75-voxel steps
@@ -90,8 +92,13 @@ EXPECTED: dict[str, tuple[bool, bool, set[str]]] = {
         True,
         {"parameters/overrides", "declared/x/num", "declared/y/num"},
     ),
-    # topics/sensor declared as sensor_topic (default /scan): its maps are right
-    "bug_sensor_topic_name": (False, True, {"parameters/overrides", "declared/topics/sensor"}),
+    # topics/sensor declared as sensor_topic (default /scan): its maps are right, and the topic
+    # it keeps under sensor_topic:= only advises, as the checkoff never changes it
+    "bug_sensor_topic_name": (
+        True,
+        True,
+        {"parameters/overrides/topics", "declared/topics/sensor"},
+    ),
     # the whole grid declared as x_num ... (default 100 x 100): checkpoint 1's tests only
     "declares_x_num": (False, True, PARAMETERS | GRID),
     # roll is the heading: the map turns as soon as the robot does; random_downsample holds
@@ -103,10 +110,18 @@ EXPECTED: dict[str, tuple[bool, bool, set[str]]] = {
         False,
         EVERYTHING - {"declared/random_downsample", "declared/x/num"},
     ),
-    "bug_attribute_typo": (False, False, PARAMETERS | SCANS | {"downsampling", f"bag/{BAG}"}),
+    "bug_attribute_typo": (
+        False,
+        False,
+        PARAMETERS | OVERRIDDEN | SCANS | {"downsampling", f"bag/{BAG}"},
+    ),
     "bug_numpy1_import": (False, False, EVERYTHING),
     # the starter declares random_downsample and update/* only
-    "template": (False, False, PARAMETERS | GRID | NAMES | SCANS | {"downsampling", f"bag/{BAG}"}),
+    "template": (
+        False,
+        False,
+        PARAMETERS | OVERRIDDEN | GRID | NAMES | SCANS | {"downsampling", f"bag/{BAG}"},
+    ),
 }
 # the hints each one's results give, all of them (the start of each)
 HINTS = {
@@ -210,7 +225,8 @@ def test_each_ros2_submission_fails_exactly_its_tests(graded_class: Path, name: 
     advice = {
         t["extra_data"]["id"] for t in results["tests"] if t["extra_data"]["role"] == "advice"
     }
-    assert advice == NAMES | ({"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set())
+    coarse = {"scan/ray_at_45_degrees"} if name == "walk_coarse_step" else set()
+    assert advice == NAMES | OVERRIDDEN | coarse
     assert results["score"] == len(EVERYTHING - advice) - len(failed - advice)
 
 

@@ -29,12 +29,19 @@ WALL = 300  # wide: a checkpoint's process must end the same with both cores bus
 
 OVERRIDES = (
     "random_downsample:=0.5 x_num:=50 y_num:=40 x_min:=-5.0 x_max:=7.5 y_min:=-6.0 y_max:=4.0 "
-    "occupied_update:=0.8 occupied_threshold:=0.95 free_update:=0.4 free_threshold:=0.05 "
-    "sensor_topic:=/scan_alt vis_topic:=/vis/alt sensor_frame:=base_footprint fixed_frame:=map"
+    "occupied_update:=0.8 occupied_threshold:=0.95 free_update:=0.4 free_threshold:=0.05"
 )
 TESTS = [
     ("Checkpoint 1: parameters with the launch file's defaults", "visible"),
     (f"Checkpoint 1: parameters under overrides ({OVERRIDES})", "visible"),
+    (
+        "Checkpoint 1: topics under overrides (sensor_topic:=/scan_alt vis_topic:=/vis/alt)",
+        "visible",
+    ),
+    (
+        "Checkpoint 1: frames under overrides (sensor_frame:=base_footprint fixed_frame:=map)",
+        "visible",
+    ),
     ("Checkpoint 1: Initialize() returns False without ~x/num", "visible"),
     ("Checkpoint 1: Initialize() returns False without ~y/max", "visible"),
     ("Checkpoint 1: Initialize() returns False without ~update/free_threshold", "visible"),
@@ -140,12 +147,17 @@ def test_handouts_walk_passes_both_checkpoints_with_the_reference_runs_from_the_
     root = _unpack(autograder, tmp_path, (KNOWN / "perray_walk.py").read_text())
     cache_before = _cache(root)
     results = run_autograder(root)
-    # the five missing-parameter tests are advice: reported, worth no points
+    # the five missing-parameter tests and the topics and frames under overrides are advice:
+    # reported, worth no points
     assert results["score"] == 13.0
     assert [(t["name"], t["visibility"]) for t in results["tests"]] == TESTS
-    assert [t["status"] for t in results["tests"]] == ["passed"] * 18
-    advice = ["returns False without" in name for name, _ in TESTS]
-    assert sum(advice) == 5
+    assert [t["status"] for t in results["tests"]] == ["passed"] * 20
+    advice = [
+        "returns False without" in name
+        or name.startswith(("Checkpoint 1: topics", "Checkpoint 1: frames"))
+        for name, _ in TESTS
+    ]
+    assert sum(advice) == 7
     assert [t["score"] for t in results["tests"]] == [0.0 if a else 1.0 for a in advice]
     assert [t["extra_data"]["role"] for t in results["tests"]] == [
         "advice" if a else "gating" for a in advice
@@ -169,7 +181,7 @@ def test_broken_submission_fails_every_test_as_occugrid_grade_berkeley_fails_it(
     results = run_autograder(root)
     assert results["score"] == 0.0
     assert [(t["name"], t["visibility"]) for t in results["tests"]] == TESTS
-    assert [t["status"] for t in results["tests"]] == ["failed"] * 18
+    assert [t["status"] for t in results["tests"]] == ["failed"] * 20
     assert results["extra_data"]["checkpoints"] == {"1": False, "2": False}
     assert results["extra_data"]["bags"] == {"lab_room": "fail", HIDDEN: "fail"}
     # the page's output names the public bag's failure, not the hidden one's

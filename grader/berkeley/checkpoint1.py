@@ -7,7 +7,10 @@ Checkpoint 1, on a tiny bag (`grader.berkeley.scenarios`), with the lab's own de
   (`_x_num`, `_y_num` integers), `_x_res = (x_max - x_min) / x_num`, the four update values as
   log-odds `log(p / (1 - p))`, topics and frames as strings; the node handles the scans of its
   sensor topic (2 on /scan, 3 on /scan_alt), publishes its map on its vis topic, and its `_map`
-  has the shape (x_num, y_num);
+  has the shape (x_num, y_num). The overridden run is judged in three tests (`check_overrides`):
+  `parameters/overrides` (Initialize, the grid, the update constants, random_downsample, the
+  map's shape), `parameters/overrides/topics` and `parameters/overrides/frames` (`NAME_PARTS`;
+  advice by default, `grader/roles.json`: the checkoff never changes them from the command line);
 - with each of `MISSING_PARAMETERS` left out of the launch file, `Initialize()` returns False
   (it neither raises nor returns True); advice by default (`grader/roles.json`: the course's
   checkoff does not ask it), so these tests do not decide the checkpoint.
@@ -44,7 +47,7 @@ from grader.berkeley.lab import (
     logit,
     name_words,
 )
-from grader.berkeley.launches import CourseLaunch
+from grader.berkeley.launches import CourseLaunch, kit_arguments
 from grader.berkeley.scenarios import PARAMETER_BAG_SCANS
 from grader.capture_validation import BerkeleyRunCapture, ReportedValue
 from occugrid.sandbox_capture import BERKELEY_ATTRIBUTES
@@ -165,6 +168,49 @@ class ParameterResult(Result):
         return "parameters/overrides" if self.overrides else "parameters/defaults"
 
 
+# The attributes of the names the checkoff never has students change from the command line
+# (grader/roles.json: their tests under overrides advise); the rest, the grid, the update
+# constants and random_downsample, it has them change, and those gate.
+NAME_PARTS = {
+    "topics": {"_sensor_topic": "topics/sensor", "_vis_topic": "topics/vis"},
+    "frames": {"_sensor_frame": "frames/sensor", "_fixed_frame": "frames/fixed"},
+}
+_PART_OF = {attribute: part for part, attributes in NAME_PARTS.items() for attribute in attributes}
+
+
+def override_test_names(overrides: Mapping[str, str], course: CourseLaunch) -> dict[str, str]:
+    """The names of `check_overrides`' tests (part -> name; "" the first's), each listing the
+    args it judges (canonical `overrides` in the course file's names)."""
+    arguments = kit_arguments(course.ros)  # canonical parameter -> canonical arg
+    part_of = {
+        arguments[parameter]: part
+        for part, attributes in NAME_PARTS.items()
+        for parameter in attributes.values()
+    }
+    what = {"": "parameters", "topics": "topics", "frames": "frames"}
+    names = {}
+    for part, words in what.items():
+        listed = " ".join(
+            f"{arg}:={value}"
+            for arg, value in course.overrides(
+                {a: v for a, v in overrides.items() if part_of.get(a, "") == part}
+            ).items()
+        )
+        names[part] = f"Checkpoint 1: {words} under overrides ({listed})"
+    return names
+
+
+@dataclass(kw_only=True)
+class OverriddenNamesResult(Result):
+    """Under overrides: the node took the topics (or frames, `part`) given on the command line."""
+
+    part: str
+
+    @property
+    def test_id(self) -> str:
+        return f"parameters/overrides/{self.part}"
+
+
 @dataclass(kw_only=True)
 class DeclaredResult(Result):
     """ROS 2: the node declared a parameter the launch passes (else rclpy ignored it)."""
@@ -213,61 +259,158 @@ def check_parameters(
     """Initialize() (ROS 2: load_parameters()) True, every attribute right, the node on its
     topics, the map's shape; the attributes' values are the course launch's under `overrides`,
     or `values` (what the submission's own launch handed the node)."""
+    result, lines = _judge_parameters(
+        name, overrides, run, problem, ros=ros, course=course, values=values
+    )
+    shape = _shape(result)
+    _conclude(
+        result,
+        [line for _, line in lines],
+        f"{INITIALIZE[ros]} returned True; all {len(result.rows)} attributes hold the expected "
+        "values; the node handled its sensor topic's scans and built a map of shape "
+        f"{shape}.",
+    )
+    return result
+
+
+def check_overrides(
+    names: Mapping[str, str],
+    overrides: dict[str, str],
+    run: BerkeleyRunCapture | None,
+    problem: str,
+    ros: int = 1,
+    *,
+    course: CourseLaunch | None = None,
+) -> list[Result]:
+    """The run with every arg overridden, judged in parts: `parameters/overrides` (Initialize,
+    the grid, the update constants, random_downsample, the map's shape) and one test per part
+    of `NAME_PARTS` (`parameters/overrides/topics`: those attributes and the node on the
+    overridden topics; `parameters/overrides/frames`), each named by `names` (part -> the
+    test's name; "" the first's)."""
+    result, lines = _judge_parameters(
+        names[""], overrides, run, problem, ros=ros, course=course, values=None
+    )
+    gated = [r for r in result.rows if r.expected.attribute not in _PART_OF]
+    shape = _shape(result)
+    _conclude(
+        result,
+        [line for part, line in lines if not part],
+        f"{INITIALIZE[ros]} returned True; the {len(gated)} attributes of the grid, the update "
+        "constants and random_downsample hold the values the command line set, and the map "
+        f"has shape {shape}.",
+    )
+    parts: list[Result] = [result]
+    for part, attributes in NAME_PARTS.items():
+        mine = [line for p, line in lines if p == part]
+        if run is None or not run.initialize_called or not _returned(run, True):
+            mine = mine or [line for p, line in lines if not p][:2]
+        shown = ", ".join(
+            f"self.{r.expected.attribute} = {r.expected.show()}"
+            for r in result.rows
+            if r.expected.attribute in attributes
+        )
+        handled = (
+            "; the node handled the scans of its sensor topic and published on its vis topic"
+            if part == "topics"
+            else ""
+        )
+        named = OverriddenNamesResult(
+            checkpoint="1", name=names[part], passed=False, detail="", part=part
+        )
+        _conclude(named, mine, f"{shown}, as the command line set them{handled}.")
+        parts.append(named)
+    return parts
+
+
+def _shape(result: ParameterResult) -> tuple[int, int]:
+    """The map's shape the table's x_num and y_num make."""
+    value = {row.expected.attribute: row.expected.value for row in result.rows}
+    return (value["_x_num"], value["_y_num"])
+
+
+def _conclude(result: Result, lines: list[str], success: str) -> None:
+    result.passed = not lines
+    result.detail = success if result.passed else "\n".join(lines)
+
+
+def _judge_parameters(
+    name: str,
+    overrides: dict[str, str],
+    run: BerkeleyRunCapture | None,
+    problem: str,
+    *,
+    ros: int,
+    course: CourseLaunch | None,
+    values: Mapping[str, Any] | None,
+) -> tuple[ParameterResult, list[tuple[str, str]]]:
+    """A run's attribute table (the result's rows) and what is wrong in it, each line with its
+    part of `NAME_PARTS` ("" for Initialize, the grid, the update constants, random_downsample
+    and the map)."""
     expected = expected_parameters(overrides, ros, course, values)
-    method, callback = INITIALIZE[ros], CALLBACK[ros]
     result = ParameterResult(
         checkpoint="1", name=name, passed=False, detail="", overrides=overrides, ros=ros
     )
     if run is None:
-        result.detail = f"The run gave nothing to check: {problem}"
-        return result
-    lines: list[str] = []
+        result.rows = [ParameterRow(exp, None, "not set") for exp in expected]
+        return result, [("", f"The run gave nothing to check: {problem}")]
+    lines: list[tuple[str, str]] = []
     if not _returned(run, True):
-        lines.append(f"{initialize_story(run)}, expected True.")
+        lines.append(("", f"{initialize_story(run)}, expected True."))
         if run.failure and run.initialize_called and run.initialize_raised is None:
-            lines.append(first_line(run.message))
+            lines.append(("", first_line(run.message)))
     for exp in expected:
         got = run.attributes.get(exp.attribute)
         why = attribute_problem(exp, got) if run.initialize_called else "not set"
         result.rows.append(ParameterRow(exp, got, why))
         if why and run.initialize_called:
             shown = got.show() if got is not None else "not set"
-            lines.append(
-                f"self.{exp.attribute} = {shown}: expected {exp.show()} ({exp.source})"
-                + ("" if why in ("another value", "not set") else f": {why}")
-            )
-    params = {e.attribute: e.value for e in expected}
+            line = f"self.{exp.attribute} = {shown}: expected {exp.show()} ({exp.source})"
+            lines.append((_PART_OF.get(exp.attribute, ""), line + _unless_plain(why)))
     if run.initialize_called and run.initialize_raised is None and _returned(run, True):
-        topic = params["_sensor_topic"]
-        scans = PARAMETER_BAG_SCANS.get(topic, 0)
-        if run.scans != scans:
-            lines.append(
-                f"{callback} ran {run.scans} times; the bag has {scans} scans on "
-                f"{topic}, the sensor topic: subscribe to self._sensor_topic."
+        lines += _node_lines(run, {e.attribute: e.value for e in expected}, ros)
+    return result, lines
+
+
+def _unless_plain(why: str) -> str:
+    return "" if why in ("another value", "not set") else f": {why}"
+
+
+def _node_lines(
+    run: BerkeleyRunCapture, params: Mapping[str, Any], ros: int
+) -> list[tuple[str, str]]:
+    """What is wrong in how the node used its parameters: its topics, its map's shape."""
+    lines = []
+    topic = params["_sensor_topic"]
+    scans = PARAMETER_BAG_SCANS.get(topic, 0)
+    if run.scans != scans:
+        lines.append(
+            (
+                "topics",
+                f"{CALLBACK[ros]} ran {run.scans} times; the bag has {scans} scans on "
+                f"{topic}, the sensor topic: subscribe to self._sensor_topic.",
             )
-        vis = params["_vis_topic"]
-        if run.marker_topic is not None and run.marker_topic != vis:
-            lines.append(
-                f"The map was published on {run.marker_topic}, expected {vis}: publish "
-                "on self._vis_topic."
-            )
-        shape = (params["_x_num"], params["_y_num"])
-        if run.grid is None:
-            lines.append(f"{'Initialize()' if ros == 1 else '__init__'} made no self._map.")
-        elif run.grid.shape != shape:
-            lines.append(
-                f"self._map has shape {run.grid.shape}, expected {shape}: np.zeros((x_num, y_num))."
-            )
-    result.passed = not lines
-    if result.passed:
-        result.detail = (
-            f"{method} returned True; all {len(expected)} attributes hold the expected "
-            "values; the node handled its sensor topic's scans and built a map of shape "
-            f"({params['_x_num']}, {params['_y_num']})."
         )
-    else:
-        result.detail = "\n".join(lines)
-    return result
+    vis = params["_vis_topic"]
+    if run.marker_topic is not None and run.marker_topic != vis:
+        lines.append(
+            (
+                "topics",
+                f"The map was published on {run.marker_topic}, expected {vis}: publish on "
+                "self._vis_topic.",
+            )
+        )
+    shape = (params["_x_num"], params["_y_num"])
+    if run.grid is None:
+        lines.append(("", f"{'Initialize()' if ros == 1 else '__init__'} made no self._map."))
+    elif run.grid.shape != shape:
+        lines.append(
+            (
+                "",
+                f"self._map has shape {run.grid.shape}, expected {shape}: "
+                "np.zeros((x_num, y_num)).",
+            )
+        )
+    return lines
 
 
 def launch_name_match(

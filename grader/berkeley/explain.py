@@ -17,6 +17,7 @@ import numpy as np
 
 from grader.berkeley import scenarios as inputs_
 from grader.berkeley.checkpoint1 import (
+    OverriddenNamesResult,
     ParameterResult,
     attribute_problem,
 )
@@ -224,7 +225,9 @@ def explain(
     hints = find_hints(results, ros)
     told: dict[int, dict[str, None]] = {id(r): {} for r in results}
     for result in results:
-        if isinstance(result, ParameterResult | BagResult) and not result.passed:
+        if isinstance(result, ParameterResult | OverriddenNamesResult | BagResult) and not (
+            result.passed
+        ):
             told[id(result)].update((h, None) for cps, h in hints if result.checkpoint in cps)
     if any(not r.passed for r in results if isinstance(r, ScenarioResult | BagResult)):
         mistake_runs = reference.mistake_runs(specs, slot)

@@ -37,7 +37,9 @@ from grader.berkeley.checkpoint1 import (
     ParameterResult,
     check_declared,
     check_missing,
+    check_overrides,
     check_parameters,
+    override_test_names,
     read_aliases,
 )
 from grader.berkeley.checkpoint2 import (
@@ -383,15 +385,12 @@ def grade_berkeley(
             values=handed.under({}) if handed is not None else None,
         )
     )
-    listed = " ".join(f"{k}:={v}" for k, v in course.overrides(PARAMETER_OVERRIDES).items())
-    results.append(
-        check_parameters(
-            f"Checkpoint 1: parameters under overrides ({listed})",
-            dict(PARAMETER_OVERRIDES),
-            *get("parameters_overrides"),
-            ros=ros,
-            course=course,
-        )
+    results += check_overrides(
+        override_test_names(PARAMETER_OVERRIDES, course),
+        dict(PARAMETER_OVERRIDES),
+        *get("parameters_overrides"),
+        ros=ros,
+        course=course,
     )
     results += declared
     for parameter in inputs.launch_without:
