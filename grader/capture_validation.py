@@ -328,7 +328,8 @@ class BerkeleyRunCapture:
     declared: dict[str, tuple[ReportedValue, str]] = field(default_factory=dict)
     undeclared: tuple[str, ...] = ()
     unset: tuple[str, ...] = ()
-    # ROS 2: the parameters the launch handed the node (name -> value), and the launch file's name
+    # the parameters the launch handed the node (name -> value; ROS 1: the mapper's private
+    # ones, without `~`), and (ROS 2) the launch file's name
     handed: dict[str, ReportedValue] = field(default_factory=dict)
     launch_file: str = ""
     # ROS 1: the private names the node read with a default the launch did not set
@@ -490,7 +491,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         declared=declared,
         undeclared=undeclared,
         unset=unset,
-        handed=_handed(data) if ros == 2 else {},
+        handed=_handed(data),
         launch_file=str(data.get("launch_file", ""))[:200] if ros == 2 else "",
         defaulted=_handed(data, "defaulted") if ros == 1 else {},
     )

@@ -281,7 +281,11 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     watch = _InitializeWatch(lambda: write_milestone(out, started.name, began))
     record: dict[str, Any] = {"failure": "", "message": "", "exit_status": 0}
     run = None
-    options = {"aliases": {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}}
+    options: dict[str, Any] = {
+        "aliases": {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}
+    }
+    if ros == 1 and spec.get("without") is not None:
+        options["without"] = str(spec["without"])
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     try:
         run = runner(
@@ -326,11 +330,14 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     )
     if ros == 2:
         record.update(ros=2, **ros2_parameters(run))
-    elif run is not None:  # the private names read with a default: the grader pairs them
-        record["defaulted"] = [
-            {"name": str(name)[:NAME_LIMIT], "value": describe_value(value)}
-            for name, value in list(run.defaulted.items())[:MAX_PARAMETERS]
-        ]
+    elif run is not None:
+        # the private names read with a default (the grader pairs them) and what the launch
+        # set (the grader runs the reference with the same values)
+        for key, values in (("defaulted", run.defaulted), ("handed", run.handed)):
+            record[key] = [
+                {"name": str(name)[:NAME_LIMIT], "value": describe_value(value)}
+                for name, value in list(values.items())[:MAX_PARAMETERS]
+            ]
     for milestone in (started, first):  # a run that ended before them is past them too
         if not milestone.exists():
             write_milestone(out, milestone.name, began)

@@ -459,6 +459,9 @@ def _good_run(folder: Path) -> Path:
         "marker_topic": "/vis/map",
         "notes": [],
         "callback_seconds": 0.01,
+        "handed": [
+            {"name": "x/num", "value": {"type": "int", "value": 40, "pytype": "builtins.int"}}
+        ],
     }
     (folder / RUN_FILE).write_text(json.dumps(record))
     np.savez(folder / CAPTURE_FILE, map=np.arange(6, dtype=np.float64).reshape(3, 2))
@@ -477,6 +480,8 @@ def test_a_valid_run_reads_back_its_values(tmp_path: Path) -> None:
     assert run.attributes["_x_num"].value == 25
     assert run.attributes["_x_res"].show() == "0.8 (numpy.float64)"
     assert run.initialize_result is not None and run.initialize_result.value is True
+    # what the package's own launch set: the grader runs the reference with it
+    assert {name: value.value for name, value in run.handed.items()} == {"x/num": 40}
 
 
 @pytest.mark.parametrize(
@@ -489,6 +494,12 @@ def test_a_valid_run_reads_back_its_values(tmp_path: Path) -> None:
         ({"map_shape": [3]}, "is not a 2-D shape"),
         ({"failure": "graded: A+"}, "unknown failure"),
         ({"scans": "2"}, "scans is str"),
+        ({"handed": {"x/num": 40}}, "handed is not a list of at most 64 parameters"),
+        ({"handed": [["x/num", 40]]}, "a handed parameter is list"),
+        (
+            {"handed": [{"name": "x/num", "value": {"type": "int", "value": [40]}}]},
+            "cannot be list",
+        ),
     ],
 )
 def test_a_malformed_run_is_refused(tmp_path: Path, changes: dict, message: str) -> None:

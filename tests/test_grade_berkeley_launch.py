@@ -34,6 +34,10 @@ OWN_LAUNCH = (
     "Graded with your package's own launch file (launch/demo.launch.xml) and the console_scripts "
     "entry point its node names, as the course's checkoff runs it."
 )
+OWN_LAUNCH_ROS1 = (
+    "Graded with your package's own launch file (launch/demo.launch) and the script its node "
+    "names, as the course's checkoff runs it."
+)
 
 
 @pytest.fixture(scope="module")
@@ -299,17 +303,47 @@ def test_grade_all_of_a_mixed_class_gives_each_package_its_own_checkpoints(
     }
 
 
+@pytest.fixture(scope="module")
+def reference1(tmp_path_factory: pytest.TempPathFactory) -> BerkeleyReference:
+    folder = tmp_path_factory.mktemp("cache1")
+    return BerkeleyReference(ROOT / "reference_solution" / "berkeley" / "mapping", folder, LIMITS)
+
+
 def test_ros1_package_whose_launch_runs_a_script_named_mapper_passes_both_checkpoints(
-    tmp_path: Path,
+    reference1: BerkeleyReference,
 ) -> None:
-    reference = BerkeleyReference(
-        ROOT / "reference_solution" / "berkeley" / "mapping", tmp_path / "cache", LIMITS
-    )
     package = ROOT / "tests" / "submissions" / "berkeley" / "script_named_mapper"
-    grade = _grade(package, BerkeleyInputs(ros=1), reference)
+    grade = _grade(package, BerkeleyInputs(ros=1), reference1)
     assert _failed(grade) == []
     assert grade.checkpoints == {"1": True, "2": True}
+    assert grade.notes == [OWN_LAUNCH_ROS1]
+
+
+def test_ros1_launch_changing_a_default_is_graded_by_the_values_it_hands_the_node(
+    reference1: BerkeleyReference, drive: Path
+) -> None:
+    package = ROOT / "tests" / "submissions" / "berkeley" / "launch_changes_default"
+    grade = _grade(package, BerkeleyInputs(ros=1), reference1, [drive])
+    # the missing/* runs leave each parameter out of the package's own launch: Initialize()
+    # returns False without it, as it does without it in the course's
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    missing = [r.test_id for r in grade.results if r.test_id.startswith("missing/")]
+    assert missing == [
+        "missing/x/num",
+        "missing/y/max",
+        "missing/update/free_threshold",
+        "missing/topics/sensor",
+        "missing/frames/fixed",
+    ]
+    defaults = next(r for r in grade.results if r.test_id == "parameters/defaults")
+    rows = {row.expected.attribute: row.expected.value for row in defaults.rows}
+    assert (rows["_x_num"], rows["_y_num"], rows["_x_res"]) == (40, 40, 0.5)
+    bag = next(r for r in grade.results if r.test_id == "bag/drive")
+    assert bag.mine is not None and bag.right is not None
+    assert bag.mine.shape == bag.right.shape == (40, 40)
     assert grade.notes == [
-        "Graded with your package's own launch file (launch/demo.launch) and the script its "
-        "node names, as the course's checkoff runs it."
+        OWN_LAUNCH_ROS1,
+        "Your launch file changes the course's defaults (x/num 25 -> 40, y/num 25 -> 40): graded "
+        "with the values it hands your node, and the reference ran with them too.",
     ]

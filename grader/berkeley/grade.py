@@ -159,10 +159,13 @@ class BerkeleyInputs:
     def parameter_specs(self, own_launch: bool = False) -> list[RunSpec]:
         """Checkpoint 1's runs of a submission, with its own launch file (`own_launch`) or the
         course's. The runs without a parameter first: they end at Initialize, before any
-        callback that could hang."""
+        callback that could hang; with its own launch (ROS 1), the run leaves the parameter
+        off the parameter server (the grader never opens the submission's launch file)."""
         bag = self.parameter_bag
         specs = [
             RunSpec(f"without_{p.replace('/', '_')}", bag, launch)
+            if not own_launch
+            else RunSpec(f"without_{p.replace('/', '_')}", bag, None, without=p)
             for p, launch in self.launch_without.items()
         ]
         launch = None if own_launch else self.course.file

@@ -40,7 +40,8 @@ class RunSpec:
     package inside the sandbox as `ros2 launch` / `roslaunch` finds it), `name:=value` overrides,
     numpy's seed, and `aliases`: ROS 2 parameters handed to the node under a second name (the
     node's declared name -> the launch's name), so that a misnamed parameter costs checkpoint 1's
-    test of it and not every map."""
+    test of it and not every map; `without` (ROS 1): a private parameter the launch sets that the
+    run leaves off the parameter server, as if the launch had no `<param>` for it."""
 
     name: str
     bag: Path
@@ -48,14 +49,17 @@ class RunSpec:
     overrides: dict[str, str] = field(default_factory=dict)
     seed: int = 0
     aliases: dict[str, str] = field(default_factory=dict)
+    without: str | None = None
 
     def key(self) -> str:
         """What makes two runs of one solution give the same result: the bag's and the launch
-        file's bytes, the overrides, the seed and the aliases."""
+        file's bytes, the overrides, the seed, the aliases and the parameter left out."""
         digest = hashlib.sha256()
         for path in (self.bag, self.launch):
             digest.update(tree_digest(path).encode() if path is not None else b"own launch")
-        extra = [self.aliases] if self.aliases else []  # the keys of runs without stay as they were
+        # the keys of runs without either stay as they were
+        extra = [self.aliases] if self.aliases else []
+        extra += [{"without": self.without}] if self.without is not None else []
         digest.update(json.dumps([self.overrides, self.seed, *extra], sort_keys=True).encode())
         return digest.hexdigest()[:20]
 
@@ -176,6 +180,7 @@ def run_berkeley_plan(
                     "overrides": spec.overrides,
                     "seed": spec.seed,
                     "aliases": spec.aliases,
+                    "without": spec.without,
                 }
                 for spec in specs
             ]

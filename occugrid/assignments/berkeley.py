@@ -122,6 +122,9 @@ class BerkeleyRun:
     replay: ReplayReport = field(default_factory=ReplayReport)  # what the replay skipped, why
     # ROS 1: the private names (`x_num`) the node read with a default the launch did not set
     defaulted: dict[str, Any] = field(default_factory=dict)
+    # the mapper's private parameters (`x/num` -> 25) as its launch file set them: the grader
+    # runs the reference with the same values
+    handed: dict[str, Any] = field(default_factory=dict)
 
     def stats(self) -> dict[str, Any]:
         return {
@@ -248,11 +251,14 @@ def run_berkeley(
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
     aliases: Mapping[str, str] | None = None,
+    without: str | None = None,
 ) -> BerkeleyRun:
     """Run the lab's node on `bag` as `roslaunch mapping demo.launch name:=value ...` would.
     `aliases` (a private name the node reads -> the launch's private name, without `~`) put a
     launch parameter's value under a second name as well (the grader's way to measure a node's
-    map when it reads a name the launch does not set).
+    map when it reads a name the launch does not set). `without` (a private name, without `~`)
+    is left off the parameter server as if the launch file had no `<param>` for it (the
+    grader's `missing/*` runs of a package's own launch file).
 
     `seed` seeds numpy's global generator first (the lab's random_downsample draws from it;
     None leaves it alone). With `animate`, up to `max_frames` frames of the map building are
@@ -267,12 +273,14 @@ def run_berkeley(
     package = resolve_package(solution, launch)
     config = load_config(package, overrides)
     launch_node = mapping_node(config)
+    private = node.canonicalize(launch_node.name) + "/"
+    if without is not None:
+        config.params.pop(private + without, None)
     script = package.script(launch_node.type)
     records, replay = _bag_records(bag, config, launch_node)
 
     master = node.reset()
     master.params.update(config.params)
-    private = node.canonicalize(launch_node.name) + "/"
     for own, name in (aliases or {}).items():
         if private + name in config.params:
             master.params.set(private + own, config.params[private + name])
@@ -281,6 +289,7 @@ def run_berkeley(
     run = BerkeleyRun(
         grid=None, bounds=_param_bounds(config.params, launch_node.name), params=config.params,
         package=package, replay=replay,
+        handed={k[len(private) :]: v for k, v in config.params.items() if k.startswith(private)},
     )  # fmt: skip
     markers: dict[str, tuple[int, Any, list[Any], list[Any]]] = {}
     master.add_publish_listener(marker_listener(markers))
