@@ -4,6 +4,7 @@ from what a submission's launch handed its node."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,7 @@ from grader.berkeley.checkpoint1 import expected_parameters
 from grader.berkeley.launches import CourseLaunch, Handed, own_launch, pair_names
 from grader.berkeley.scenarios import PARAMETER_OVERRIDES, SCENARIO_OVERRIDES
 from grader.capture_validation import ReportedValue
+from occugrid.assignments.ros2_package import resolve_ros2_package
 from occugrid.errors import LaunchError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,6 +66,22 @@ def test_own_launch_is_found_by_name_in_the_package_and_never_for_one_file() -> 
     assert own_launch(KNOWN / "declare_value.py", 2) is None
     ros1 = ROOT / "tests" / "submissions" / "berkeley" / "script_named_mapper" / "mapping"
     assert own_launch(ros1, 1) == ros1 / "launch" / "demo.launch"
+
+
+def test_a_python_launch_file_is_the_packages_own_only_without_the_courses_xml(
+    tmp_path: Path,
+) -> None:
+    launch_py = KNOWN / "launch_py" / "mapping" / "launch" / "demo.launch.py"
+    assert own_launch(KNOWN / "launch_py", 2) == launch_py
+    assert resolve_ros2_package(KNOWN / "launch_py").own_launch_name() == "demo.launch.py"
+    # with both, `ros2 launch mapping demo.launch.xml` (the checkoff's command) runs the XML
+    both = tmp_path / "both"
+    shutil.copytree(KNOWN / "entry_point_mapper", both)
+    shutil.copy(launch_py, both / "mapping" / "launch" / "demo.launch.py")
+    assert own_launch(both, 2) == both / "mapping" / "launch" / "demo.launch.xml"
+    assert resolve_ros2_package(both).own_launch_name() == "demo.launch.xml"
+    assert resolve_ros2_package(None).own_launch_name() == "demo.launch.xml"
+    assert "launch/demo.launch.xml" not in resolve_ros2_package(KNOWN / "launch_py").borrowed
 
 
 def _handed(defaults: dict[str, object], overridden: dict[str, object]) -> Handed:

@@ -1,10 +1,13 @@
-"""Grading a ROS 2 Berkeley package as it runs: its own launch file and console_scripts entry
-point, the values its launch hands the node (the reference gets the same), a misnamed parameter
-costing checkpoint 1's tests only, the course's launch names (`--launch`: the 2026-03 starter),
-and a broken launch file failing that submission's tests with one line while the class goes on.
+"""Grading a Berkeley package as it runs: its own launch file (ROS 2: demo.launch.xml, else
+demo.launch.py, run in the sandbox) and console_scripts entry point, the values its launch hands
+the node in either form (the reference gets the same), a misnamed parameter costing checkpoint
+1's tests only, topics and frames under overrides advising, the course's launch names
+(`--launch`: the 2026-03 starter, on grade and in the Gradescope zip), and a broken launch file
+failing that submission's tests with one line while the class goes on.
 
-The known submissions are under tests/submissions/berkeley_ros2/ (packages written as a hurried
-student writes them); the bag is a 5-second drive (`berkeley_bags.drive_records`)."""
+The known submissions are under tests/submissions/berkeley_ros2/ and tests/submissions/berkeley/
+(packages written as a hurried student writes them); the bag is a 5-second drive
+(`berkeley_bags.drive_records`)."""
 
 from __future__ import annotations
 
@@ -179,6 +182,23 @@ def test_package_without_a_launch_file_runs_with_the_courses(
     assert grade.notes == []
 
 
+def test_a_python_launch_file_is_found_as_ros2_launch_finds_demo_launch_py(
+    inputs: BerkeleyInputs, reference: BerkeleyReference
+) -> None:
+    # no demo.launch.xml: its demo.launch.py runs (in the sandbox) exec 'mapper' with y_num 30
+    grade = _grade(KNOWN / "launch_py", inputs, reference)
+    assert _failed(grade) == []
+    assert grade.checkpoints == {"1": True, "2": True}
+    defaults = next(r for r in grade.results if r.test_id == "parameters/defaults")
+    rows = {row.expected.attribute: row.expected.value for row in defaults.rows}
+    assert (rows["_x_num"], rows["_y_num"]) == (25, 30)
+    assert grade.notes == [
+        OWN_LAUNCH.replace("demo.launch.xml", "demo.launch.py"),
+        "Your launch file changes the course's defaults (y/num 25 -> 30): graded with the "
+        "values it hands your node, and the reference ran with them too.",
+    ]
+
+
 @pytest.mark.parametrize(
     ("package", "line"),
     [
@@ -196,6 +216,11 @@ def test_package_without_a_launch_file_runs_with_the_courses(
             "/solution/mapping/launch/demo.launch.xml: includes /solution/mapping/launch/../../"
             "shared/turtlebot_defaults.launch.xml, which is outside the package "
             "(/solution/mapping): the grader runs the package's own files only",
+        ),
+        (
+            "launch_py_raises",
+            "/solution/mapping/launch/demo.launch.py:41: generate_launch_description() raised "
+            "NameError: name 'LaunchConfiguraton' is not defined",
         ),
         (
             "launch_exec_missing",

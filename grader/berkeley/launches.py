@@ -6,9 +6,9 @@
   *canonical* names); another term's file is read through the pairing of names by their words
   (`name_words`: the 2026-03 starter's `x_num_param` is `x/num`, its arg `x_num_arg` is `x_num`).
 - A submission that carries the lab's launch file (`own_launch`: ROS 2 `demo.launch.xml`
-  anywhere in the package, as `ros2 launch mapping demo.launch.xml` finds it; ROS 1
-  `launch/demo.launch`) is run with it and its own console_scripts entry point; one without
-  is run with the course's.
+  anywhere in the package, as `ros2 launch mapping demo.launch.xml` finds it, else its
+  `demo.launch.py`; ROS 1 `launch/demo.launch`) is run with it and its own console_scripts
+  entry point; one without is run with the course's.
 - The reference runs on the kit's launch file with the values the submission's node was handed
   (`reference_overrides`), which the grader learns from checkpoint 1's runs (`Handed`): a
   launch file that changes a default changes the reference's map alike.
@@ -37,6 +37,8 @@ from occugrid.errors import LaunchError
 from occugrid.ros.launch_ros2 import load_launch_ros2
 
 OWN_LAUNCH = {1: "launch/demo.launch", 2: "demo.launch.xml"}
+# ROS 2: a package without the course's XML may carry a Python launch file of the same name
+OWN_LAUNCH_PY = "demo.launch.py"
 _ARG_USE = re.compile(r"\$\((?:var|arg)\s+([A-Za-z0-9_]+)\)")
 
 
@@ -143,19 +145,23 @@ class CourseLaunch:
 
 def own_launch(solution: Path, ros: int) -> Path | None:
     """The lab's launch file in the submission, found by name as `ros2 launch mapping
-    demo.launch.xml` (ROS 1: `roslaunch mapping demo.launch`) finds it; None for a one-file
-    submission or a package without one. Never opened."""
+    demo.launch.xml` (ROS 1: `roslaunch mapping demo.launch`) finds it, or, without one, ROS 2's
+    `demo.launch.py`; None for a one-file submission or a package without one. Never opened:
+    a Python launch file is code, run only in the sandbox beside the node."""
     if not solution.is_dir():
         return None
     if ros == 1:
         launch = solution / OWN_LAUNCH[1]
         return launch if launch.is_file() else None
-    found = sorted(
-        p
-        for p in solution.rglob(OWN_LAUNCH[2])
-        if not any(part.startswith(".") or part == "__MACOSX" for part in p.parts)
-    )
-    return found[0] if found else None
+    for name in (OWN_LAUNCH[2], OWN_LAUNCH_PY):
+        found = sorted(
+            p
+            for p in solution.rglob(name)
+            if not any(part.startswith(".") or part == "__MACOSX" for part in p.parts)
+        )
+        if found:
+            return found[0]
+    return None
 
 
 def _same(value: Any, got: ReportedValue) -> bool:

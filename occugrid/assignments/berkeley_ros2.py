@@ -59,7 +59,6 @@ from occugrid.ros.tfbuffer import TransformBuffer
 
 PACKAGE = "mapping"
 MODULE = f"{PACKAGE}.occupancy_grid_2d"
-LAUNCH_FILE = "demo.launch.xml"
 LAB_METHODS = ("load_parameters", "sensor_callback", "visualize")
 MAX_FRAMES = 80
 _KIT = "occugrid"  # the logger name of the kit's own lines in node.log
@@ -143,7 +142,10 @@ def run_berkeley_ros2(
     `NodeError` when the node crashes or exits with an error status (the partial run is its
     `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input."""
     package = resolve_ros2_package(None if solution is None else Path(solution))
-    launch_file = Path(launch) if launch is not None else package.find_launch(LAUNCH_FILE)
+    # the package's own demo.launch.xml, else its demo.launch.py, else the lab's: a Python
+    # launch file runs here, in the run's (sandboxed) process, as the node does
+    own_name = package.own_launch_name()
+    launch_file = Path(launch) if launch is not None else package.find_launch(own_name)
     if not launch_file.is_file():
         msg = f"{launch_file}: no such launch file"
         raise LaunchError(msg)

@@ -34,6 +34,9 @@ from occugrid.errors import SubmissionError
 PACKAGE = "mapping"
 MODULE = "occupancy_grid_2d"
 LAUNCH_FILE = "demo.launch.xml"
+# the lab's launch file as a package may carry it: the course's XML (what the checkoff runs),
+# else a Python launch file of the same name (`ros2 launch mapping demo.launch.py`)
+LAUNCH_FILES = (LAUNCH_FILE, "demo.launch.py")
 # what colcon, an editor or git leave beside a package, never part of it
 _SKIP_DIRS = {"build", "install", "log", "__pycache__", ".git", ".venv", "venv", ".vscode"}
 
@@ -68,6 +71,15 @@ class Ros2Package:
                 return found[0]
         msg = f"{self.root}: no launch file named {name} in the package (nor in the lab's)"
         raise SubmissionError(msg)
+
+    def own_launch_name(self) -> str:
+        """The name of the lab's launch file this package carries (`LAUNCH_FILES`, the XML
+        first); the XML's, to be found in the lab's, when it carries neither."""
+        if self.root != self.lab:
+            for name in LAUNCH_FILES:
+                if _find_files(self.root, name):
+                    return name
+        return LAUNCH_FILE
 
     def entry_point(self, executable: str) -> tuple[str, str]:
         """The (module, function) of console script `executable` (a launch `exec=`);
@@ -164,7 +176,7 @@ def resolve_ros2_package(solution: Path | None) -> Ros2Package:
     for rel in (f"{PACKAGE}/__init__.py", f"{PACKAGE}/mapping_node.py"):
         if not (root / rel).is_file():
             borrowed.append(rel)
-    if not _find_files(root, LAUNCH_FILE):
+    if not any(_find_files(root, name) for name in LAUNCH_FILES):
         borrowed.append(f"launch/{LAUNCH_FILE}")
     return Ros2Package(PACKAGE, root, [root, lab], points, borrowed, [own, lab / PACKAGE], {}, lab)
 
@@ -181,7 +193,7 @@ def _flat_package(folder: Path, lab: Path, lab_points: dict[str, str]) -> Ros2Pa
     for name in ("__init__.py", "mapping_node.py"):
         if not (folder / name).is_file():
             borrowed.append(f"{PACKAGE}/{name}")
-    if not _find_files(folder, LAUNCH_FILE):
+    if not any(_find_files(folder, name) for name in LAUNCH_FILES):
         borrowed.append(f"launch/{LAUNCH_FILE}")
     return Ros2Package(
         PACKAGE, folder, [lab], lab_points, borrowed, [folder, lab / PACKAGE], {}, lab
