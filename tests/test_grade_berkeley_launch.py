@@ -49,8 +49,15 @@ def inputs() -> BerkeleyInputs:
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> BerkeleyReference:
-    return BerkeleyReference(REFERENCE, tmp_path_factory.mktemp("cache"), LIMITS, ros=2)
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The module's reference cache, as `--cache` lays it out (ROS 2's under berkeley_ros2/):
+    the command-line gradings below reuse the reference's runs the others made."""
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="module")
+def reference(cache: Path) -> BerkeleyReference:
+    return BerkeleyReference(REFERENCE, cache / "berkeley_ros2", LIMITS, ros=2)
 
 
 @pytest.fixture(scope="module")
@@ -240,7 +247,7 @@ def test_a_broken_launch_file_fails_every_test_with_one_line_naming_it(
 
 
 def test_2026_03_starters_solved_twin_grades_c_with_its_launch_on_the_command_line(
-    tmp_path: Path,
+    tmp_path: Path, cache: Path, drive: Path
 ) -> None:
     out = tmp_path / "out"
     args = ["grade", "berkeley_ros2", str(KNOWN / "solved_2026_03.py"), "--out", str(out)]
@@ -248,9 +255,9 @@ def test_2026_03_starters_solved_twin_grades_c_with_its_launch_on_the_command_li
         "--launch",
         str(LAUNCH_2026),
         "--bags",
-        str(write(tmp_path / "d.bag", drive_records())),
+        str(drive),
     ]
-    assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
+    assert main([*args, "--cache", str(cache)]) == 0
     results = json.loads((out / "results.json").read_text())
     assert results["extra_data"]["checkpoints"] == {"1": True, "2": True}
     ids = [t["extra_data"]["id"] for t in results["tests"]]
@@ -260,11 +267,11 @@ def test_2026_03_starters_solved_twin_grades_c_with_its_launch_on_the_command_li
 
 
 def test_gradescope_zip_built_with_the_2026_03_launch_gives_its_solved_twin_full_marks(
-    tmp_path: Path,
+    tmp_path: Path, drive: Path
 ) -> None:
     out = tmp_path / "autograder.zip"
     args = ["gradescope", "berkeley_ros2", "--out", str(out), "--launch", str(LAUNCH_2026)]
-    args += ["--bags", str(write(tmp_path / "d.bag", drive_records())), "--wall-seconds", "300"]
+    args += ["--bags", str(drive), "--wall-seconds", "300"]
     assert main(args) == 0
     root = unpack(
         out, tmp_path / "root", {"occupancy_grid_2d.py": (KNOWN / "solved_2026_03.py").read_text()}
@@ -301,15 +308,15 @@ def test_gradescope_of_the_ros1_form_refuses_a_launch_file_with_one_line(
 
 
 def test_grade_all_of_a_mixed_class_gives_each_package_its_own_checkpoints(
-    tmp_path: Path,
+    tmp_path: Path, cache: Path, drive: Path
 ) -> None:
     class_dir = tmp_path / "class"
     for name in ("entry_point_mapper", "declares_x_num", "launch_exec_missing"):
         shutil.copytree(KNOWN / name, class_dir / name)
     out = tmp_path / "out"
     args = ["grade-all", "berkeley_ros2", str(class_dir), "--out", str(out), "--jobs", "2"]
-    args += ["--bags", str(write(tmp_path / "d.bag", drive_records()))]
-    assert main([*args, "--cache", str(tmp_path / "cache")]) == 0
+    args += ["--bags", str(drive)]
+    assert main([*args, "--cache", str(cache)]) == 0
     checkpoints = {
         name: json.loads((out / name / "results.json").read_text())["extra_data"]["checkpoints"]
         for name in ("entry_point_mapper", "declares_x_num", "launch_exec_missing")
