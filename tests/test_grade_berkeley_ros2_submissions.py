@@ -110,10 +110,11 @@ EXPECTED: dict[str, tuple[bool, bool, set[str]]] = {
         False,
         EVERYTHING - {"declared/random_downsample", "declared/x/num"},
     ),
+    # its first sensor_callback raises: the scans of the overridden topic are not all handled
     "bug_attribute_typo": (
         False,
         False,
-        PARAMETERS | OVERRIDDEN | SCANS | {"downsampling", f"bag/{BAG}"},
+        PARAMETERS | {"parameters/overrides/topics"} | SCANS | {"downsampling", f"bag/{BAG}"},
     ),
     "bug_numpy1_import": (False, False, EVERYTHING),
     # the starter declares random_downsample and update/* only
