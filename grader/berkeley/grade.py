@@ -37,7 +37,9 @@ from grader.berkeley.checkpoint1 import (
     ParameterResult,
     check_declared,
     check_missing,
+    check_overrides,
     check_parameters,
+    override_test_names,
     read_aliases,
 )
 from grader.berkeley.checkpoint2 import (
@@ -157,10 +159,13 @@ class BerkeleyInputs:
     def parameter_specs(self, own_launch: bool = False) -> list[RunSpec]:
         """Checkpoint 1's runs of a submission, with its own launch file (`own_launch`) or the
         course's. The runs without a parameter first: they end at Initialize, before any
-        callback that could hang."""
+        callback that could hang; with its own launch (ROS 1), the run leaves the parameter
+        off the parameter server (the grader never opens the submission's launch file)."""
         bag = self.parameter_bag
         specs = [
             RunSpec(f"without_{p.replace('/', '_')}", bag, launch)
+            if not own_launch
+            else RunSpec(f"without_{p.replace('/', '_')}", bag, None, without=p)
             for p, launch in self.launch_without.items()
         ]
         launch = None if own_launch else self.course.file
@@ -383,15 +388,12 @@ def grade_berkeley(
             values=handed.under({}) if handed is not None else None,
         )
     )
-    listed = " ".join(f"{k}:={v}" for k, v in course.overrides(PARAMETER_OVERRIDES).items())
-    results.append(
-        check_parameters(
-            f"Checkpoint 1: parameters under overrides ({listed})",
-            dict(PARAMETER_OVERRIDES),
-            *get("parameters_overrides"),
-            ros=ros,
-            course=course,
-        )
+    results += check_overrides(
+        override_test_names(PARAMETER_OVERRIDES, course),
+        dict(PARAMETER_OVERRIDES),
+        *get("parameters_overrides"),
+        ros=ros,
+        course=course,
     )
     results += declared
     for parameter in inputs.launch_without:
