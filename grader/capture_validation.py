@@ -23,7 +23,15 @@ from occugrid.assignments.kth import NAMES_KEPT, DataForm
 from occugrid.errors import OccugridError
 from occugrid.grid import KTH_CELLS
 from occugrid.numpy_compat import is_known
-from occugrid.sandbox_capture import CAPTURE_FILE, ERROR_FILE, MAP_ARRAY, RUN_FILE, STATS_FILE
+from occugrid.sandbox_capture import (
+    CAPTURE_FILE,
+    ERROR_FILE,
+    MAP_ARRAY,
+    MAX_SCAN_CHANGES,
+    RUN_FILE,
+    SCANS_FILE,
+    STATS_FILE,
+)
 
 MAX_JSON_BYTES = 64 * 1024
 
@@ -249,7 +257,13 @@ def _data_form(value: Any, scans: int) -> DataForm | None:
 
 
 def _ragged(
-    arrays: dict[str, np.ndarray], offsets: str, flat: str, n: int, bound: int | None = None
+    arrays: dict[str, np.ndarray],
+    offsets: str,
+    flat: str,
+    n: int,
+    bound: int | None = None,
+    *,
+    file: str = CAPTURE_FILE,
 ) -> Ragged:
     off, data = arrays[offsets], arrays[flat]
     valid = (
@@ -260,10 +274,10 @@ def _ragged(
         and bool(np.all(np.diff(off) >= 0))
     )
     if not valid:
-        msg = f"{CAPTURE_FILE}: {offsets} does not index {flat}"
+        msg = f"{file}: {offsets} does not index {flat}"
         raise CaptureError(msg)
     if bound is not None and data.size and (data.min() < 0 or data.max() >= bound):
-        msg = f"{CAPTURE_FILE}: {flat} holds cells outside the map"
+        msg = f"{file}: {flat} holds cells outside the map"
         raise CaptureError(msg)
     return Ragged(off, data)
 
@@ -273,6 +287,7 @@ def _ragged(
 _VALUE_KINDS = {"bool", "int", "float", "str", "none", "other", "error"}
 _FAILURES = {"", "exited", "crashed", "error"}
 MAX_MAP_CELLS = 4_000_000
+TEXT_LIMIT_SCANS = 300  # characters kept of why a run's per-scan record stopped
 
 
 @dataclass(frozen=True)
@@ -301,6 +316,30 @@ class ReportedValue:
         if self.kind == "error":
             return f"reading it raised {self.value}"
         return f"a {self.pytype}"
+
+
+@dataclass(frozen=True)
+class ScanChanges:
+    """A Berkeley run's map after every scan it recorded: part k of `cells` (int32 flat indices
+    of the (x_num, y_num) map in C order) and of `values` (float64, NaN and infinities as the
+    node held them) is what scan k changed; `stopped` says why recording ended before the
+    run's last scan ("": it did not)."""
+
+    shape: tuple[int, int]
+    cells: Ragged
+    values: Ragged
+    stopped: str = ""
+
+    @property
+    def scans(self) -> int:
+        return len(self.cells)
+
+    def state_after(self, scan: int) -> np.ndarray:
+        """The (x_num, y_num) map after scan `scan` (-1: before the first, all 0.0)."""
+        state = np.zeros(self.shape[0] * self.shape[1])
+        for k in range(min(scan + 1, self.scans)):
+            state[self.cells.part(k)] = self.values.part(k)
+        return state.reshape(self.shape)
 
 
 @dataclass(frozen=True)
@@ -333,6 +372,9 @@ class BerkeleyRunCapture:
     launch_file: str = ""
     # ROS 1: the private names the node read with a default the launch did not set
     defaulted: dict[str, ReportedValue] = field(default_factory=dict)
+    # the map after every scan (the replay viewer's), or why there is none
+    scan_changes: ScanChanges | None = None
+    scan_problem: str = ""
 
 
 MAX_PARAMETERS = 64  # a ROS 2 run's declared parameters, and the names of each list
@@ -470,6 +512,11 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         msg = f"{RUN_FILE}: ros is {str(ros)[:20]!r}, expected 1 or 2"
         raise CaptureError(msg)
     declared, undeclared, unset = _ros2_parameters(data) if ros == 2 else ({}, (), ())
+    scans = max(0, _typed(data, "scans", (int,)))
+    try:
+        changes, changes_problem = load_berkeley_scans(folder, data.get("scan_record"), scans, grid)
+    except CaptureError as exc:  # the viewer's data only: the run's map is graded without it
+        changes, changes_problem = None, str(exc)
     return BerkeleyRunCapture(
         failure=failure,
         message=_typed(data, "message", (str,))[:4000],
@@ -479,7 +526,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         initialize_raised=None if raised is None else raised[:2000],
         attributes=values,
         grid=grid,
-        scans=max(0, _typed(data, "scans", (int,))),
+        scans=scans,
         callback_errors=max(0, _typed(data, "callback_errors", (int,))),
         first_callback_error=_typed(data, "first_callback_error", (str,))[-2000:],
         marker_topic=None if marker is None else marker[:200],
@@ -493,7 +540,90 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
         handed=_handed(data) if ros == 2 else {},
         launch_file=str(data.get("launch_file", ""))[:200] if ros == 2 else "",
         defaulted=_handed(data, "defaulted") if ros == 1 else {},
+        scan_changes=changes,
+        scan_problem=changes_problem,
     )
+
+
+_SCANS_ARRAYS = {"scan_offsets": np.int64, "scan_cells": np.int32, "scan_values": np.float64}
+
+
+def load_berkeley_scans(
+    folder: Path, record: Any, scans: int, grid: np.ndarray | None
+) -> tuple[ScanChanges | None, str]:
+    """The run's per-scan changes (scans.npz, as run.json's `record` describes them) of a run of
+    `scans` callbacks whose final map is `grid`: exact arrays and dtypes, at most `scans` parts
+    (exactly `scans` unless recording stopped), cells inside the map, at most MAX_SCAN_CHANGES,
+    and, when every scan is there, changes that rebuild `grid`. None with the reason when the
+    run recorded none; a CaptureError when what it wrote is not that."""
+    path = folder / SCANS_FILE
+    if record is None:
+        if path.exists():
+            msg = f"{SCANS_FILE} is there but {RUN_FILE} reports no per-scan record"
+            raise CaptureError(msg)
+        return None, "the node had no map after any scan"
+    if not isinstance(record, dict):
+        msg = f"{RUN_FILE}: scan_record is {type(record).__name__}"
+        raise CaptureError(msg)
+    stopped = _typed(record, "stopped", (str,))[:TEXT_LIMIT_SCANS]
+    shape = record.get("shape")
+    if shape is None:
+        return None, f"recording the map stopped: {stopped}"
+    valid = (
+        isinstance(shape, list)
+        and len(shape) == 2
+        and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
+        and shape[0] * shape[1] <= MAX_MAP_CELLS
+    )
+    if not valid:
+        msg = f"{RUN_FILE}: scan_record's shape {str(shape)[:40]} is not a 2-D shape"
+        raise CaptureError(msg)
+    recorded = _typed(record, "scans", (int,))
+    if not 0 <= recorded <= scans or (not stopped and recorded != scans):
+        msg = f"{RUN_FILE}: scan_record holds {recorded} scans of a run of {scans}"
+        raise CaptureError(msg)
+    if not path.is_file():
+        msg = f"{RUN_FILE} reports a per-scan record but there is no {SCANS_FILE}"
+        raise CaptureError(msg)
+    arrays = _exact_arrays(path, _SCANS_ARRAYS)
+    cells = _ragged(
+        arrays, "scan_offsets", "scan_cells", recorded, shape[0] * shape[1], file=SCANS_FILE
+    )
+    if arrays["scan_values"].shape != cells.flat.shape or cells.flat.size > MAX_SCAN_CHANGES:
+        msg = f"{SCANS_FILE}: scan_values are not one value per changed voxel"
+        raise CaptureError(msg)
+    changes = ScanChanges(
+        (shape[0], shape[1]), cells, Ragged(cells.offsets, arrays["scan_values"]), stopped
+    )
+    if grid is not None and not stopped:
+        rebuilt = changes.state_after(recorded - 1)
+        if rebuilt.shape != grid.shape or not np.array_equal(rebuilt, grid, equal_nan=True):
+            msg = f"{SCANS_FILE}: the per-scan changes do not rebuild the map the run handed back"
+            raise CaptureError(msg)
+    return changes, ""
+
+
+def load_scan_replay(path: Path, grid: np.ndarray) -> ScanChanges:
+    """A shipped correct map's per-scan changes (`occugrid maps berkeley`'s replay.npz, the
+    arrays of scans.npz) of the map `grid`, checked like a run's: exact arrays and dtypes, cells
+    inside the map, and changes that rebuild `grid`."""
+    arrays = _exact_arrays(path, _SCANS_ARRAYS)
+    offsets = arrays["scan_offsets"]
+    if offsets.ndim != 1 or offsets.size == 0:
+        msg = f"{path.name}: scan_offsets is not a list of offsets"
+        raise CaptureError(msg)
+    shape = (int(grid.shape[0]), int(grid.shape[1]))
+    cells = _ragged(
+        arrays, "scan_offsets", "scan_cells", offsets.size - 1, grid.size, file=path.name
+    )
+    if arrays["scan_values"].shape != cells.flat.shape or cells.flat.size > MAX_SCAN_CHANGES:
+        msg = f"{path.name}: scan_values are not one value per changed voxel"
+        raise CaptureError(msg)
+    changes = ScanChanges(shape, cells, Ragged(cells.offsets, arrays["scan_values"]))
+    if not np.array_equal(changes.state_after(changes.scans - 1), grid, equal_nan=True):
+        msg = f"{path.name}: its per-scan changes do not rebuild the map beside it"
+        raise CaptureError(msg)
+    return changes
 
 
 def _load_map(folder: Path, shape: tuple[int, int]) -> np.ndarray:

@@ -18,11 +18,15 @@ it before it compares anything: this module runs next to untrusted code and deci
 `python -m occugrid.sandbox_capture berkeley --solution PKG_OR_FILE --plan plan.json --lab LAB
 --out DIR` runs the Berkeley lab's node once per run of the plan (a bag, a launch file,
 `name:=value` overrides, a seed) and writes, per run, `DIR/<run>/capture.npz` (the node's `_map` as
-float64, when it built one) and then `DIR/<run>/run.json` (how Initialize ended, the parameter
-attributes the node held after it as numbers and strings, how the node ended, scans, callback
-errors, the marker topic). `LAB` is the lab's own package (the student template's), for what a
-submission lacks. Each run's `started.json` says its start-up (the import, the class's Initialize)
-is over, its `first_callback.json` that its first SensorCallback returned.
+float64, when it built one), `DIR/<run>/scans.npz` (the `_map` after every scan as per-scan
+changes: `scan_offsets` int64, `scan_cells` int32 flat indices of the (x_num, y_num) array in C
+order, `scan_values` float64 their new log-odds) and then `DIR/<run>/run.json` (how Initialize
+ended, the parameter attributes the node held after it as numbers and strings, how the node
+ended, scans, callback errors, the marker topic, and `scan_record`: the per-scan record's shape,
+its number of scans and, when it stopped early, why). `LAB` is the lab's own package (the
+student template's), for what a submission lacks. Each run's `started.json` says its start-up
+(the import, the class's Initialize) is over, its `first_callback.json` that its first
+SensorCallback returned.
 
 With `--ros 2` the node is the lab's ROS 2 form (`LAB` its ament_python package): each run is
 `run_berkeley_ros2`'s, its "initialize" is the class's `load_parameters`, and run.json also
@@ -58,6 +62,8 @@ PARTIAL_FILE = (
 STATS_FILE = "stats.json"
 ERROR_FILE = "error.json"
 RUN_FILE = "run.json"
+SCANS_FILE = "scans.npz"  # a Berkeley run's map after every scan, as per-scan changes
+MAX_SCAN_CHANGES = 4_000_000  # voxel changes a Berkeley run records (12 bytes each)
 # what `run_kth` reports reaching -> the file that says so
 MILESTONE_FILES = {"started": "started.json", "first callback": "first_callback.json"}
 MAP_ARRAY = "map"
@@ -116,6 +122,76 @@ class KthRecorder:
         self.occupied_cells.append(np.unique(written).astype(np.int32))
         self._occupied_now = []
         self._previous = cells.copy()
+
+
+class BerkeleyRecorder:
+    """After each scan callback, the voxels of the node's `_map` whose log-odds changed: flat
+    indices of the (x_num, y_num) array in C order and their new values, against the map after
+    the scan before (before the first: every voxel 0.0, unknown). A scan before the node has a
+    map records no change. Recording stops, saying why, when the map changes shape, is not a
+    2-D array of numbers, or the changes pass `limit`; the scans recorded until then stay."""
+
+    def __init__(self, limit: int = MAX_SCAN_CHANGES) -> None:
+        self.limit = limit
+        self.shape: tuple[int, int] | None = None
+        self.cells: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []
+        self.stopped = ""
+        self._previous: np.ndarray | None = None
+        self._total = 0
+
+    def after_scan(self, owner: Any, scan: Any) -> None:
+        if self.stopped:
+            return
+        grid = getattr(owner, "_map", None)
+        if grid is None:
+            self._record(np.zeros(0, dtype=np.int32), np.zeros(0))
+            return
+        try:
+            current = np.array(grid, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            self.stopped = f"after scan {len(self.cells)} _map is not an array of numbers ({exc})"
+            return
+        if current.ndim != 2 or 0 in current.shape:
+            self.stopped = f"after scan {len(self.cells)} _map has shape {current.shape}"
+            return
+        shape = (int(current.shape[0]), int(current.shape[1]))
+        if self.shape is None:
+            self.shape = shape
+            self._previous = np.zeros(current.size)
+        if shape != self.shape:
+            self.stopped = f"after scan {len(self.cells)} _map changed shape to {shape}"
+            return
+        flat = current.reshape(-1)
+        previous = self._previous
+        assert previous is not None
+        same = (flat == previous) | (np.isnan(flat) & np.isnan(previous))
+        changed = np.flatnonzero(~same)
+        if self._total + changed.size > self.limit:
+            self.stopped = f"the map's changes passed {self.limit} voxels at scan {len(self.cells)}"
+            return
+        self._record(changed.astype(np.int32), flat[changed])
+        self._previous = flat
+
+    def _record(self, cells: np.ndarray, values: np.ndarray) -> None:
+        self.cells.append(cells)
+        self.values.append(values.astype(np.float64))
+        self._total += cells.size
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What scans.npz holds: `scan_offsets` (int64), `scan_cells` (int32), `scan_values`
+        (float64)."""
+        offsets, cells = _ragged(self.cells, np.int32)
+        _, values = _ragged(self.values, np.float64)
+        return {"scan_offsets": offsets, "scan_cells": cells, "scan_values": values}
+
+    def record(self) -> dict[str, Any] | None:
+        """What run.json says of the recording (None: the node never had a map to record)."""
+        if self.shape is None:
+            return (
+                None if not self.stopped else {"shape": None, "scans": 0, "stopped": self.stopped}
+            )
+        return {"shape": list(self.shape), "scans": len(self.cells), "stopped": self.stopped}
 
 
 def _ragged(parts: list[np.ndarray], dtype: type) -> tuple[np.ndarray, np.ndarray]:
@@ -283,6 +359,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     run = None
     options = {"aliases": {str(k): str(v) for k, v in (spec.get("aliases") or {}).items()}}
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
+    recorder = BerkeleyRecorder()
     try:
         run = runner(
             spec["bag"],
@@ -292,6 +369,7 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
             seed=spec.get("seed", 0),
             on_initialize=watch,
             on_first_callback=lambda: write_milestone(out, first.name, began),
+            after_scan=recorder.after_scan,
             **options,
         )
     except NodeError as exc:
@@ -311,8 +389,12 @@ def _berkeley_run(spec: dict[str, Any], solution: Path, out: Path, ros: int = 1)
     grid = None if run is None else run.grid
     if grid is not None:
         np.savez(out / CAPTURE_FILE, allow_pickle=False, **{MAP_ARRAY: grid.astype(np.float64)})
+    # the map after every scan, up to a crash too: the replay viewer's data
+    if recorder.shape is not None:
+        np.savez(out / SCANS_FILE, allow_pickle=False, **recorder.arrays())
     errors = [] if run is None else run.callback_errors
     record.update(
+        scan_record=recorder.record(),
         initialize=watch.as_json(),
         attributes=watch.attributes,
         map_shape=None if grid is None else [int(n) for n in grid.shape],

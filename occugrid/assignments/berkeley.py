@@ -248,6 +248,7 @@ def run_berkeley(
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
     aliases: Mapping[str, str] | None = None,
+    after_scan: Callable[[Any, Any], None] | None = None,
 ) -> BerkeleyRun:
     """Run the lab's node on `bag` as `roslaunch mapping demo.launch name:=value ...` would.
     `aliases` (a private name the node reads -> the launch's private name, without `~`) put a
@@ -258,7 +259,8 @@ def run_berkeley(
     None leaves it alone). With `animate`, up to `max_frames` frames of the map building are
     kept. `on_initialize(instance, result, error)` is called when the class's `Initialize`
     returns (`error` None) or raises (`result` None), before the node goes on;
-    `on_first_callback()` when the first SensorCallback returned or raised. Raises
+    `on_first_callback()` when the first SensorCallback returned or raised, and
+    `after_scan(instance, scan)` after every SensorCallback (returned or raised). Raises
     `NodeError` when the node crashes or exits with an error status (the partial run is its
     `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input.
     """
@@ -293,6 +295,7 @@ def run_berkeley(
             master, run=run, sensor_topic=scans, frames=frames, records=records,
             max_frames=max_frames,
         )  # fmt: skip
+    probe.after_scan = both_hooks(probe.after_scan, after_scan)
     master.replay(records)
     np_state = np.random.get_state()
     if seed is not None:
@@ -327,6 +330,20 @@ def run_berkeley(
         raise _exit_error(status, script, probe, run)
     _collect(run, probe=probe, markers=markers, config=config, launch_node=launch_node)
     return run
+
+
+def both_hooks(
+    first: Callable[[Any, Any], None] | None, second: Callable[[Any, Any], None] | None
+) -> Callable[[Any, Any], None] | None:
+    """One after-scan hook calling `first`, then `second` (either may be None)."""
+    if first is None or second is None:
+        return first or second
+
+    def hooks(owner: Any, scan: Any) -> None:
+        first(owner, scan)
+        second(owner, scan)
+
+    return hooks
 
 
 def marker_listener(

@@ -43,6 +43,7 @@ from occugrid.assignments.berkeley import (
     _instrument,
     _Probe,
     _where,
+    both_hooks,
     collect_grid,
     collect_marker,
     frame_recorder,
@@ -131,6 +132,7 @@ def run_berkeley_ros2(
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
     aliases: Mapping[str, str] | None = None,
+    after_scan: Callable[[Any, Any], None] | None = None,
 ) -> Ros2Run:
     """Run the lab's ROS 2 node on `bag` as `ros2 launch mapping demo.launch.xml name:=value`
     would: the submission's package (None: the lab's), its launch file (or `launch`), the
@@ -139,7 +141,8 @@ def run_berkeley_ros2(
     the launch's own arguments (the grader's way to measure a node's map when it declares a
     name the launch does not pass). `on_initialize(instance,
     result, error)` is called when the class's `load_parameters` returns or raises,
-    `on_first_callback()` when its first `sensor_callback` returned or raised. Raises
+    `on_first_callback()` when its first `sensor_callback` returned or raised, and
+    `after_scan(instance, scan)` after every `sensor_callback`. Raises
     `NodeError` when the node crashes or exits with an error status (the partial run is its
     `run` attribute), `SubmissionError` / `LaunchError` / `BagError` for bad input."""
     package = resolve_ros2_package(None if solution is None else Path(solution))
@@ -181,6 +184,7 @@ def run_berkeley_ros2(
         max_frames=max_frames,
         on_initialize=on_initialize,
         on_first_callback=on_first_callback,
+        after_scan=after_scan,
     )
     run.launch = launch_file
     run.package = package  # type: ignore[assignment]  # the ROS 2 package, for the report
@@ -203,6 +207,7 @@ def run_ros2_node(
     max_frames: int = MAX_FRAMES,
     on_initialize: Callable[[Any, Any, BaseException | None], None] | None = None,
     on_first_callback: Callable[[], None] | None = None,
+    after_scan: Callable[[Any, Any], None] | None = None,
 ) -> Ros2Run:
     """Run `entry` (module, function) with `sys.argv = argv` and `python_paths` first on
     sys.path, on the bag; `params` are the launch's parameters (for the bag checks and the
@@ -227,6 +232,7 @@ def run_ros2_node(
             graph, run=run, sensor_topic=_scan_topic(params), frames=frames, records=records,
             max_frames=max_frames,
         )  # fmt: skip
+    probe.after_scan = both_hooks(probe.after_scan, after_scan)
     graph.replay(records)
     np_state = np.random.get_state()
     if seed is not None:
