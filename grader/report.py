@@ -274,10 +274,11 @@ def _parameter_table(grade: BerkeleyGrade) -> str:
     return "\n".join(rows)
 
 
-def _scenario_section(result: ScenarioResult) -> str:
+def _scenario_section(result: ScenarioResult, link: str = "") -> str:
     parts = [
         f"<h3>{html.escape(result.scenario.title)}: {_verdict(result.passed)}</h3>",
         f"<p>{html.escape(result.scenario.checks)}.</p>",
+        link,
     ]
     if result.rows:
         parts.append("<table><tr><th>voxel (ii, jj)</th><th>expected</th><th>yours</th></tr>")
@@ -309,10 +310,11 @@ def _scaled(rgb: np.ndarray, scale: int) -> np.ndarray:
     return np.repeat(np.repeat(rgb, scale, axis=0), scale, axis=1)
 
 
-def _bag_figures(result: BagResult, right_name: str) -> str:
+def _bag_figures(result: BagResult, right_name: str, link: str = "") -> str:
     title = html.escape(result.bag) + (" (hidden bag)" if result.hidden else "")
     parts = [f"<h3>{title}: {_verdict(result.passed)}</h3>"]
     parts.append(f"<p>{html.escape(result.detail).replace(chr(10), '<br>')}</p>")
+    parts.append(link)
     if result.mine is None or result.right is None:
         return "\n".join(parts)
     parts.append(
@@ -346,9 +348,37 @@ FORM_LINE = {
 }
 
 
-def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") -> str:
+def _berkeley_viewer_links(
+    grade: BerkeleyGrade,
+    viewers: list[dict[str, Any]] | None,
+    no_viewer: dict[str, str] | None,
+) -> dict[str, str]:
+    """Each targeted scan's and visible bag's replay link (or why it has none), by result name."""
+    pages = {entry["run"]: entry for entry in viewers or []}
+    reasons = no_viewer or {}
+    links = {}
+    for result in grade.results:
+        if isinstance(result, ScenarioResult):
+            run = result.scenario.name
+        elif isinstance(result, BagResult) and not result.hidden:
+            run = result.bag
+        else:
+            continue
+        links[result.name] = viewer_link(pages.get(run), reasons.get(run))
+    return links
+
+
+def berkeley_report_html(
+    grade: BerkeleyGrade,
+    heading: str = "occupancy grid",
+    viewers: list[dict[str, Any]] | None = None,
+    no_viewer: dict[str, str] | None = None,
+) -> str:
     """The report of a grading, naming what the maps were compared with as the grade does (the
-    reference, or in the self-check the shipped correct maps)."""
+    reference, or in the self-check the shipped correct maps); `viewers` (results.json's
+    extra_data.viewers) and `no_viewer` (per run without a viewer, why) add each targeted
+    scan's and bag's replay link."""
+    links = _berkeley_viewer_links(grade, viewers, no_viewer)
     right_name = grade.compared_with
     checkpoints = grade.checkpoints
     gating = [r for r in grade.results if r.role == GATING]
@@ -398,17 +428,21 @@ def berkeley_report_html(grade: BerkeleyGrade, heading: str = "occupancy grid") 
     body.extend(_result_row(r) for r in grade.results if r.checkpoint == "2")
     body.append("</table>")
     body.append("<h3>Targeted scans (40 x 40 voxels of 0.2 m, every ray kept)</h3>")
-    body.extend(_scenario_section(r) for r in grade.of(ScenarioResult))
+    body.extend(_scenario_section(r, links.get(r.name, "")) for r in grade.of(ScenarioResult))
     body.append("<h3>The bags (launch defaults, random_downsample 1.0)</h3>")
     body.append(f"<p>Difference images: {legend}. Images have +y up.</p>")
-    body.extend(_bag_figures(r, right_name) for r in grade.of(BagResult))
+    body.extend(_bag_figures(r, right_name, links.get(r.name, "")) for r in grade.of(BagResult))
     body.append(f"<p><small>Sandbox: {html.escape(grade.isolation_note)}</small></p>")
     body.append("</body></html>")
     return "\n".join(body)
 
 
 def write_berkeley_report(
-    grade: BerkeleyGrade, path: Path, heading: str = "occupancy grid"
+    grade: BerkeleyGrade,
+    path: Path,
+    heading: str = "occupancy grid",
+    viewers: list[dict[str, Any]] | None = None,
+    no_viewer: dict[str, str] | None = None,
 ) -> Path:
-    path.write_text(berkeley_report_html(grade, heading), encoding="utf-8")
+    path.write_text(berkeley_report_html(grade, heading, viewers, no_viewer), encoding="utf-8")
     return path

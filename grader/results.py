@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from grader.berkeley.grade import BagResult, BerkeleyGrade
+from grader.berkeley.grade import BagResult, BerkeleyGrade, Result, ScenarioResult
 from grader.kth.compare import UPDATE_RULES
 from grader.kth.grade import CRITERIA, BagGrade, KthGrade, rule_contrast
 from grader.roles import ADVICE, GATING, Role, Roles
@@ -147,11 +147,34 @@ def first_wrong_scan(bag: BagGrade) -> int | None:
 
 def berkeley_tests(grade: BerkeleyGrade) -> list[dict[str, Any]]:
     """One test per check: parameters, each missing parameter, each targeted scan, the
-    downsampling, each bag."""
+    downsampling, each bag; a failed targeted scan or visible bag whose run can be replayed says
+    how to see its viewer."""
+    replayable = {
+        r.test for r in grade.replays if r.mine is not None and r.mine.scan_changes is not None
+    }
     return [
-        _test(r.name, r.passed, r.detail, r.hidden, test_id=r.test_id, role=Role(r.role, r.points))
+        _test(
+            r.name,
+            r.passed,
+            r.detail + _berkeley_viewer_advice(r, replayable),
+            r.hidden,
+            test_id=r.test_id,
+            role=Role(r.role, r.points),
+        )
         for r in grade.results
     ]
+
+
+def _berkeley_viewer_advice(result: Result, replayable: set[str]) -> str:
+    """A failed targeted scan's or visible bag's line on its replay viewer, when its run left a
+    map to replay ("" for the rest)."""
+    if result.passed or result.hidden or result.name not in replayable:
+        return ""
+    if isinstance(result, ScenarioResult):
+        return "\n" + viewer_advice(result.scenario.name, "berkeley")
+    if isinstance(result, BagResult):
+        return "\n" + viewer_advice(result.bag, "berkeley")
+    return ""
 
 
 def berkeley_summary(grade: BerkeleyGrade) -> str:

@@ -52,8 +52,9 @@ class ViewerError(OccugridError):
 @dataclass(frozen=True)
 class MapGeometry:
     """Where the map's cells are: `width` x `height` cells of `resolution` metres from the origin
-    (the corner of cell (0, 0)); `layout` says how a flat index is a cell: "row_y" (DD2410,
-    index = y * width + x) or "x_major" (Berkeley, index = x * height + y)."""
+    (the corner of cell (0, 0); `resolution_y` along y when it differs); `layout` says how a flat
+    index is a cell: "row_y" (DD2410, index = y * width + x) or "x_major" (Berkeley,
+    index = x * height + y)."""
 
     width: int
     height: int
@@ -61,6 +62,7 @@ class MapGeometry:
     origin_x: float
     origin_y: float
     layout: str = "row_y"
+    resolution_y: float | None = None  # Berkeley: a voxel's size along y, when not `resolution`
 
 
 @dataclass
@@ -274,6 +276,7 @@ def _meta(view: ViewerRun, stride: int, shown: int) -> dict[str, Any]:
             "origin_x": g.origin_x,
             "origin_y": g.origin_y,
             "layout": g.layout,
+            "resolution_y": g.resolution if g.resolution_y is None else g.resolution_y,
         },
         "frames": view.track.frames,
         "first_divergence": view.first_divergence,

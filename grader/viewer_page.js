@@ -116,12 +116,17 @@
       swatch(P.other, "other difference (free, unknown, c-space)");
     }
   }
+  if (berkeley) legend.append("Outlined in amber: the voxels the scan changed, on each map.");
   const frames = meta.frames;
-  const frameText = [
+  const frameText = (berkeley ? [
+    frames.map && `fixed frame (the map's): ${frames.map}`,
+    frames.base && `the node's pose: ${frames.map} → ${frames.base}`,
+    frames.laser && `laser: ${frames.laser}`,
+  ] : [
     frames.map && `map frame: ${frames.map}`,
     frames.odom && `odometry: ${frames.odom} → ${frames.base}`,
     frames.laser && `laser: ${frames.laser}`,
-  ].filter(Boolean).join(" · ");
+  ]).filter(Boolean).join(" · ");
   root.append(controls, info, maps, legend, pointer, el("p", { id: "frames" }, frameText));
   if (meta.crash_scan !== null) {
     root.append(el("pre", { id: "crash-message", class: "crash" },
@@ -163,7 +168,13 @@
     const rgb = P.kth[String(v)] ?? P.kth_other;
     kthLut.set(rgb, (v + 128) * 3);
   }
-  const gray = (l) => Math.round(255 * (1 - 1 / (1 + Math.exp(-l))));
+  // a NaN voxel is drawn unknown, as the report draws it (render's nan_to_num)
+  // numpy's round: half to even (log-odds -0.847 is 178.5 exactly, which numpy makes 178)
+  const roundEven = (v) => {
+    const f = Math.floor(v), d = v - f;
+    return d > 0.5 || (d === 0.5 && f % 2 !== 0) ? f + 1 : f;
+  };
+  const gray = (l) => (Number.isNaN(l) ? 128 : roundEven(255 * (1 - 1 / (1 + Math.exp(-l)))));
   function colour(value, out, at) {
     if (berkeley) {
       const v = gray(value);
@@ -223,12 +234,16 @@
     ctx.strokeStyle = "rgba(230, 40, 40, 0.8)";
     ctx.lineWidth = 1.5;
     ctx.beginPath();
+    let drawing = false;  // a scan without a pose (no TF yet) breaks the path
     for (let k = 0; k <= scan; k++) {
       const [px, py] = toPixel(scale, ...pose(k));
-      if (k === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
+      if (!Number.isFinite(px) || !Number.isFinite(py)) { drawing = false; continue; }
+      if (drawing) ctx.lineTo(px, py); else ctx.moveTo(px, py);
+      drawing = true;
     }
     ctx.stroke();
     const [x, y, yaw] = pose(scan);
+    if (!Number.isFinite(x) || !Number.isFinite(y) || !Number.isFinite(yaw)) return;
     const [rangeMin, rangeMax] = [A.limits[2 * i], A.limits[2 * i + 1]];
     const [angleMin, increment] = [A.angles[2 * i], A.angles[2 * i + 1]];
     const [ox, oy] = toPixel(scale, x, y);
@@ -255,14 +270,17 @@
       ctx.lineWidth = 2;
       ctx.strokeRect(rx * scale, (H - ry - rh) * scale, rw * scale, rh * scale);
     }
-    if (key === "mine" && berkeley && i < sides.mine.count) {
-      const t = sides.mine;
-      ctx.fillStyle = "rgba(0, 200, 255, 0.45)";
+    const touched = sides[key];  // Berkeley: the voxels this scan changed, on each map
+    if (berkeley && touched && i < touched.count) {
+      const t = touched;
+      // outlined, so that the voxel's own colour stays readable under it
+      ctx.strokeStyle = "rgba(255, 190, 0, 0.9)";
+      ctx.lineWidth = 1;
       for (let c = t.offsets[i]; c < t.offsets[i + 1]; c++) {
         const cell = t.cells[c];
         const cx = g.layout === "x_major" ? Math.floor(cell / H) : cell % W;
         const cy = g.layout === "x_major" ? cell % H : Math.floor(cell / W);
-        ctx.fillRect(cx * scale, (H - 1 - cy) * scale, scale, scale);
+        ctx.strokeRect(cx * scale + 0.5, (H - 1 - cy) * scale + 0.5, scale - 1, scale - 1);
       }
     }
   }
@@ -298,7 +316,9 @@
       lines.push(`update x=${rx}, y=${ry}, width=${rw}, height=${rh}: ${verdict}`);
     }
     if (meta.crash_scan !== null && scan >= meta.crash_scan) {
-      lines.push(`your run crashed in this scan: the map is the one after scan ${scan - 1}`);
+      lines.push(berkeley
+        ? `your node crashed in this scan's callback: your map is as that callback left it`
+        : `your run crashed in this scan: the map is the one after scan ${scan - 1}`);
     }
     if (meta.first_divergence !== null && scan >= meta.first_divergence) {
       lines.push(`the maps have differed since scan ${meta.first_divergence}`);
@@ -319,6 +339,8 @@
     if (x < 0 || y < 0 || x >= W || y >= H) return;
     const i = index(x, y);
     const fmt = (v) => (berkeley ? `log-odds ${v.toFixed(4)}` : `value ${v}`);
+    root.dataset.pointerMine = String(shown.mine[i]);
+    if (shown.right) root.dataset.pointerRight = String(shown.right[i]);
     const parts = [`cell (${x}, ${y})`, `yours ${fmt(shown.mine[i])}`];
     if (shown.right) parts.push(`reference ${fmt(shown.right[i])}`);
     pointer.textContent = parts.join(" · ");

@@ -40,6 +40,7 @@ HEAVY_MODULES = frozenset(
         "test_prairielearn",
         # the replay viewer: grades short bags, then a real browser opens the pages
         "test_viewer",
+        "test_viewer_berkeley",  # checks two short Berkeley drives, then the pages in a browser
     }
 )
 

@@ -11,6 +11,7 @@ from berkeley_bags import drive_records, write
 
 from grader.berkeley.hints import MISTAKES
 from grader.berkeley.scenarios import SCENARIOS
+from grader.capture_validation import load_scan_replay
 from occugrid.assignments.berkeley import run_berkeley
 from occugrid.cli import main
 
@@ -34,19 +35,29 @@ def test_maps_are_written_and_a_changed_value_is_found(tmp_path: Path, capsys) -
         "fine_map.png",
         "map.npy",
         "map.png",
+        "replay.npz",  # the map after every scan, for the self-check's replay viewer
     ]
-    assert sorted(p.name for p in (out / "scenarios").iterdir()) == [
-        f"{name}.npy" for name in sorted(SCENARIO_NAMES)
-    ]
+    assert sorted(p.name for p in (out / "scenarios").iterdir()) == sorted(
+        f"{name}{suffix}" for name in SCENARIO_NAMES for suffix in (".npy", "_replay.npz")
+    )
     grid = np.load(out / "drive" / "map.npy", allow_pickle=False)
     assert grid.shape == (25, 25) and np.count_nonzero(grid) == 42
+    replay = load_scan_replay(out / "drive" / "replay.npz", grid)  # one part per scan
+    assert replay.scans == 25 and np.array_equal(replay.state_after(24), grid)
     capsys.readouterr()
     check = ["maps", "berkeley", "--bags", str(bags), "--out", str(out), "--check"]
     assert main(check) == 0
     mistakes = out / "mistakes"
     assert capsys.readouterr().out.splitlines() == [
-        *(f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")),
-        *(f"{out / 'scenarios' / name}.npy: same" for name in SCENARIO_NAMES),
+        *(
+            f"{out / 'drive' / name}: same"
+            for name in ("map.npy", "replay.npz", "map.png", "fine_map.png")
+        ),
+        *(
+            f"{out / 'scenarios' / name}{suffix}: same"
+            for name in SCENARIO_NAMES
+            for suffix in (".npy", "_replay.npz")
+        ),
         *(
             line
             for mistake in MISTAKES

@@ -562,9 +562,10 @@ def test_hostile_submissions_each_get_a_verdict(
     assert visibility[bag.stem] == "visible" and visibility["hidden_lab"] == "after_published"
     assert crash["extra_data"]["bags"] == {bag.stem: "fail", "hidden_lab": "fail"}
     along_x = next(t for t in crash["tests"] if key(t["name"]) == "ray_along_x")
-    assert along_x["output"].endswith(
-        "SensorCallback raised on 1 scans: RuntimeError: the sensor callback broke"
-    )
+    # its map (unknown everywhere) replays: the last line says how to see it
+    *detail, viewer = along_x["output"].splitlines()
+    assert detail[-1] == "SensorCallback raised on 1 scans: RuntimeError: the sensor callback broke"
+    assert viewer.endswith("open check/viewers/ray_along_x.html in a browser.")
     assert _sandbox_processes(bag.name) == []
 
 

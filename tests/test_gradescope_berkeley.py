@@ -185,6 +185,9 @@ def test_broken_submission_fails_every_test_as_occugrid_grade_berkeley_fails_it(
     assert main([*args, "--bags", str(bag), "--hidden", str(hidden)]) == 0
     graded = json.loads((tmp_path / "graded" / "results.json").read_text())
     assert results["tests"] == graded["tests"]
+    # grade's folder also lists its replay viewers (none: the node never ran a scan); Gradescope's
+    # pages run no scripts, its tests say how to make them with `occugrid check`
+    assert graded["extra_data"].pop("viewers") == []
     assert results["extra_data"] == graded["extra_data"]
 
 

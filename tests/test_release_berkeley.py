@@ -58,9 +58,11 @@ def test_bundle_holds_the_package_bags_maps_readme_and_the_kit(bundle: Path) -> 
             *(
                 f"correct_maps/berkeley/{bag}/{name}"
                 for bag in ("lab_room", "lab_room_nodrift")
-                for name in ("fine_map.png", "map.npy", "map.png")
+                for name in ("fine_map.png", "map.npy", "map.png", "replay.npz")
             ),
             *(f"correct_maps/berkeley/scenarios/{s.name}.npy" for s in SCENARIOS),
+            # the correct maps after every scan: the self-check's replay viewers
+            *(f"correct_maps/berkeley/scenarios/{s.name}_replay.npz" for s in SCENARIOS),
             # the maps of the known mistakes, from which the check names them: never their code
             *(
                 f"correct_maps/berkeley/mistakes/{mistake}/{name}"

@@ -91,11 +91,13 @@ def test_bundle_holds_the_ros2_package_bags_maps_readme_and_the_kit(bundle: Path
             *(
                 f"correct_maps/berkeley_ros2/{drive}/{name}"
                 for drive in DRIVES
-                for name in ("fine_map.png", "map.npy", "map.png")
+                for name in ("fine_map.png", "map.npy", "map.png", "replay.npz")
             ),
-            # the ROS 1 form's maps the self-check reuses: the targeted scans', and those of the
-            # known mistakes (maps only, never their code)
+            # the ROS 1 form's maps the self-check reuses: the targeted scans' (with their
+            # replays, for the viewers), and those of the known mistakes (maps only, never their
+            # code)
             *(f"correct_maps/berkeley/scenarios/{s.name}.npy" for s in SCENARIOS),
+            *(f"correct_maps/berkeley/scenarios/{s.name}_replay.npz" for s in SCENARIOS),
             *(
                 f"correct_maps/berkeley/mistakes/{mistake}/{name}"
                 for mistake in MISTAKES

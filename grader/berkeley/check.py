@@ -31,7 +31,13 @@ from grader.berkeley.grade import (
 )
 from grader.berkeley.hints import MISTAKES
 from grader.berkeley.scenarios import SCENARIOS
-from grader.capture_validation import BerkeleyRunCapture
+from grader.berkeley.viewer import write_berkeley_viewers
+from grader.capture_validation import (
+    BerkeleyRunCapture,
+    CaptureError,
+    ScanChanges,
+    load_scan_replay,
+)
 from grader.report import berkeley_bag_diff, write_berkeley_report
 from grader.roles import ADVICE
 from grader.sandbox import Limits
@@ -42,6 +48,8 @@ from occugrid.render import save_berkeley_map, save_png
 SCENARIO_MAPS = "scenarios"
 MISTAKE_MAPS = "mistakes"  # one folder per known mistake, laid out as the correct maps
 MAP_FILE = "map.npy"
+REPLAY_FILE = "replay.npz"  # beside a bag's map.npy: the correct map after every scan
+SCENARIO_REPLAY = "_replay.npz"  # scenarios/NAME_replay.npz: the same of a targeted scan
 CHECK_IMAGES = ("map.png", "map_diff.png")
 ADVICE_MARK = " (advice: not counted for the checkpoint)"
 
@@ -68,8 +76,11 @@ def _load_map(path: Path, what: str) -> np.ndarray:
     return grid
 
 
-def _as_run(grid: np.ndarray) -> BerkeleyRunCapture:
-    """The shipped map as a reference run: the grader's checkpoint 2 reads only its map."""
+def _as_run(
+    grid: np.ndarray, changes: ScanChanges | None = None, problem: str = ""
+) -> BerkeleyRunCapture:
+    """The shipped map as a reference run: the grader's checkpoint 2 reads only its map, the
+    replay viewer its per-scan changes (`changes`, or why there are none)."""
     return BerkeleyRunCapture(
         failure="",
         message="",
@@ -85,7 +96,19 @@ def _as_run(grid: np.ndarray) -> BerkeleyRunCapture:
         marker_topic=None,
         notes=[],
         callback_seconds=0.0,
+        scan_changes=changes,
+        scan_problem=problem,
     )
+
+
+def _load_replay(path: Path, grid: np.ndarray) -> tuple[ScanChanges | None, str]:
+    """The shipped per-scan changes of a correct map, or None and why."""
+    if not path.is_file():
+        return None, f"{path} is missing (made by `occugrid maps berkeley`)"
+    try:
+        return load_scan_replay(path, grid), ""
+    except CaptureError as exc:
+        return None, f"{path}: {exc}"
 
 
 class ShippedMaps:
@@ -97,17 +120,25 @@ class ShippedMaps:
 
     def __init__(self, folder: Path, bags: list[Path], shared: Path | None = None) -> None:
         self.grids: dict[str, np.ndarray] = {}
+        self.replays: dict[str, tuple[ScanChanges | None, str]] = {}
         shared = shared or folder
         for scenario in SCENARIOS:
             path = shared / SCENARIO_MAPS / f"{scenario.name}.npy"
-            self.grids[scenario.name] = _load_map(path, f"the targeted scan {scenario.name}")
+            grid = _load_map(path, f"the targeted scan {scenario.name}")
+            self.grids[scenario.name] = grid
+            replay = shared / SCENARIO_MAPS / f"{scenario.name}{SCENARIO_REPLAY}"
+            self.replays[scenario.name] = _load_replay(replay, grid)
         for bag in bags:
             path = folder / bag_name(bag) / MAP_FILE
-            self.grids[bag_run_name(bag)] = _load_map(path, f"the bag {bag_name(bag)}")
+            grid = _load_map(path, f"the bag {bag_name(bag)}")
+            self.grids[bag_run_name(bag)] = grid
+            self.replays[bag_run_name(bag)] = _load_replay(path.with_name(REPLAY_FILE), grid)
         self.shared = shared
 
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
-        return {spec.name: _as_run(self.grids[spec.name]) for spec in specs}
+        return {
+            spec.name: _as_run(self.grids[spec.name], *self.replays[spec.name]) for spec in specs
+        }
 
     def mistake_runs(
         self, specs: list[RunSpec], slot: int = 0
@@ -192,12 +223,15 @@ def check_summary(grade: BerkeleyGrade) -> str:
 
 
 def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
-    """report.html and, per bag with a map, the solution's map and the diff image:
+    """report.html; per bag with a map, the solution's map and the diff image:
     `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: the correct map, light
     orange where yours is within one update step of it, magenta where more occupied by more,
-    blue where more free by more)."""
+    blue where more free by more); and the replay viewer of each targeted scan and bag,
+    `out/viewers/<run>.html` (listed last)."""
     out.mkdir(parents=True, exist_ok=True)
-    written = [write_berkeley_report(grade, out / "report.html", heading="self-check")]
+    viewers, no_viewer = write_berkeley_viewers(grade, out)
+    report = write_berkeley_report(grade, out / "report.html", "self-check", viewers, no_viewer)
+    written = [report]
     for result in grade.of(BagResult):
         folder = out / result.bag
         for stale in CHECK_IMAGES:
@@ -210,4 +244,4 @@ def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
         if result.mine.shape == result.right.shape:
             diff = berkeley_bag_diff(result.mine, result.right)
             written.append(save_png(diff, folder / "map_diff.png"))
-    return written
+    return written + [out / entry["path"] for entry in viewers]

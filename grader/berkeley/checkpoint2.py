@@ -263,6 +263,32 @@ def check_downsampling(
     return result
 
 
+def bag_disagreement(mine: np.ndarray, ref: np.ndarray, ros: int = 1) -> tuple[int, int, int, int]:
+    """What the bag test counts of two maps of one shape, with the launch defaults' update step
+    and thresholds: the voxels either map updated, those more than one step apart, those of
+    another sign (occupied / unknown / free), and those of `mine` beyond the thresholds."""
+    defaults = {e.attribute: e.value for e in expected_parameters(BAG_OVERRIDES, ros)}
+    step = max(abs(defaults["_occupied_update"]), abs(defaults["_free_update"]))
+    touched = (mine != 0) | (ref != 0) | np.isnan(mine)
+    with np.errstate(invalid="ignore"):
+        gap = np.where(np.isnan(mine), np.inf, np.abs(mine - ref))
+        sign = np.sign(np.round(np.nan_to_num(mine, nan=np.inf), 9)) != np.sign(np.round(ref, 9))
+    high, low = defaults["_occupied_threshold"], defaults["_free_threshold"]
+    return (
+        int(touched.sum()),
+        int((gap > step + EXACT).sum()),
+        int((sign & touched).sum()),
+        int(((mine > high + EXACT) | (mine < low - EXACT)).sum()),
+    )
+
+
+def bag_within(counts: tuple[int, int, int, int], tolerance: float, sign_tolerance: float) -> bool:
+    """Whether `bag_disagreement`'s counts pass the bag test."""
+    touched, beyond, other_sign, outside = counts
+    n = max(touched, 1)
+    return beyond / n <= tolerance and other_sign / n <= sign_tolerance and not outside
+
+
 def check_bag(
     bag: Path,
     *,
@@ -294,20 +320,11 @@ def check_bag(
     if run.grid.shape != right.grid.shape:
         result.detail = f"The map has shape {run.grid.shape}, expected {right.grid.shape}."
         return result
-    mine, ref = run.grid, right.grid
-    step = max(abs(defaults["_occupied_update"]), abs(defaults["_free_update"]))
-    touched = (mine != 0) | (ref != 0) | np.isnan(mine)
-    with np.errstate(invalid="ignore"):
-        gap = np.where(np.isnan(mine), np.inf, np.abs(mine - ref))
-        sign = np.sign(np.round(np.nan_to_num(mine, nan=np.inf), 9)) != np.sign(np.round(ref, 9))
-    high, low = defaults["_occupied_threshold"], defaults["_free_threshold"]
-    result.touched = int(touched.sum())
-    result.beyond_step = int((gap > step + EXACT).sum())
-    result.other_sign = int((sign & touched).sum())
-    result.outside_thresholds = int(((mine > high + EXACT) | (mine < low - EXACT)).sum())
+    counts = bag_disagreement(run.grid, right.grid, ros)
+    result.touched, result.beyond_step, result.other_sign, result.outside_thresholds = counts
     n = max(result.touched, 1)
     far, signs = result.beyond_step / n, result.other_sign / n
-    result.passed = far <= tolerance and signs <= sign_tolerance and not result.outside_thresholds
+    result.passed = bag_within(counts, tolerance, sign_tolerance)
     result.detail = (
         f"Of the {result.touched} voxels either map updated, {result.beyond_step} ({far:.1%}) "
         f"differ from the {compared_with}'s by more than one update step (allowed {tolerance:.0%}) "

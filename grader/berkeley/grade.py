@@ -232,6 +232,56 @@ def find_berkeley_submission(path: Path, ros: int = 1) -> Path:
 
 
 @dataclass
+class ReplayRun:
+    """One run of checkpoint 2 (a targeted scan or a bag) of the submission beside the
+    reference's, as the replay viewer shows it: `name` is the scan's name or the bag's as the
+    report uses it, `test` the result's name, `exact` True for a targeted scan (compared within
+    EXACT) and False for a bag (within one update step), `bounds` the grid's x and y bounds."""
+
+    name: str
+    test: str
+    bag: Path
+    mine: BerkeleyRunCapture | None
+    right: BerkeleyRunCapture | None
+    problem: str
+    exact: bool
+    bounds: tuple[float, float, float, float]
+
+
+def replay_runs(
+    results: list[Result],
+    *,
+    run_of: Mapping[str, str],
+    specs: Mapping[str, RunSpec],
+    runs: Mapping[str, BerkeleyRunCapture],
+    right: Mapping[str, BerkeleyRunCapture],
+    problems: Mapping[str, str],
+) -> list[ReplayRun]:
+    """The targeted scans' and the bags' runs of a grading, beside the reference's."""
+    grid = inputs_.GRID
+    scan_bounds = (grid["x_min"], grid["x_max"], grid["y_min"], grid["y_max"])
+    found = []
+    for result in results:
+        name = run_of.get(result.name)
+        if name is None or not isinstance(result, ScenarioResult | BagResult):
+            continue
+        exact = isinstance(result, ScenarioResult)
+        found.append(
+            ReplayRun(
+                name=result.scenario.name if isinstance(result, ScenarioResult) else result.bag,
+                test=result.name,
+                bag=specs[name].bag,
+                mine=runs.get(name),
+                right=right.get(name),
+                problem=problems.get(name, ""),
+                exact=exact,
+                bounds=scan_bounds if exact else result.bounds,  # type: ignore[union-attr]
+            )
+        )
+    return found
+
+
+@dataclass
 class BerkeleyGrade:
     """The verdict of one submission: every test, the hints, how it was run."""
 
@@ -248,6 +298,10 @@ class BerkeleyGrade:
     # what the report says once about how it ran: its own launch file, defaults it changes,
     # the names its node declares that checkpoint 2 handed the launch's values under
     notes: list[str] = dataclasses.field(default_factory=list)
+    # checkpoint 2's targeted scans and bags, each run beside the reference's (the viewers')
+    replays: list[ReplayRun] = dataclasses.field(default_factory=list)
+    # the grader's inputs, kept while the grade is: the replays' targeted scans are its bags
+    inputs: BerkeleyInputs | None = None
 
     @property
     def checkpoints(self) -> dict[str, bool]:
@@ -434,4 +488,13 @@ def grade_berkeley(
         compared_with=reference.compared_with,
         ros=ros,
         notes=launch_notes(solution, own, handed, aliases, ros),
+        replays=replay_runs(
+            results,
+            run_of=run_of,
+            specs={s.name: s for s in specs},
+            runs=runs,
+            right=right,
+            problems=problems,
+        ),
+        inputs=inputs,
     )

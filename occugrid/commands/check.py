@@ -146,10 +146,7 @@ def check_kth_command(args: argparse.Namespace) -> int:
     written = write_check_files(grade, args.out, bags, kth_setup(args), mcap=mcap)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")
-    for viewer in (p for p in written if p.parent.name == "viewers"):
-        print(
-            f"wrote {viewer}: your map beside the correct one, scan by scan (open it in a browser)"
-        )
+    _print_viewers(written)
     return 0
 
 
@@ -170,4 +167,12 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")
+    _print_viewers(written)
     return 0
+
+
+def _print_viewers(written: list[Path]) -> None:
+    for viewer in (p for p in written if p.parent.name == "viewers"):
+        print(
+            f"wrote {viewer}: your map beside the correct one, scan by scan (open it in a browser)"
+        )

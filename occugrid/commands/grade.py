@@ -12,7 +12,7 @@ from occugrid import paths
 from occugrid.errors import OccugridError
 
 if TYPE_CHECKING:
-    from grader.berkeley.grade import BerkeleyInputs, BerkeleyReference
+    from grader.berkeley.grade import BerkeleyGrade, BerkeleyInputs, BerkeleyReference
     from grader.roles import Roles
     from grader.sandbox import Limits
     from occugrid.assignments.kth import KthSetup
@@ -499,12 +499,7 @@ def berkeley_tolerances(args: argparse.Namespace) -> tuple[float, float]:
 
 def grade_berkeley_command(args: argparse.Namespace) -> int:
     from grader.berkeley.grade import grade_berkeley  # noqa: PLC0415
-    from grader.report import write_berkeley_report  # noqa: PLC0415
-    from grader.results import (  # noqa: PLC0415
-        berkeley_results,
-        berkeley_summary,
-        write_json_atomically,
-    )
+    from grader.results import berkeley_summary  # noqa: PLC0415
 
     roles = grading_roles(args)
     tolerance, sign = berkeley_tolerances(args)
@@ -522,9 +517,23 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         roles=roles,
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    report = write_berkeley_report(grade, args.out / "report.html")
-    results = write_json_atomically(berkeley_results(grade), args.out / "results.json")
+    results = write_berkeley_grade_files(grade, args.out)
     print(berkeley_summary(grade))
     print(f"wrote {results}")
-    print(f"wrote {report}")
+    print(f"wrote {args.out / 'report.html'}")
     return 0
+
+
+def write_berkeley_grade_files(grade: BerkeleyGrade, out: Path) -> Path:
+    """A graded Berkeley submission's files in `out` (grade's --out, grade-all's
+    OUT/<student>/): the replay viewers, report.html linking them, and results.json listing
+    them in extra_data.viewers; returns results.json's path."""
+    from grader.berkeley.viewer import write_berkeley_viewers  # noqa: PLC0415
+    from grader.report import write_berkeley_report  # noqa: PLC0415
+    from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
+
+    viewers, no_viewer = write_berkeley_viewers(grade, out)
+    write_berkeley_report(grade, out / "report.html", viewers=viewers, no_viewer=no_viewer)
+    results = berkeley_results(grade)
+    results["extra_data"]["viewers"] = viewers
+    return write_json_atomically(results, out / "results.json")

@@ -30,6 +30,7 @@ from occugrid.commands.grade import (
     kth_bags,
     kth_limits,
     kth_setup,
+    write_berkeley_grade_files,
 )
 from occugrid.errors import OccugridError, SandboxError
 
@@ -321,8 +322,7 @@ def berkeley_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str
     """The berkeley grader of a class: each form's reference runs (from the cache in DIR once
     they are there), and `grade_student(submission, folder, slot)` writing the student's files."""
     from grader.berkeley.grade import grade_berkeley  # noqa: PLC0415
-    from grader.report import write_berkeley_report  # noqa: PLC0415
-    from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
+    from grader.results import write_json_atomically  # noqa: PLC0415
 
     roles = grading_roles(args)
     everyone = students(args.submissions)
@@ -356,8 +356,8 @@ def berkeley_grader(args: argparse.Namespace) -> Callable[[Path, Path, int], str
             results = _failed_berkeley_results(str(exc))
             write_json_atomically(results, out / "results.json")
             return "1: no, 2: no"
-        write_berkeley_report(grade, out / "report.html")
-        write_json_atomically(berkeley_results(grade), out / "results.json")
+        # as `grade berkeley` does: the viewers, linked from the report and the class page
+        write_berkeley_grade_files(grade, out)
         return ", ".join(f"{k}: {'yes' if v else 'no'}" for k, v in grade.checkpoints.items())
 
     return grade_student

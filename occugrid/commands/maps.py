@@ -11,7 +11,7 @@ import functools
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -250,16 +250,18 @@ def _differing_pixels(fresh: Path, committed: Path) -> int:
 
 
 def make_berkeley_maps(bag: Path, reference: Path, out: Path, *, ros: int = 1) -> list[Path]:
-    """Write map.npy, map.png and fine_map.png of one bag into `out`: the ROS 1 node's run, or
-    with `ros` 2 the ROS 2 package's."""
-    from grader.berkeley.check import MAP_FILE  # noqa: PLC0415  # where check reads it
+    """Write map.npy, replay.npz (the map after every scan), map.png and fine_map.png of one bag
+    into `out`: the ROS 1 node's run, or with `ros` 2 the ROS 2 package's."""
+    from grader.berkeley.check import MAP_FILE, REPLAY_FILE  # noqa: PLC0415  # check reads them
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415  # keeps --help fast
     from occugrid.assignments.berkeley_ros2 import run_berkeley_ros2  # noqa: PLC0415
+    from occugrid.sandbox_capture import BerkeleyRecorder  # noqa: PLC0415
 
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     written = []
     for name, overrides in BERKELEY_RUNS.items():
-        run = runner(bag, reference, overrides=overrides, seed=0)
+        recorder = BerkeleyRecorder()
+        run = runner(bag, reference, overrides=overrides, seed=0, after_scan=recorder.after_scan)
         if run.grid is None:
             msg = f"{reference}: the reference built no map of {bag}"
             raise OccugridError(msg)
@@ -267,25 +269,44 @@ def make_berkeley_maps(bag: Path, reference: Path, out: Path, *, ros: int = 1) -
             out.mkdir(parents=True, exist_ok=True)
             np.save(out / MAP_FILE, run.grid, allow_pickle=False)
             written.append(out / MAP_FILE)
+            # the map after every scan, as changes (data, never code): check's replay viewer
+            written.append(_save_replay(recorder, out / REPLAY_FILE))
         x_num, y_num = run.grid.shape
         title = f"{bag.name}: P(occupied), {x_num} x {y_num} voxels, every ray"
         written.append(save_berkeley_map(run.grid, out / f"{name}.png", run.bounds, title))
     return written
 
 
+def _save_replay(recorder: Any, path: Path) -> Path:
+    if recorder.stopped:
+        msg = f"{path}: recording the reference's map scan by scan stopped: {recorder.stopped}"
+        raise OccugridError(msg)
+    np.savez_compressed(path, allow_pickle=False, **recorder.arrays())
+    return path
+
+
 def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
-    """Write NAME.npy for each of the Berkeley grader's targeted scans (checkpoint 2): the
+    """Write NAME.npy and NAME_replay.npz (the map after every scan) for each of the Berkeley
+    grader's targeted scans (checkpoint 2): the
     reference's map of the scan's bag, with the launch file and overrides the grader runs it
     with. A student's self-check compares with these, having no reference to run."""
+    from grader.berkeley.check import SCENARIO_REPLAY  # noqa: PLC0415
     from grader.berkeley.grade import BerkeleyInputs  # noqa: PLC0415
     from occugrid.assignments.berkeley import run_berkeley  # noqa: PLC0415
+    from occugrid.sandbox_capture import BerkeleyRecorder  # noqa: PLC0415
 
     written = []
     with tempfile.TemporaryDirectory(prefix="occugrid-scenarios-") as tmp:
         inputs = BerkeleyInputs(Path(tmp))
         for spec in inputs.scenario_specs():
+            recorder = BerkeleyRecorder()
             run = run_berkeley(
-                spec.bag, reference, launch=spec.launch, overrides=spec.overrides, seed=spec.seed
+                spec.bag,
+                reference,
+                launch=spec.launch,
+                overrides=spec.overrides,
+                seed=spec.seed,
+                after_scan=recorder.after_scan,
             )
             if run.grid is None:
                 msg = f"{reference}: the reference built no map of the scenario {spec.name}"
@@ -293,6 +314,7 @@ def make_scenario_maps(reference: Path, out: Path) -> list[Path]:
             out.mkdir(parents=True, exist_ok=True)
             np.save(out / f"{spec.name}.npy", run.grid, allow_pickle=False)
             written.append(out / f"{spec.name}.npy")
+            written.append(_save_replay(recorder, out / f"{spec.name}{SCENARIO_REPLAY}"))
     return written
 
 

@@ -208,6 +208,14 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         "--animate", action="store_true", help="also write map.gif, the map building over time"
     )
     berkeley.add_argument(
+        "--viewer",
+        action="store_true",
+        help="also write DIR/viewers/<bag>.html, the replay viewer: your log-odds map scan by "
+        "scan beside the shipped correct one when the kit has the bag's "
+        "(correct_maps/berkeley[_ros2]/<bag>/replay.npz), with your rays, pose and the voxels "
+        "each scan changed",
+    )
+    berkeley.add_argument(
         "--ros",
         type=int,
         choices=(1, 2),
@@ -240,11 +248,17 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     overrides = parse_overrides(args.overrides)
     ros = _ros_version(args)
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
+    recorder = None
+    if args.viewer:
+        from occugrid.sandbox_capture import BerkeleyRecorder  # noqa: PLC0415
+
+        recorder = BerkeleyRecorder()
     try:
         with numpy_compat.installed():  # numpy 1.x's names, as in the grader's sandbox
             result = runner(
                 args.bag, args.solution, launch=args.launch, overrides=overrides,
                 seed=args.seed, animate=args.animate,
+                after_scan=None if recorder is None else recorder.after_scan,
             )  # fmt: skip
     except NodeError as exc:
         partial = getattr(exc, "run", None)
@@ -295,6 +309,15 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
         f"{args.bag}: {result.scans} scans, {result.callback_seconds:.3f} s in {callback} "
         f"({result.visualize_seconds:.3f} s of it in {visualize})"
     )
+    if recorder is not None:
+        from grader.berkeley.viewer import run_view  # noqa: PLC0415
+        from grader.viewer import write_viewer  # noqa: PLC0415
+
+        name = Path(args.solution).name if args.solution else "the template"
+        title = f"Berkeley lab 6 replay: {name} on {args.bag.name}"
+        written.append(
+            write_viewer(run_view(args.bag, result, recorder, ros=ros, title=title), out)
+        )
     for path in written:
         print(f"wrote {path}")
     return 0
