@@ -6,10 +6,13 @@ captured value, and a node that died in scan 4 has a page that ends there."""
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import gzip
 import html
 import io
 import json
+import shutil
 from contextlib import redirect_stdout
 from pathlib import Path
 
@@ -247,3 +250,43 @@ def test_the_class_page_links_a_berkeley_students_viewers(checked, tmp_path: Pat
     first = next(e for e in results["extra_data"]["viewers"] if e["run"] == BAG)
     assert (BAG, f"alice/viewers/{BAG}.html#scan={first['first_divergence']}") in row.viewers
     assert len(row.viewers) == 9
+
+
+def _page_meta(page: Path) -> dict:
+    """The meta of a page's embedded replay, decoded as the page's script decodes it."""
+    text = page.read_text()
+    start = text.index("<script id='viewer-data' type='application/octet-stream'>")
+    blob = gzip.decompress(base64.b64decode(text[start:].split(">", 1)[1].split("<", 1)[0]))
+    length = int.from_bytes(blob[:4], "little")
+    return json.loads(blob[4 : 4 + length])["meta"]
+
+
+def test_run_viewer_of_a_kit_bag_parts_where_the_check_does(
+    checked, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a kit as a student has it: the template, and the correct maps of the drive
+    grade, out = checked["position"]
+    kit = tmp_path / "kit"
+    shutil.copytree(ROOT / "student_template" / "berkeley", kit / "student_template" / "berkeley")
+    (kit / "correct_maps").mkdir()
+    (kit / "correct_maps" / "berkeley").symlink_to(out.parent / "maps1")
+    monkeypatch.setenv("OCCUGRID_ROOT", str(kit))
+    bag = _replay(grade, BAG).bag
+    args = ["run", "berkeley", str(bag), "--solution", str(KNOWN / "bug_position_not_added.py")]
+    with redirect_stdout(io.StringIO()) as printed:
+        assert (
+            main([*args, "--out", str(tmp_path / "run"), "--viewer", "random_downsample:=1.0"]) == 0
+        )
+    page = tmp_path / "run" / "viewers" / f"{BAG}.html"
+    assert f"wrote {page}" in printed.getvalue()
+    meta, checked_meta = _page_meta(page), _page_meta(out / "viewers" / f"{BAG}.html")
+    assert meta["has_reference"] and meta["scans"] == checked_meta["scans"] == 40
+    assert meta["first_divergence"] == checked_meta["first_divergence"] is not None
+    assert "The correct map is the kit's for drive_short" in meta["notes"][0]
+    # without the shipped maps: the run alone, and the page says why
+    (kit / "correct_maps" / "berkeley").unlink()
+    with redirect_stdout(io.StringIO()):
+        assert main([*args, "--out", str(tmp_path / "alone"), "--viewer"]) == 0
+    alone = _page_meta(tmp_path / "alone" / "viewers" / f"{BAG}.html")
+    assert not alone["has_reference"] and alone["first_divergence"] is None
+    assert alone["notes"][0].startswith("No per-scan reference for this run")

@@ -30,6 +30,7 @@ from grader.berkeley.grade import (
 from grader.capture_validation import BerkeleyRunCapture, Ragged, ScanChanges, load_scan_replay
 from grader.viewer import MapGeometry, MapTimeline, ScanTrack, ViewerRun, viewer_entry, write_viewer
 from occugrid.assignments.berkeley import SCAN_TYPE, TF_TYPE, BerkeleyRun, stamp_ns
+from occugrid.errors import OccugridError
 from occugrid.recording import feed_tf, read_for_replay
 from occugrid.ros.tfbuffer import TransformBuffer, TransformException
 from occugrid.sandbox_capture import BerkeleyRecorder
@@ -343,13 +344,17 @@ def write_berkeley_viewers(
             missing[replay.name] = why
             continue
         title = f"Berkeley lab 6{form} replay: {grade.submission.name} on {replay.name}"
-        view = berkeley_view(
-            replay,
-            title=title,
-            tolerance=grade.tolerance,
-            sign_tolerance=grade.sign_tolerance,
-            ros=grade.ros,
-        )
-        write_viewer(view, out)
+        try:
+            view = berkeley_view(
+                replay,
+                title=title,
+                tolerance=grade.tolerance,
+                sign_tolerance=grade.sign_tolerance,
+                ros=grade.ros,
+            )
+            write_viewer(view, out)
+        except OccugridError as exc:  # a page is a courtesy: it never costs the grade's files
+            missing[replay.name] = f"the page could not be made: {exc}"
+            continue
         entries.append(viewer_entry(view))
     return entries, missing
