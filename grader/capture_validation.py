@@ -561,6 +561,8 @@ def load_berkeley_scans(
         if path.exists():
             msg = f"{SCANS_FILE} is there but {RUN_FILE} reports no per-scan record"
             raise CaptureError(msg)
+        if scans == 0:
+            return None, "no scan reached the node's callback (is it subscribed to /scan?)"
         return None, "the node had no map after any scan"
     if not isinstance(record, dict):
         msg = f"{RUN_FILE}: scan_record is {type(record).__name__}"

@@ -14,7 +14,7 @@ from berkeley_bags import drive_records, write
 
 from grader.berkeley.lab import lab_launch
 from grader.berkeley.runs import RunSpec, run_berkeley_plan
-from grader.capture_validation import load_berkeley_run
+from grader.capture_validation import load_berkeley_run, load_berkeley_scans
 from occugrid.sandbox_capture import BERKELEY_ATTRIBUTES, RUN_FILE, SCANS_FILE, BerkeleyRecorder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -187,3 +187,14 @@ def test_a_run_json_that_lies_about_its_record_is_refused(
     run = load_berkeley_run(folder, BERKELEY_ATTRIBUTES)
     assert run.scan_changes is None and reason in run.scan_problem
     assert run.grid is not None
+
+
+def test_a_run_without_a_record_says_whether_any_scan_reached_the_node(tmp_path: Path) -> None:
+    assert load_berkeley_scans(tmp_path, None, 0, None) == (
+        None,
+        "no scan reached the node's callback (is it subscribed to /scan?)",
+    )
+    assert load_berkeley_scans(tmp_path, None, 7, None) == (
+        None,
+        "the node had no map after any scan",
+    )
