@@ -116,7 +116,9 @@
       swatch(P.other, "other difference (free, unknown, c-space)");
     }
   }
-  if (berkeley) legend.append("Outlined in amber: the voxels the scan changed, on each map.");
+  if (berkeley) {
+    legend.append(el("br"), "Outlined in amber: the voxels the scan changed, on each map.");
+  }
   const frames = meta.frames;
   const frameText = (berkeley ? [
     frames.map && `fixed frame (the map's): ${frames.map}`,
