@@ -81,7 +81,9 @@ def berkeley_capture_cost(bag: Path, repeat: int) -> None:
         b, r = statistics.median(bare), statistics.median(recorded)
         print(
             f"capture of {solution.name} on {bag.name}: {b:.3f} s CPU without per-scan maps, "
-            f"{r:.3f} s with (+{100 * (r / b - 1):.1f} %), median of {repeat}"
+            f"{r:.3f} s with ({100 * (r / b - 1):+.1f} %), median of {repeat}; fastest "
+            f"{min(bare):.3f} s and {min(recorded):.3f} s "
+            f"({100 * (min(recorded) / min(bare) - 1):+.1f} %: a busy machine slows, never speeds)"
         )
         # the recorder's own CPU time, which a busy machine's noise does not hide
         recorder, spent = BerkeleyRecorder(), [0.0]
