@@ -64,6 +64,7 @@ ERROR_FILE = "error.json"
 RUN_FILE = "run.json"
 SCANS_FILE = "scans.npz"  # a Berkeley run's map after every scan, as per-scan changes
 MAX_SCAN_CHANGES = 4_000_000  # voxel changes a Berkeley run records (12 bytes each)
+MAX_RECORDED_CELLS = 4_000_000  # voxels of a map the Berkeley recorder follows (as the grader's)
 # what `run_kth` reports reaching -> the file that says so
 MILESTONE_FILES = {"started": "started.json", "first callback": "first_callback.json"}
 MAP_ARRAY = "map"
@@ -143,16 +144,24 @@ class BerkeleyRecorder:
     def after_scan(self, owner: Any, scan: Any) -> None:
         if self.stopped:
             return
+        try:
+            self._after_scan(owner)
+        except Exception as exc:  # recording never changes how the student's node runs
+            self.stopped = (
+                f"after scan {len(self.cells)} reading _map raised {_exception_text(exc)}"
+            )
+
+    def _after_scan(self, owner: Any) -> None:
         grid = getattr(owner, "_map", None)
         if grid is None:
             self._record(np.zeros(0, dtype=np.int32), np.zeros(0))
             return
         try:
-            current = np.array(grid, dtype=np.float64)
+            current = np.asarray(grid, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             self.stopped = f"after scan {len(self.cells)} _map is not an array of numbers ({exc})"
             return
-        if current.ndim != 2 or 0 in current.shape:
+        if current.ndim != 2 or 0 in current.shape or current.size > MAX_RECORDED_CELLS:
             self.stopped = f"after scan {len(self.cells)} _map has shape {current.shape}"
             return
         shape = (int(current.shape[0]), int(current.shape[1]))
@@ -162,7 +171,7 @@ class BerkeleyRecorder:
         if shape != self.shape:
             self.stopped = f"after scan {len(self.cells)} _map changed shape to {shape}"
             return
-        flat = current.reshape(-1)
+        flat = current.reshape(-1).copy()  # the node updates its own array in place
         previous = self._previous
         assert previous is not None
         same = (flat == previous) | (np.isnan(flat) & np.isnan(previous))

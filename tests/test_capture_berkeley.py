@@ -73,6 +73,37 @@ def test_recorder_stops_when_the_map_changes_shape_and_keeps_what_it_had() -> No
     }
 
 
+def test_recorder_never_breaks_the_run_when_reading_the_map_raises() -> None:
+    class Fragile:
+        calls = 0
+
+        @property
+        def _map(self) -> np.ndarray:  # a student's property that fails on its second read
+            Fragile.calls += 1
+            if Fragile.calls > 1:
+                raise KeyError("grid")
+            return np.ones((2, 2))
+
+    recorder = BerkeleyRecorder()
+    for _ in range(3):
+        recorder.after_scan(Fragile(), None)
+    assert recorder.record() == {
+        "shape": [2, 2],
+        "scans": 1,
+        "stopped": "after scan 1 reading _map raised KeyError: 'grid'",
+    }
+
+
+def test_recorder_copies_a_map_the_node_updates_in_place() -> None:
+    grid = np.zeros((2, 2))
+    node, recorder = Node(grid), BerkeleyRecorder()
+    grid[0, 0] = 1.0
+    recorder.after_scan(node, None)
+    grid[0, 0] = 2.0  # the same array, changed in place by the next callback
+    recorder.after_scan(node, None)
+    assert recorder.arrays()["scan_values"].tolist() == [1.0, 2.0]
+
+
 def test_recorder_stops_past_its_limit_of_changes() -> None:
     node = Node(np.zeros((4, 4)))
     recorder = BerkeleyRecorder(limit=20)
