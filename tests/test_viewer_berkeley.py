@@ -28,7 +28,8 @@ from grader.berkeley.checkpoint2 import (
     bag_within,
 )
 from grader.berkeley.grade import BagResult, BerkeleyGrade
-from grader.berkeley.viewer import STEP, write_berkeley_viewers
+from grader.berkeley.viewer import STEP, berkeley_view, write_berkeley_viewers
+from grader.capture_validation import Ragged
 from grader.classwork.class_page import roster_rows
 from grader.report import berkeley_diff_rgb, berkeley_report_html
 from grader.results import berkeley_results
@@ -290,3 +291,22 @@ def test_run_viewer_of_a_kit_bag_parts_where_the_check_does(
     alone = _page_meta(tmp_path / "alone" / "viewers" / f"{BAG}.html")
     assert not alone["has_reference"] and alone["first_divergence"] is None
     assert alone["notes"][0].startswith("No per-scan reference for this run")
+
+
+def test_a_node_that_stopped_early_without_failing_is_said_to(checked) -> None:
+    # a hurried student's callback calls sys.exit() once it has "seen enough": status None
+    grade, _ = checked["position"]
+    replay = _replay(grade, BAG)
+    full = replay.mine.scan_changes
+    offsets = full.cells.offsets[:11]
+    cells = Ragged(offsets, full.cells.flat[: offsets[-1]])
+    early = dataclasses.replace(
+        full, cells=cells, values=Ragged(offsets, full.values.flat[: offsets[-1]])
+    )
+    mine = dataclasses.replace(replay.mine, scan_changes=early, scans=10)
+    view = berkeley_view(dataclasses.replace(replay, mine=mine), title="early")
+    assert view.crash_scan is None and view.mine.scans == 10 and view.track.scans == 40
+    assert view.notes[-1] == (
+        "Your node's callback ran on 10 of the bag's 40 scans: after scan 9 your map stays as "
+        "it was (did the node stop early, or subscribe to another topic?)."
+    )

@@ -240,6 +240,13 @@ def berkeley_view(
             view.crash_message = mine.message
         else:
             view.notes.append(f"Every scan finished; then the run failed: {mine.message}")
+    elif changes.scans < track.scans and not changes.stopped:
+        view.notes.append(
+            f"Your node's callback ran on {changes.scans} of the bag's {track.scans} scans: "
+            "after scan "
+            f"{changes.scans - 1} your map stays as it was (did the node stop early, or "
+            "subscribe to another topic?)."
+        )
     return view
 
 
