@@ -104,8 +104,8 @@ def test_check_writes_a_viewer_per_targeted_scan_and_bag_linked_from_the_report(
     assert len(names) == 9  # eight targeted scans and the bag
     replay = _replay(grade, BAG)
     first = _first_apart(replay.mine.scan_changes, replay.right.scan_changes)
-    # right while the robot turns where it started, wrong once it drives off
-    assert first is not None and 0 < first < 39
+    # right while the robot turns where it started, wrong for good once it drives off
+    assert first == 37
     assert _passes(replay.mine.scan_changes, replay.right.scan_changes, first - 1)
     report = (out / "report.html").read_text()
     assert f"href='viewers/{BAG}.html#scan={first}'" in report
