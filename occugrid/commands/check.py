@@ -84,7 +84,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
             "and DIR/<bag>/: map.png (yours) and map_diff.png (the correct map; light orange: "
             "yours within one update step of it, magenta: more occupied by more, blue: more "
-            "free by more). Exit status 0 whatever the result. A ROS 2 package (rclpy; told "
+            "free by more), and DIR/viewers/<run>.html per targeted scan and per bag: the replay "
+            "viewer, your map scan by scan beside the correct one (open it in a browser; "
+            "report.html links each at the scan where your map parts). Exit status 0 whatever "
+            "the result. A ROS 2 package (rclpy; told "
             "from its code, --ros forces the form, berkeley_ros2 means ROS 2) runs with "
             "demo.launch.xml, on bags/berkeley_ros2 against correct_maps/berkeley_ros2, and "
             "checkpoint 1 also checks that it declares every parameter the launch passes."
@@ -146,10 +149,7 @@ def check_kth_command(args: argparse.Namespace) -> int:
     written = write_check_files(grade, args.out, bags, kth_setup(args), mcap=mcap)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the maps and diff images of each bag in {args.out}/<bag>/")
-    for viewer in (p for p in written if p.parent.name == "viewers"):
-        print(
-            f"wrote {viewer}: your map beside the correct one, scan by scan (open it in a browser)"
-        )
+    _print_viewers(written)
     return 0
 
 
@@ -170,4 +170,12 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
     written = write_check_files(grade, args.out)
     print(check_summary(grade))
     print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")
+    _print_viewers(written)
     return 0
+
+
+def _print_viewers(written: list[Path]) -> None:
+    for viewer in (p for p in written if p.parent.name == "viewers"):
+        print(
+            f"wrote {viewer}: your map beside the correct one, scan by scan (open it in a browser)"
+        )
