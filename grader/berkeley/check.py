@@ -225,8 +225,8 @@ def check_summary(grade: BerkeleyGrade) -> str:
 def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
     """report.html; per bag with a map, the solution's map and the diff image:
     `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: the correct map, light
-    orange where yours is within one update step of it, magenta where more occupied by more,
-    blue where more free by more); and the replay viewer of each targeted scan and bag,
+    orange where yours is within one update step of it, blue where more occupied by more,
+    magenta where more free by more); and the replay viewer of each targeted scan and bag,
     `out/viewers/<run>.html` (listed last)."""
     out.mkdir(parents=True, exist_ok=True)
     viewers, no_viewer = write_berkeley_viewers(grade, out)

@@ -83,7 +83,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "against correct_maps/berkeley/scenarios, random_downsample, and each public bag's "
             "map within tolerance of correct_maps/berkeley/BAG/map.npy. Writes DIR/report.html "
             "and DIR/<bag>/: map.png (yours) and map_diff.png (the correct map; light orange: "
-            "yours within one update step of it, magenta: more occupied by more, blue: more "
+            "yours within one update step of it, blue: more occupied by more, magenta: more "
             "free by more), and DIR/viewers/<run>.html per targeted scan and per bag: the replay "
             "viewer, your map scan by scan beside the correct one (open it in a browser; "
             "report.html links each at the scan where your map parts). Exit status 0 whatever "
