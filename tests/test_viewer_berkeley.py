@@ -310,3 +310,39 @@ def test_a_node_that_stopped_early_without_failing_is_said_to(checked) -> None:
         "Your node's callback ran on 10 of the bag's 40 scans: after scan 9 your map stays as "
         "it was (did the node stop early, or subscribe to another topic?)."
     )
+
+
+def test_export_mcap_writes_each_replay_as_a_ros2_bag_that_reads_back(
+    checked, tmp_path: Path
+) -> None:
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415
+
+    grade, _ = checked["position"]
+    entries, missing = write_berkeley_viewers(grade, tmp_path, mcap=True)
+    assert len(entries) == 9
+    assert missing == {}
+    replays = sorted(p.name for p in (tmp_path / "viewers").glob("*_replay"))
+    assert replays == sorted(f"{e['run']}_replay" for e in entries)
+    replay = _replay(grade, BAG)
+    mine, right = replay.mine.scan_changes, replay.right.scan_changes
+    x_num, y_num = mine.shape
+    maps: dict[str, list] = {"/student/map": [], "/reference/map": []}
+    counts: dict[str, int] = {}
+    with AnyReader([tmp_path / "viewers" / f"{BAG}_replay"]) as reader:
+        for conn, _, raw in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic in maps:
+                maps[conn.topic].append(reader.deserialize(raw, conn.msgtype))
+    assert counts == {"/tf": 40, "/scan": 40, "/student/map": 40, "/reference/map": 40}
+    last = maps["/student/map"][-1]
+    assert (last.info.width, last.info.height) == (x_num, y_num)
+    assert last.header.frame_id == "odom"
+    # voxel (ii, jj) is the grid's cell x = ii, y = jj: P(occupied) in percent
+    for side, record in (("/student/map", mine), ("/reference/map", right)):
+        log_odds = record.state_after(39)
+        data = np.asarray(maps[side][-1].data, dtype=np.int8).reshape(y_num, x_num)
+        ii, jj = np.unravel_index(np.argmax(log_odds), log_odds.shape)
+        assert log_odds[ii, jj] > 0
+        assert data[jj, ii] == round(100 / (1 + np.exp(-log_odds[ii, jj])))
+        assert np.all(data.T[log_odds == 0.0] == 50)
+        assert np.array_equal(data.T, np.round(100 - 100 / (1 + np.exp(log_odds))))

@@ -222,14 +222,14 @@ def check_summary(grade: BerkeleyGrade) -> str:
     return "\n".join(lines)
 
 
-def write_check_files(grade: BerkeleyGrade, out: Path) -> list[Path]:
+def write_check_files(grade: BerkeleyGrade, out: Path, *, mcap: bool = False) -> list[Path]:
     """report.html; per bag with a map, the solution's map and the diff image:
     `out/<bag>/map.png` and `out/<bag>/map_diff.png` (as in the report: the correct map, light
     orange where yours is within one update step of it, blue where more occupied by more,
     magenta where more free by more); and the replay viewer of each targeted scan and bag,
-    `out/viewers/<run>.html` (listed last)."""
+    `out/viewers/<run>.html` (listed last; with `mcap`, also `out/viewers/<run>_replay/`)."""
     out.mkdir(parents=True, exist_ok=True)
-    viewers, no_viewer = write_berkeley_viewers(grade, out)
+    viewers, no_viewer = write_berkeley_viewers(grade, out, mcap=mcap)
     report = write_berkeley_report(grade, out / "report.html", "self-check", viewers, no_viewer)
     written = [report]
     for result in grade.of(BagResult):

@@ -29,6 +29,7 @@ from grader.berkeley.grade import (
 )
 from grader.capture_validation import BerkeleyRunCapture, Ragged, ScanChanges, load_scan_replay
 from grader.viewer import MapGeometry, MapTimeline, ScanTrack, ViewerRun, viewer_entry, write_viewer
+from grader.viewer_mcap import write_replay_mcap
 from occugrid.assignments.berkeley import SCAN_TYPE, TF_TYPE, BerkeleyRun, stamp_ns
 from occugrid.errors import OccugridError
 from occugrid.recording import feed_tf, read_for_replay
@@ -333,11 +334,12 @@ def run_view(
 
 
 def write_berkeley_viewers(
-    grade: BerkeleyGrade, out: Path
+    grade: BerkeleyGrade, out: Path, *, mcap: bool = False
 ) -> tuple[list[dict[str, Any]], dict[str, str]]:
     """`out/viewers/<run>.html` for each targeted scan and each bag of checkpoint 2 whose run
     left a valid per-scan record (hidden bags excepted: the student sees no more of those than
-    the verdict); returns the entries of results.json's extra_data.viewers and, per run
+    the verdict; with `mcap`, also the replay as a ROS 2 bag, `out/viewers/<run>_replay/`);
+    returns the entries of results.json's extra_data.viewers and, per run
     without a page, why."""
     hidden = {r.name for r in grade.results if r.hidden}
     entries: list[dict[str, Any]] = []
@@ -364,4 +366,9 @@ def write_berkeley_viewers(
             missing[replay.name] = f"the page could not be made: {exc}"
             continue
         entries.append(viewer_entry(view))
+        if mcap:
+            try:
+                write_replay_mcap(view, out)
+            except OccugridError as exc:
+                missing[f"{replay.name} (mcap)"] = f"the replay bag could not be made: {exc}"
     return entries, missing

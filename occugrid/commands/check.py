@@ -105,6 +105,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_berkeley_ros_argument(berkeley)
     add_berkeley_launch_argument(berkeley)
+    add_export_argument(berkeley)
     # a self-check runs on public bags only: the grading commands' --hidden is never set
     berkeley.set_defaults(func=check_berkeley_command, hidden=None)
 
@@ -167,7 +168,7 @@ def check_berkeley_command(args: argparse.Namespace) -> int:
     maps = args.maps or paths.correct_maps_dir(LAB_NAME[ros])
     launch = args.launch if ros == 2 else None
     grade = check_berkeley(solution, bags, maps, limits=kth_limits(args), ros=ros, launch=launch)
-    written = write_check_files(grade, args.out)
+    written = write_check_files(grade, args.out, mcap=args.export == "mcap")
     print(check_summary(grade))
     print(f"wrote {written[0]} and the map and diff image of each bag in {args.out}/<bag>/")
     _print_viewers(written)

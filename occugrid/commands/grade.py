@@ -209,8 +209,9 @@ def add_export_argument(parser: argparse.ArgumentParser) -> None:
         choices=("mcap",),
         default=None,
         help="mcap: also write each run's replay as a ROS 2 bag, DIR/viewers/<run>_replay/ "
-        "(mcap storage: /tf, /scan, /student/map, /reference/map, /student/map_updates), which "
-        "RViz 2, Foxglove and Lichtblick open",
+        "(mcap storage: /tf, /scan, /student/map, /reference/map and, for DD2410, "
+        "/student/map_updates; Berkeley's log-odds as P(occupied) in percent), which RViz 2, "
+        "Foxglove and Lichtblick open",
     )
 
 
@@ -262,6 +263,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     berkeley.add_argument("submission", type=Path, help="the student's package or file")
     berkeley.add_argument("--out", type=Path, required=True, help="folder for results and report")
     add_berkeley_grading_arguments(berkeley)
+    add_export_argument(berkeley)
     berkeley.set_defaults(func=grade_berkeley_command)
 
 
@@ -517,14 +519,14 @@ def grade_berkeley_command(args: argparse.Namespace) -> int:
         roles=roles,
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    results = write_berkeley_grade_files(grade, args.out)
+    results = write_berkeley_grade_files(grade, args.out, mcap=args.export == "mcap")
     print(berkeley_summary(grade))
     print(f"wrote {results}")
     print(f"wrote {args.out / 'report.html'}")
     return 0
 
 
-def write_berkeley_grade_files(grade: BerkeleyGrade, out: Path) -> Path:
+def write_berkeley_grade_files(grade: BerkeleyGrade, out: Path, *, mcap: bool = False) -> Path:
     """A graded Berkeley submission's files in `out` (grade's --out, grade-all's
     OUT/<student>/): the replay viewers, report.html linking them, and results.json listing
     them in extra_data.viewers; returns results.json's path."""
@@ -532,7 +534,7 @@ def write_berkeley_grade_files(grade: BerkeleyGrade, out: Path) -> Path:
     from grader.report import write_berkeley_report  # noqa: PLC0415
     from grader.results import berkeley_results, write_json_atomically  # noqa: PLC0415
 
-    viewers, no_viewer = write_berkeley_viewers(grade, out)
+    viewers, no_viewer = write_berkeley_viewers(grade, out, mcap=mcap)
     write_berkeley_report(grade, out / "report.html", viewers=viewers, no_viewer=no_viewer)
     results = berkeley_results(grade)
     results["extra_data"]["viewers"] = viewers

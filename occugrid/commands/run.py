@@ -215,6 +215,7 @@ def _register_berkeley(labs: argparse._SubParsersAction) -> None:
         "(correct_maps/berkeley[_ros2]/<bag>/replay.npz), with your rays, pose and the voxels "
         "each scan changed",
     )
+    add_export_argument(berkeley)
     berkeley.add_argument(
         "--ros",
         type=int,
@@ -249,7 +250,7 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     ros = _ros_version(args)
     runner = run_berkeley_ros2 if ros == 2 else run_berkeley
     recorder = None
-    if args.viewer:
+    if args.viewer or args.export:
         from occugrid.sandbox_capture import BerkeleyRecorder  # noqa: PLC0415
 
         recorder = BerkeleyRecorder()
@@ -312,12 +313,15 @@ def run_berkeley_command(args: argparse.Namespace) -> int:
     if recorder is not None:
         from grader.berkeley.viewer import run_view  # noqa: PLC0415
         from grader.viewer import write_viewer  # noqa: PLC0415
+        from grader.viewer_mcap import write_replay_mcap  # noqa: PLC0415
 
         name = Path(args.solution).name if args.solution else "the template"
         title = f"Berkeley lab 6 replay: {name} on {args.bag.name}"
-        written.append(
-            write_viewer(run_view(args.bag, result, recorder, ros=ros, title=title), out)
-        )
+        view = run_view(args.bag, result, recorder, ros=ros, title=title)
+        if args.viewer:
+            written.append(write_viewer(view, out))
+        if args.export == "mcap":
+            written.append(write_replay_mcap(view, out))
     for path in written:
         print(f"wrote {path}")
     return 0
