@@ -90,6 +90,7 @@ def test_bundle_leaves_out_reference_tests_hidden_and_grader_only_files(bundle: 
             "berkeley/reference",  # the reference's runs and their cache: no reference code
             "berkeley/runs",
             "berkeley/scenarios",
+            "berkeley/viewer",  # check berkeley's replay viewers: validated captures only
             "capture_validation",
             "classwork/__init__",
             "classwork/class_page",  # grade-all's class.html: reads results.json only
