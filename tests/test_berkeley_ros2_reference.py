@@ -202,13 +202,15 @@ def test_maps_are_written_and_a_changed_value_is_found(
         "fine_map.png",
         "map.npy",
         "map.png",
+        "replay.npz",  # the map after every scan, for the replay viewer
     ]
     grid = np.load(out / "drive" / "map.npy", allow_pickle=False)
     assert np.array_equal(grid, run_berkeley_ros2(short_bag, REFERENCE, overrides=ONE).grid)
     capsys.readouterr()
     assert main([*argv, "--check"]) == 0
     assert capsys.readouterr().out.splitlines() == [
-        f"{out / 'drive' / name}: same" for name in ("map.npy", "map.png", "fine_map.png")
+        f"{out / 'drive' / name}: same"
+        for name in ("map.npy", "replay.npz", "map.png", "fine_map.png")
     ]
     grid[3, 4] = 1.0
     np.save(out / "drive" / "map.npy", grid, allow_pickle=False)
@@ -231,7 +233,7 @@ def test_committed_maps_are_what_the_reference_makes(capsys) -> None:
     assert capsys.readouterr().out.splitlines() == [
         f"{MAPS / bag / name}: same"
         for bag in SHIPPED
-        for name in ("map.npy", "map.png", "fine_map.png")
+        for name in ("map.npy", "replay.npz", "map.png", "fine_map.png")
     ]
 
 
