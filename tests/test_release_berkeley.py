@@ -156,7 +156,8 @@ def test_slow_bundle_installs_in_a_fresh_venv_and_checks_the_template(
     template = bundle / "student_template" / "berkeley" / "mapping"
     assert lines[0] == f"Berkeley lab 6 self-check of {template}"
     assert "Checkpoint 1: not passed" in lines and "Checkpoint 2: not passed" in lines
-    assert sum(line.startswith("  FAILED  ") for line in lines) == 17  # all but one: 6 + 11
+    # all but one: 8 + 11 (the overrides' topics and frames are 2 of the 8)
+    assert sum(line.startswith("  FAILED  ") for line in lines) == 19
     assert (
         "  passed  Initialize() returns False without ~update/free_threshold"
         " (advice: not counted for the checkpoint)"

@@ -291,9 +291,10 @@ def test_slow_bundle_installs_in_a_fresh_venv_runs_and_checks_the_template(
     lines = checked.stdout.splitlines()
     assert lines[0] == f"Berkeley lab 6 self-check of {template.parent}"
     assert "Checkpoint 1: not passed" in lines and "Checkpoint 2: not passed" in lines
-    # checkpoint 1: both parameter tables and the 10 names the TODOs declare; checkpoint 2: the
-    # 8 targeted scans, downsampling and the 4 bags (the 1 x 1 placeholder map)
-    assert sum(line.startswith("  FAILED  ") for line in lines) == 12 + 13
+    # checkpoint 1: both parameter tables, the overrides' topics and frames, and the 10 names
+    # the TODOs declare; checkpoint 2: the 8 targeted scans, downsampling and the 4 bags (the
+    # 1 x 1 placeholder map)
+    assert sum(line.startswith("  FAILED  ") for line in lines) == 14 + 13
     assert [line for line in lines if line.startswith("  passed  ")] == [
         f"  passed  the node declares '{name}'"
         for name in (
