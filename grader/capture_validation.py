@@ -377,6 +377,45 @@ class BerkeleyRunCapture:
     scan_changes: ScanChanges | None = None
     scan_problem: str = ""
 
+    @classmethod
+    def of_map(
+        cls,
+        grid: np.ndarray | None,
+        changes: ScanChanges | None = None,
+        problem: str = "",
+        scans: int = 0,
+    ) -> BerkeleyRunCapture:
+        """A clean run known only by its map (and its per-scan changes, or why there are none):
+        a shipped correct map, or an in-process run the replay viewer shows."""
+        return cls(
+            failure="",
+            message="",
+            exit_status=0,
+            initialize_called=True,
+            initialize_result=None,
+            initialize_raised=None,
+            attributes={},
+            grid=grid,
+            scans=scans,
+            callback_errors=0,
+            first_callback_error="",
+            marker_topic=None,
+            notes=[],
+            callback_seconds=0.0,
+            scan_changes=changes,
+            scan_problem=problem,
+        )
+
+
+def _map_shape(shape: Any) -> bool:
+    """Whether a reported shape is a list of two positive ints of at most MAX_MAP_CELLS."""
+    return (
+        isinstance(shape, list)
+        and len(shape) == 2
+        and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
+        and shape[0] * shape[1] <= MAX_MAP_CELLS
+    )
+
 
 MAX_PARAMETERS = 64  # a ROS 2 run's declared parameters, and the names of each list
 
@@ -484,13 +523,7 @@ def load_berkeley_run(folder: Path, attributes: tuple[str, ...]) -> BerkeleyRunC
     shape = data.get("map_shape")
     grid = None
     if shape is not None:
-        valid = (
-            isinstance(shape, list)
-            and len(shape) == 2
-            and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
-            and shape[0] * shape[1] <= MAX_MAP_CELLS
-        )
-        if not valid:
+        if not _map_shape(shape):
             msg = f"{RUN_FILE}: map_shape {str(shape)[:40]} is not a 2-D shape"
             raise CaptureError(msg)
         grid = _load_map(folder, (shape[0], shape[1]))
@@ -572,13 +605,7 @@ def load_berkeley_scans(
     shape = record.get("shape")
     if shape is None:
         return None, f"recording the map stopped: {stopped}"
-    valid = (
-        isinstance(shape, list)
-        and len(shape) == 2
-        and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in shape)
-        and shape[0] * shape[1] <= MAX_MAP_CELLS
-    )
-    if not valid:
+    if not _map_shape(shape):
         msg = f"{RUN_FILE}: scan_record's shape {str(shape)[:40]} is not a 2-D shape"
         raise CaptureError(msg)
     recorded = _typed(record, "scans", (int,))

@@ -76,31 +76,6 @@ def _load_map(path: Path, what: str) -> np.ndarray:
     return grid
 
 
-def _as_run(
-    grid: np.ndarray, changes: ScanChanges | None = None, problem: str = ""
-) -> BerkeleyRunCapture:
-    """The shipped map as a reference run: the grader's checkpoint 2 reads only its map, the
-    replay viewer its per-scan changes (`changes`, or why there are none)."""
-    return BerkeleyRunCapture(
-        failure="",
-        message="",
-        exit_status=0,
-        initialize_called=True,
-        initialize_result=None,
-        initialize_raised=None,
-        attributes={},
-        grid=grid,
-        scans=0,
-        callback_errors=0,
-        first_callback_error="",
-        marker_topic=None,
-        notes=[],
-        callback_seconds=0.0,
-        scan_changes=changes,
-        scan_problem=problem,
-    )
-
-
 def _load_replay(path: Path, grid: np.ndarray) -> tuple[ScanChanges | None, str]:
     """The shipped per-scan changes of a correct map, or None and why."""
     if not path.is_file():
@@ -137,7 +112,8 @@ class ShippedMaps:
 
     def runs(self, specs: list[RunSpec], slot: int = 0) -> dict[str, BerkeleyRunCapture]:
         return {
-            spec.name: _as_run(self.grids[spec.name], *self.replays[spec.name]) for spec in specs
+            spec.name: BerkeleyRunCapture.of_map(self.grids[spec.name], *self.replays[spec.name])
+            for spec in specs
         }
 
     def mistake_runs(
@@ -151,7 +127,9 @@ class ShippedMaps:
             for spec in specs:
                 path = self.shared / MISTAKE_MAPS / mistake / _map_file(spec)
                 if path.is_file():
-                    runs[spec.name] = _as_run(_load_map(path, f"{mistake}'s {spec.name}"))
+                    runs[spec.name] = BerkeleyRunCapture.of_map(
+                        _load_map(path, f"{mistake}'s {spec.name}")
+                    )
             if runs:
                 found[mistake] = runs
         return found

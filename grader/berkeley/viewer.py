@@ -265,32 +265,11 @@ def changes_of(recorder: BerkeleyRecorder) -> ScanChanges | None:
     )
 
 
-def _capture(
-    grid: np.ndarray | None, changes: ScanChanges | None, scans: int
-) -> BerkeleyRunCapture:
-    return BerkeleyRunCapture(
-        failure="",
-        message="",
-        exit_status=0,
-        initialize_called=True,
-        initialize_result=None,
-        initialize_raised=None,
-        attributes={},
-        grid=grid,
-        scans=scans,
-        callback_errors=0,
-        first_callback_error="",
-        marker_topic=None,
-        notes=[],
-        callback_seconds=0.0,
-        scan_changes=changes,
-        scan_problem="" if changes is not None else "the node had no map after any scan",
-    )
-
-
 def capture_of_run(run: BerkeleyRun, recorder: BerkeleyRecorder) -> BerkeleyRunCapture:
     """An in-process run as the capture a page is made from (its map and per-scan record)."""
-    return _capture(run.grid, changes_of(recorder), run.scans)
+    changes = changes_of(recorder)
+    why = "" if changes is not None else "the node had no map after any scan"
+    return BerkeleyRunCapture.of_map(run.grid, changes, why, run.scans)
 
 
 def run_view(
@@ -312,7 +291,7 @@ def run_view(
         grid = np.load(shipped / MAP_FILE, allow_pickle=False)
         if grid.ndim == 2 and grid.dtype == np.float64 and run.grid is not None:
             changes = load_scan_replay(shipped / REPLAY_FILE, grid)
-            right = _capture(grid, changes, changes.scans)
+            right = BerkeleyRunCapture.of_map(grid, changes, scans=changes.scans)
             notes.append(
                 f"The correct map is the kit's for {name} (the reference with the launch "
                 "defaults and random_downsample:=1.0): run with random_downsample:=1.0 to "
