@@ -452,6 +452,35 @@ def test_an_unreachable_dask_scheduler_is_one_line(
     assert not (tmp_path / ".reference-cache").exists()  # nothing ran
 
 
+def _worker_settings() -> tuple:
+    import dask  # noqa: PLC0415
+
+    get = dask.config.get
+    return (
+        get("distributed.worker.profile.enabled"),
+        get("distributed.admin.tick.interval"),
+        get("distributed.admin.system-monitor.interval"),
+        get("distributed.worker.memory.monitor-interval"),
+        get("distributed.scheduler.allowed-failures"),
+    )
+
+
+def test_the_local_clusters_workers_run_without_the_dashboards_samplers() -> None:
+    # a default worker samples its stacks every 10 ms and its event loop every 20 ms: an idle
+    # 2-worker cluster burnt 17 % of a core so (LOCAL_CLUSTER_CONFIG)
+    import dask  # noqa: PLC0415
+
+    from grader.classwork.executors import _dask_client  # noqa: PLC0415
+    from grader.classwork.options import ExecutorOptions  # noqa: PLC0415
+
+    with _dask_client(ExecutorOptions(name="dask", jobs=2)) as client:
+        settings = client.run(_worker_settings)
+    assert len(settings) == 2
+    assert set(settings.values()) == {(False, "500ms", "5s", "2s", 0)}
+    # the grader's own process is left as it was
+    assert dask.config.get("distributed.worker.profile.enabled") is True
+
+
 @pytest.mark.skipif(shutil.which("sinfo") is None, reason="Slurm's clients are not installed")
 @pytest.mark.skipif(Path("/etc/slurm/slurm.conf").exists(), reason="this machine has a Slurm")
 def test_a_slurm_that_does_not_answer_is_one_line(

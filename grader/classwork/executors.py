@@ -172,6 +172,23 @@ def _run_local(plan: GradingPlan, work: list[Work], jobs: int, on_done: OnDone) 
 # -- dask ---------------------------------------------------------------------------------------
 
 
+# The LocalCluster's settings (its workers get them from the nanny). The first death of a worker
+# fails its task at once (KilledWorker): the retries are counted here, per student, only for the
+# tries that had started (not for a task that was only waiting on the worker that died). The rest
+# quiet what a worker does besides its task: by default each samples its threads' stacks every
+# 10 ms (the profile a dashboard shows), checks its event loop every 20 ms and polls its memory
+# every 100 ms and the host every 500 ms; an idle 2-worker cluster burnt 16.6 and 18.1 % of a
+# core so (psutil over its processes, 10 s), 2.1 % with these. A grading task is seconds long,
+# its limits are the sandbox's: none of those samples is needed.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.scheduler.allowed-failures": 0,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "2s",
+}
+
+
 @contextlib.contextmanager
 def _dask_client(options: ExecutorOptions) -> Iterator[Any]:
     import dask  # noqa: PLC0415  # the instructor extra
@@ -189,11 +206,8 @@ def _dask_client(options: ExecutorOptions) -> Iterator[Any]:
         with client:
             yield client
         return
-    # the first death of a worker fails its task at once (KilledWorker): the retries are
-    # counted here, per student, only for the tries that had started (not for a task that was
-    # only waiting on the worker that died)
     with (
-        dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+        dask.config.set(LOCAL_CLUSTER_CONFIG),
         LocalCluster(
             n_workers=options.jobs,
             threads_per_worker=1,
