@@ -221,6 +221,27 @@ def test_slurm_job_array_gives_the_same_results_and_gradebook(
         assert comparable(out / student) == comparable(local_out / student)
 
 
+@pytest.mark.skipif((os.cpu_count() or 1) > 2, reason="needs fewer CPUs than array tasks")
+def test_slurm_tasks_ahead_take_over_the_students_of_those_still_waiting(
+    slurm: None, grade: Callable[..., int], local_out: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "slurm"
+    assert grade(out, "--executor", "slurm", "--per-task", "1") == 0
+    assert "(3 tasks)" in capsys.readouterr().out
+    # two CPUs: the first task done takes the third student, whose own task finds nothing left
+    (work,) = out.glob(".submitit/*/work-0.json")
+    said = sorted(work.parent.glob("work-0.*.jsonl"))
+    graded = [
+        json.loads(line)["student"] for path in said for line in path.read_text().splitlines()
+    ]
+    assert sorted(graded) == ["a", "b", "c"]
+    assert len(said) == 2, [p.name for p in said]
+    assert not list(out.glob("*/.claim"))
+    assert (out / "grades.csv").read_text() == (local_out / "grades.csv").read_text()
+    for student in CLASS:
+        assert comparable(out / student) == comparable(local_out / student)
+
+
 # -- faults -------------------------------------------------------------------------------------
 
 

@@ -1,16 +1,18 @@
 """Where a class's submissions are graded: this machine's pool, a Slurm job array (submitit) or a
 Dask cluster (dask.distributed), behind one seam.
 
-Every executor runs the same function on its workers, `grade_batch`: it builds the lab's grader
-from the command's arguments (once per worker process, reading the reference's runs from the
-cache the command filled before the fan-out, in the output folder every worker shares) and grades
-each student with `grade_with_retries`, which writes the student's files. The executors only hand
+Every executor grades on its workers the same way (`grade_batch`, and `grade_claimed` for a Slurm
+array task, which pulls the students no task has started): it builds the lab's grader from the
+command's arguments (once per worker process, reading the reference's runs from the cache the
+command filled before the fan-out, in the output folder every worker shares) and grades each
+student with `grade_with_retries`, which writes the student's files. The executors only hand
 out work, retry a worker that died (a killed Dask worker, a cancelled or preempted Slurm task) and
 mark what still cannot be graded `not_gradable`. So every executor gives the same results.json
 files and the same grades.csv.
 
 Nothing a student's code wrote crosses to the controller: a worker returns the `Outcome`s the
-trusted grader made (submitit and Dask pickle them between the grader's own processes).
+trusted grader made (submitit and Dask pickle them between the grader's own processes; a Slurm
+task also writes them as JSON lines for the progress line).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import argparse
 import contextlib
 import importlib
 import io
+import json
 import os
 import socket
 import subprocess
@@ -26,7 +29,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +43,7 @@ from grader.classwork.faults import (
     write_not_gradable,
 )
 from grader.classwork.options import ExecutorOptions
+from grader.results import write_json_atomically
 from occugrid.errors import OccugridError
 
 INSTRUCTOR_EXTRA = "pip install 'occugrid[instructor]'"
@@ -326,9 +330,10 @@ def _slurm_executor(options: ExecutorOptions, folder: Path) -> Any:
 def _run_slurm(
     plan: GradingPlan, work: list[Work], options: ExecutorOptions, on_done: OnDone, out: Path
 ) -> None:
-    """A job array of `per_task` students per task; a task that did not finish (cancelled,
-    timed out, preempted, its node lost) has its unfinished students submitted again, `retries`
-    times more, and then they are not gradable.
+    """A job array of `per_task` students per task, each task then taking over the students no
+    task has started (`grade_claimed`); the students a task took and did not finish (cancelled,
+    timed out, preempted, its node lost) are submitted again, `retries` times more, and then they
+    are not gradable. Once every student is graded, the tasks still waiting are cancelled.
 
     A task is over when it left its result or is no longer in the queue (squeue), so that a lost
     task is seen on a cluster without accounting (sacct) too."""
@@ -345,12 +350,18 @@ def _run_slurm(
             on_done(outcome or _outcome_from(student, data))
 
     for round_number in range(plan.retries + 1):
+        for _, _, folder in pending:  # a claim left by an interrupted grade-all
+            (folder / CLAIM).unlink(missing_ok=True)
+        work_file = executor.folder / f"work-{round_number}.json"
+        write_json_atomically([[s, str(p), str(f)] for s, p, f in pending], work_file)
         size = options.per_task
         chunks = [pending[i : i + size] for i in range(0, len(pending), size)]
         try:
             # submitit prints sbatch's complaint itself: it goes into our one line instead
             with contextlib.redirect_stderr(io.StringIO()):
-                jobs = executor.map_array(grade_batch, [plan] * len(chunks), chunks)
+                jobs = executor.map_array(
+                    grade_claimed, [plan] * len(chunks), chunks, [str(work_file)] * len(chunks)
+                )
         except submitit.core.utils.FailedJobError as exc:
             lines = str(exc).strip().splitlines()
             msg = (
@@ -360,13 +371,21 @@ def _run_slurm(
             raise OccugridError(msg) from None
         array_id = jobs[0].job_id.split("_")[0]
         print(f"submitted Slurm job array {array_id} ({len(jobs)} tasks)")
-        lost: list[tuple[Work, str]] = []
-        waiting = dict(enumerate(zip(jobs, chunks, strict=True)))
+        home = {
+            item[0]: job.job_id for job, chunk in zip(jobs, chunks, strict=True) for item in chunk
+        }
+        unreported = {item[0]: item for item in pending}
+        ended: dict[str, str] = {}  # a task that ended without its result: why
+        waiting = dict(enumerate(jobs))
         gone: dict[int, int] = {}  # polls a task has been out of the queue without a result
-        while waiting:
-            # a task's students are reported when it ends, with what each try came to
+        read: dict[Path, int] = {}  # how much of each task's outcomes file was read
+        while unreported and waiting:
+            # a student is reported as soon as its task says what grading came to
+            for outcome in _new_outcomes(work_file, read):
+                report(outcome.student, {}, outcome)
+                unreported.pop(outcome.student, None)
             live = _queued_tasks(array_id)
-            for index, (job, chunk) in list(waiting.items()):
+            for index, job in list(waiting.items()):
                 finished = job.paths.result_pickle.exists()
                 if not finished and job.job_id in live:
                     continue
@@ -375,23 +394,34 @@ def _run_slurm(
                     if gone[index] < 3:  # the result file may reach this node a moment later
                         continue
                 del waiting[index]
-                outcomes: dict[str, Outcome] = {}
-                why = f"Slurm task {job.job_id} left no results"
-                if finished:
-                    try:
-                        outcomes = {o.student: o for o in job.result()}
-                    except submitit.core.utils.UncompletedJobError as exc:
-                        why = f"Slurm task {job.job_id} failed ({_first_line(exc)})"
-                else:
-                    why = f"Slurm task {job.job_id} ended unfinished ({_task_state(job.job_id)})"
-                for item in chunk:
-                    data = read_results(item[2])
-                    if data is None:
-                        lost.append((item, why))
-                    else:
-                        report(item[0], data, outcomes.get(item[0]))
-            if waiting:
+                if not finished:
+                    state = _task_state(job.job_id)
+                    ended[job.job_id] = f"Slurm task {job.job_id} ended unfinished ({state})"
+                    continue
+                try:
+                    for outcome in job.result():
+                        report(outcome.student, {}, outcome)
+                        unreported.pop(outcome.student, None)
+                except submitit.core.utils.UncompletedJobError as exc:
+                    ended[job.job_id] = f"Slurm task {job.job_id} failed ({_first_line(exc)})"
+            if unreported and waiting:
                 time.sleep(SLURM_POLL_SECONDS)
+        for outcome in _new_outcomes(work_file, read):  # said as its task ended
+            report(outcome.student, {}, outcome)
+            unreported.pop(outcome.student, None)
+        if waiting:  # every student is graded: the tasks still waiting for a CPU have no work
+            _cancel_pending(array_id)
+        lost: list[tuple[Work, str]] = []
+        for student, item in unreported.items():
+            data = read_results(item[2])
+            if data is not None:  # graded, and its task ended before it could say so
+                report(student, data)
+                continue
+            taken = read_claim(item[2]) or {}
+            task = str(taken.get("task", home[student]))
+            lost.append((item, ended.get(task) or f"Slurm task {task} left no results"))
+        for _, _, folder in pending:
+            (folder / CLAIM).unlink(missing_ok=True)
         if not lost:
             return
         if round_number < plan.retries:
@@ -402,6 +432,75 @@ def _run_slurm(
             reason = f"{why}, on all {plan.retries + 1} tries"
             write_not_gradable(plan.lab, folder, reason)
             on_done(Outcome(student, NOT_GRADABLE, "not gradable", reason, plan.retries + 1))
+
+
+# in a student's folder while a Slurm round runs: JSON {task, host, pid}, the array task that
+# took the student; removed when the round ends
+CLAIM = ".claim"
+
+
+def slurm_task_id() -> str:
+    """This array task's id as squeue shows it ("12_3")."""
+    array, index = os.environ.get("SLURM_ARRAY_JOB_ID"), os.environ.get("SLURM_ARRAY_TASK_ID")
+    if array and index:
+        return f"{array}_{index}"
+    return os.environ.get("SLURM_JOB_ID", f"pid {os.getpid()}")
+
+
+def claim(folder: Path, task: str) -> bool:
+    """Take a student for this task: true for the one task that creates the claim (O_EXCL, atomic
+    on NFS too), false when another has it or the student is already graded."""
+    if read_results(folder) is not None:
+        return False
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        fd = os.open(folder / CLAIM, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except FileExistsError:
+        return False
+    with os.fdopen(fd, "w") as handle:
+        json.dump({"task": task, "host": socket.gethostname(), "pid": os.getpid()}, handle)
+    return True
+
+
+def read_claim(folder: Path) -> dict[str, Any] | None:
+    """A student's claim, None when there is none (or it is being written)."""
+    try:
+        data = json.loads((folder / CLAIM).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def outcomes_file(work_file: Path, task: str) -> Path:
+    """Where an array task writes what each of its students came to, a JSON line each."""
+    return work_file.with_name(f"{work_file.stem}.{task}.jsonl")
+
+
+def grade_claimed(plan: GradingPlan, chunk: list[Work], work_file: str) -> list[Outcome]:
+    """What a Slurm array task runs: its own chunk, then every student of the round (the JSON
+    list in `work_file`) that no task has taken yet, each taken by `claim` first. A task that is
+    ahead takes over the work of those still waiting for a CPU or slower, as the local pool's
+    threads do, and a task that finds everything taken ends without building the grader. Each
+    outcome goes to `outcomes_file` as it comes, for the progress line."""
+    task = slurm_task_id()
+    said = outcomes_file(Path(work_file), task)
+    everyone = [(s, Path(p), Path(f)) for s, p, f in json.loads(Path(work_file).read_text())]
+    names = [item[0] for item in everyone]
+    after = names.index(chunk[-1][0]) + 1 if chunk and chunk[-1][0] in names else 0
+    outcomes: list[Outcome] = []
+    for student, submission, folder in [*chunk, *everyone[after:], *everyone[:after]]:
+        if not claim(folder, task):
+            continue
+        grade = grader_for(plan)
+        outcome = grade_with_retries(
+            grade, plan.lab, student, submission, folder, retries=plan.retries
+        )
+        with open(said, "a") as handle:
+            handle.write(json.dumps(asdict(outcome)) + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        outcomes.append(outcome)
+    return outcomes
 
 
 def _queued_tasks(array_id: str) -> set[str]:
@@ -415,6 +514,27 @@ def _queued_tasks(array_id: str) -> set[str]:
     if done.returncode:  # a job no longer known (purged after MinJobAge): nothing queued
         return set()
     return {line.strip() for line in done.stdout.splitlines() if line.strip()}
+
+
+def _new_outcomes(work_file: Path, read: dict[Path, int]) -> list[Outcome]:
+    """The outcomes the round's tasks wrote since the last call (whole lines only: a task may be
+    writing one)."""
+    found: list[Outcome] = []
+    for path in sorted(work_file.parent.glob(f"{work_file.stem}.*.jsonl")):
+        with contextlib.suppress(OSError), open(path, "rb") as handle:
+            handle.seek(read.get(path, 0))
+            chunk = handle.read()
+            whole = chunk[: chunk.rfind(b"\n") + 1]
+            read[path] = read.get(path, 0) + len(whole)
+            for line in whole.splitlines():
+                with contextlib.suppress(ValueError, TypeError):
+                    found.append(Outcome(**json.loads(line)))
+    return found
+
+
+def _cancel_pending(array_id: str) -> None:
+    """Cancel the array's tasks that have not started."""
+    subprocess.run(["scancel", "--state=PENDING", array_id], capture_output=True, check=False)
 
 
 def _task_state(task_id: str) -> str:

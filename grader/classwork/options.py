@@ -68,8 +68,9 @@ def add_class_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         metavar="K",
-        help="slurm: submissions graded by one array task, one after another (default 1; "
-        "a class of 5,000 with K=5 stays under Slurm's default MaxArraySize of 1001)",
+        help="slurm: submissions graded by one array task, one after another; a task done "
+        "with its own takes over those no task has started (default 1; a class of 5,000 with "
+        "K=5 stays under Slurm's default MaxArraySize of 1001)",
     )
     group.add_argument("--slurm-partition", help="slurm: the partition (default: the cluster's)")
     group.add_argument(
