@@ -69,6 +69,25 @@ def grade(class_folder: Path, short_bag: Path, cache: Path) -> Callable[..., int
     return run
 
 
+# occugrid as a terminal runs it, Ctrl-C included: a shell's background job (CI's, perhaps)
+# ignores SIGINT, a child inherits that, and Python then leaves it ignored
+CLI_AS_IN_A_TERMINAL = (
+    "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "from occugrid.cli import main; sys.exit(main(sys.argv[1:]))"
+)
+
+
+@pytest.fixture(scope="module")
+def grade_command(class_folder: Path, short_bag: Path, cache: Path) -> Callable[..., list[str]]:
+    """`grade`'s command line, for a grade-all of its own process."""
+
+    def command(out: Path, *extra: str, folder: Path = class_folder) -> list[str]:
+        args = ["grade-all", "kth", str(folder), "--out", str(out), "--bags", str(short_bag)]
+        return [sys.executable, "-c", CLI_AS_IN_A_TERMINAL, *args, "--cache", str(cache), *extra]
+
+    return command
+
+
 @pytest.fixture(scope="module")
 def local_out(grade: Callable[..., int], tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("local")
@@ -240,6 +259,62 @@ def test_slurm_tasks_ahead_take_over_the_students_of_those_still_waiting(
     assert (out / "grades.csv").read_text() == (local_out / "grades.csv").read_text()
     for student in CLASS:
         assert comparable(out / student) == comparable(local_out / student)
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_grade_all_stopped_cancels_its_slurm_tasks(
+    slurm: None, grade_command: Callable[..., list[str]], tmp_path: Path, stop: int
+) -> None:
+    # a student whose second scan takes minutes (within the run's wall limit, past its start-up
+    # limit): without the cancel, its task would outlive the test
+    (tmp_path / "class" / "slow").mkdir(parents=True)
+    source = (KNOWN / "percell_c.py").read_text() + SLOW_SECOND_SCAN
+    (tmp_path / "class" / "slow" / "mapping.py").write_text(source)
+    run = subprocess.Popen(
+        grade_command(tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 120
+    while not _running_tasks() and time.monotonic() < deadline and run.poll() is None:
+        time.sleep(0.2)
+    assert _running_tasks(), "no array task started"
+    run.send_signal(stop)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[stop], err
+    # the array goes with it: nothing keeps grading (or waits to) for a run nobody watches
+    deadline = time.monotonic() + 40
+    while _queued() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert _queued() == []
+
+
+SLOW_SECOND_SCAN = """
+import time as _time
+
+_calls = []
+_update_map = Mapping.update_map
+
+
+def _slow_update_map(self, grid_map, pose, scan):
+    _calls.append(1)
+    if len(_calls) == 2:
+        _time.sleep(600)
+    return _update_map(self, grid_map, pose, scan)
+
+
+Mapping.update_map = _slow_update_map
+"""
+
+
+def _queued() -> list[str]:
+    done = subprocess.run(
+        ["squeue", "--noheader", "--array", "--format=%i"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return done.stdout.split()
 
 
 # -- faults -------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ import importlib
 import io
 import json
 import os
+import signal
 import socket
 import subprocess
 import threading
@@ -375,42 +376,14 @@ def _run_slurm(
             item[0]: job.job_id for job, chunk in zip(jobs, chunks, strict=True) for item in chunk
         }
         unreported = {item[0]: item for item in pending}
-        ended: dict[str, str] = {}  # a task that ended without its result: why
-        waiting = dict(enumerate(jobs))
-        gone: dict[int, int] = {}  # polls a task has been out of the queue without a result
-        read: dict[Path, int] = {}  # how much of each task's outcomes file was read
-        while unreported and waiting:
-            # a student is reported as soon as its task says what grading came to
-            for outcome in _new_outcomes(work_file, read):
-                report(outcome.student, {}, outcome)
-                unreported.pop(outcome.student, None)
-            live = _queued_tasks(array_id)
-            for index, job in list(waiting.items()):
-                finished = job.paths.result_pickle.exists()
-                if not finished and job.job_id in live:
-                    continue
-                if not finished:
-                    gone[index] = gone.get(index, 0) + 1
-                    if gone[index] < 3:  # the result file may reach this node a moment later
-                        continue
-                del waiting[index]
-                if not finished:
-                    state = _task_state(job.job_id)
-                    ended[job.job_id] = f"Slurm task {job.job_id} ended unfinished ({state})"
-                    continue
-                try:
-                    for outcome in job.result():
-                        report(outcome.student, {}, outcome)
-                        unreported.pop(outcome.student, None)
-                except submitit.core.utils.UncompletedJobError as exc:
-                    ended[job.job_id] = f"Slurm task {job.job_id} failed ({_first_line(exc)})"
-            if unreported and waiting:
-                time.sleep(SLURM_POLL_SECONDS)
-        for outcome in _new_outcomes(work_file, read):  # said as its task ended
-            report(outcome.student, {}, outcome)
-            unreported.pop(outcome.student, None)
-        if waiting:  # every student is graded: the tasks still waiting for a CPU have no work
-            _cancel_pending(array_id)
+        try:
+            with _sigterm_raises():
+                ended = _watch_round(
+                    jobs, array_id, work_file=work_file, unreported=unreported, say=report
+                )
+        except BaseException:  # grade-all stopped (Ctrl-C, a SIGTERM): its tasks stop with it
+            _cancel(array_id)
+            raise
         lost: list[tuple[Work, str]] = []
         for student, item in unreported.items():
             data = read_results(item[2])
@@ -516,6 +489,77 @@ def _queued_tasks(array_id: str) -> set[str]:
     return {line.strip() for line in done.stdout.splitlines() if line.strip()}
 
 
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """A SIGTERM (kill, a login node's session ending) raises SystemExit(143) here, as Ctrl-C
+    raises KeyboardInterrupt, so that the array is cancelled on the way out."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, _frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    before = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def _watch_round(
+    jobs: list[Any],
+    array_id: str,
+    *,
+    work_file: Path,
+    unreported: dict[str, Work],
+    say: Callable[[str, dict[str, Any], Outcome], None],
+) -> dict[str, str]:
+    """Poll the round's tasks until every student of `unreported` is said (and taken out of it)
+    or every task is over; cancel the tasks still waiting once nothing is left for them. Returns
+    why each task that ended without its result ended."""
+    import submitit  # noqa: PLC0415
+
+    def tell(outcome: Outcome) -> None:
+        say(outcome.student, {}, outcome)
+        unreported.pop(outcome.student, None)
+
+    ended: dict[str, str] = {}
+    waiting = dict(enumerate(jobs))
+    gone: dict[int, int] = {}  # polls a task has been out of the queue without a result
+    read: dict[Path, int] = {}  # how much of each task's outcomes file was read
+    while unreported and waiting:
+        # a student is reported as soon as its task says what grading came to
+        for outcome in _new_outcomes(work_file, read):
+            tell(outcome)
+        live = _queued_tasks(array_id)
+        for index, job in list(waiting.items()):
+            finished = job.paths.result_pickle.exists()
+            if not finished and job.job_id in live:
+                continue
+            if not finished:
+                gone[index] = gone.get(index, 0) + 1
+                if gone[index] < 3:  # the result file may reach this node a moment later
+                    continue
+            del waiting[index]
+            if not finished:
+                state = _task_state(job.job_id)
+                ended[job.job_id] = f"Slurm task {job.job_id} ended unfinished ({state})"
+                continue
+            try:
+                for outcome in job.result():
+                    tell(outcome)
+            except submitit.core.utils.UncompletedJobError as exc:
+                ended[job.job_id] = f"Slurm task {job.job_id} failed ({_first_line(exc)})"
+        if unreported and waiting:
+            time.sleep(SLURM_POLL_SECONDS)
+    for outcome in _new_outcomes(work_file, read):  # said as its task ended
+        tell(outcome)
+    if waiting:  # every student is graded: the tasks still waiting for a CPU have no work
+        _cancel(array_id, "--state=PENDING")
+    return ended
+
+
 def _new_outcomes(work_file: Path, read: dict[Path, int]) -> list[Outcome]:
     """The outcomes the round's tasks wrote since the last call (whole lines only: a task may be
     writing one)."""
@@ -532,9 +576,9 @@ def _new_outcomes(work_file: Path, read: dict[Path, int]) -> list[Outcome]:
     return found
 
 
-def _cancel_pending(array_id: str) -> None:
-    """Cancel the array's tasks that have not started."""
-    subprocess.run(["scancel", "--state=PENDING", array_id], capture_output=True, check=False)
+def _cancel(array_id: str, *only: str) -> None:
+    """Cancel the array's tasks (`only`: scancel's filters, e.g. those not started)."""
+    subprocess.run(["scancel", *only, array_id], capture_output=True, check=False)
 
 
 def _task_state(task_id: str) -> str:
