@@ -6,16 +6,22 @@ task per CPU at a time), each from an empty output folder with the reference's r
         [--submission tests/submissions/kth/percell_c.py] [--executors local dask slurm]
 
 The class is COPIES copies of SUBMISSION (a C submission by default: no hint variants to run),
-graded on DURATION seconds of stage 4 (10 s: about 3 worker-seconds a submission, near a real
-stage-4 grading's 4.8; at 3 s a submission costs 1.3 s and an engine's fixed start, its workers'
-imports and the reference's load in each, weighs more than in any real class).
+graded on DURATION seconds of stage 4 (5 s: a median 2.75 worker-seconds a submission alone on
+the machine, 3.4 with both cores busy; 10 s about twice that; at 3 s a submission costs 1.3 s and
+an engine's fixed start, its workers' imports and the reference's load in each, weighs more than
+in any real class).
 
-The engines take turns, ROUNDS times (local, dask, slurm, local, dask, slurm, ...), so that a
-machine whose load changes during the run weighs on each alike; each engine's figure is its
-median round. Prints each executor's wall time per round, its median, throughput in submissions
-per minute and the ratio to local's (the issue asks each within 10 % of local), and whether every
-round's grades.csv equals local's. Slurm needs root and Debian's slurmctld, slurmd and munge (it
-is left out with the reason otherwise). Measurements, not tests: nothing here asserts.
+The engines take turns, ROUNDS times, each round starting with the next engine (local, dask,
+slurm; dask, slurm, local; slurm, local, dask; ...), so that a machine whose load or speed
+changes during the run weighs on each alike; each engine's figure is its median round.
+
+Prints each executor's wall time per round, its median, throughput in submissions per minute and
+the ratio to local's (the issue asks each within 10 % of local), and whether every round's
+grades.csv equals local's; and the machine's busy and idle CPU-seconds during each
+grading (/proc/stat): idle is what the engine left unused of the cores (its start, its polls,
+the last students' tail), busy moves with the VM's own speed as much as with the engine. Slurm
+needs root and Debian's slurmctld, slurmd and munge (it is left out with the reason otherwise).
+Measurements, not tests: nothing here asserts.
 """
 
 from __future__ import annotations
@@ -50,16 +56,29 @@ def _class(folder: Path, submission: Path, copies: int) -> Path:
     return folder
 
 
+def _cpu() -> tuple[float, float]:
+    """The machine's busy and idle CPU-seconds so far, over every core (/proc/stat)."""
+    with open("/proc/stat") as handle:
+        ticks = [int(t) for t in handle.readline().split()[1:]]
+    hz = os.sysconf("SC_CLK_TCK")
+    idle = ticks[3] + ticks[4]  # idle, iowait
+    return (sum(ticks[:8]) - idle) / hz, idle / hz
+
+
 def _grade(
     tmp: Path, name: str, base: list[str], extra: list[str], round_number: int
-) -> tuple[float, str]:
+) -> tuple[float, str, float, float]:
+    """A grading's wall time, grades.csv, and the busy and idle CPU-seconds of the machine
+    during it (idle: what the engine left unused of the cores)."""
     out = tmp / f"out-{name}-{round_number}"
+    busy0, idle0 = _cpu()
     t0 = time.perf_counter()
     status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
     wall = time.perf_counter() - t0
+    busy1, idle1 = _cpu()
     if status != 0:
         raise SystemExit(f"{name}: grade-all exited with {status}")
-    return wall, (out / "grades.csv").read_text()
+    return wall, (out / "grades.csv").read_text(), busy1 - busy0, idle1 - idle0
 
 
 def main() -> None:
@@ -75,6 +94,8 @@ def main() -> None:
     args = parser.parse_args()
     walls: dict[str, list[float]] = {name: [] for name in args.executors}
     books: dict[str, list[str]] = {name: [] for name in args.executors}
+    busy: dict[str, list[float]] = {name: [] for name in args.executors}
+    idle: dict[str, list[float]] = {name: [] for name in args.executors}
     with tempfile.TemporaryDirectory() as name, contextlib.ExitStack() as stack:
         tmp = Path(name)
         bag = tmp / "short.bag"
@@ -93,13 +114,22 @@ def main() -> None:
                 del walls["slurm"]
             else:  # one cluster for every round: its start is not the grading's
                 os.environ.update(stack.enter_context(local_slurm(tmp / "slurm")))
+        engines = list(walls)
         for round_number in range(args.rounds):
-            for executor, times in walls.items():
+            # each round starts with the next engine: none always follows the same one
+            turn = round_number % len(engines)
+            for executor in engines[turn:] + engines[:turn]:
+                times = walls[executor]
                 extra = ["--per-task", str(args.per_task)] if executor == "slurm" else []
-                wall, book = _grade(tmp, executor, base, extra, round_number)
+                wall, book, used, unused = _grade(tmp, executor, base, extra, round_number)
                 times.append(wall)
                 books[executor].append(book)
-                print(f"round {round_number + 1}: {executor} {wall:.1f} s")
+                busy[executor].append(used)
+                idle[executor].append(unused)
+                print(
+                    f"round {round_number + 1}: {executor} {wall:.1f} s, "
+                    f"CPU busy {used:.1f} s, idle {unused:.1f} s"
+                )
     median = {executor: statistics.median(times) for executor, times in walls.items()}
     print(
         f"\n{args.copies} copies of {args.submission.name}, {args.duration:g} s of stage 4, "
@@ -115,6 +145,11 @@ def main() -> None:
             line += f"  throughput {local / wall:.2f} x local's"
             line += "  grades.csv same as local's" if same else "  grades.csv DIFFERS"
         print(line)
+        print(
+            f"{'':6s} median CPU busy {statistics.median(busy[executor]):.1f} s, "
+            f"idle {statistics.median(idle[executor]):.1f} s "
+            f"(idle per round: {', '.join(f'{t:.1f}' for t in idle[executor])})"
+        )
 
 
 if __name__ == "__main__":
