@@ -226,6 +226,16 @@ def berkeley_results(grade: BerkeleyGrade) -> dict[str, Any]:
     }
 
 
+def read_json_object(path: Path) -> dict[str, Any] | None:
+    """A JSON object file's contents, or None when there is none, it is not whole (being
+    written, or left half-written) or it holds no object."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def write_json_atomically(data: Any, path: Path) -> Path:
     """Write JSON so that no reader ever sees half a file (temp file, fsync, rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -44,7 +44,7 @@ from grader.classwork.faults import (
     write_not_gradable,
 )
 from grader.classwork.options import ExecutorOptions
-from grader.results import write_json_atomically
+from grader.results import read_json_object, write_json_atomically
 from occugrid.errors import OccugridError
 
 INSTRUCTOR_EXTRA = "pip install 'occugrid[instructor]'"
@@ -437,11 +437,7 @@ def claim(folder: Path, task: str) -> bool:
 
 def read_claim(folder: Path) -> dict[str, Any] | None:
     """A student's claim, None when there is none (or it is being written)."""
-    try:
-        data = json.loads((folder / CLAIM).read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
+    return read_json_object(folder / CLAIM)
 
 
 def outcomes_file(work_file: Path, task: str) -> Path:

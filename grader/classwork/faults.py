@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from grader.results import write_json_atomically
+from grader.results import read_json_object, write_json_atomically
 from grader.runs import watch_outside_deaths
 
 GRADED = "graded"
@@ -60,11 +60,8 @@ class Outcome:
 def read_results(folder: Path) -> dict[str, Any] | None:
     """A student's finished results.json, or None when there is none or it is not whole (a
     half-written file left by a writer that was not atomic, or a disk that filled up)."""
-    try:
-        data = json.loads((folder / RESULTS).read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or not isinstance(data.get("extra_data"), dict):
+    data = read_json_object(folder / RESULTS)
+    if data is None or not isinstance(data.get("extra_data"), dict):
         return None
     return data
 

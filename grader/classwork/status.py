@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
-import json
 import math
 import os
 import socket
@@ -23,7 +22,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from grader.classwork.faults import GRADED, NOT_GRADABLE, RUNNING, Outcome, read_results, status_of
-from grader.results import write_json_atomically
+from grader.results import read_json_object, write_json_atomically
 from occugrid.errors import OccugridError
 
 STATE = ".grade-all.json"
@@ -114,11 +113,7 @@ def finish_state(out: Path) -> None:
 
 
 def _read_state(out: Path) -> dict[str, Any] | None:
-    try:
-        state = json.loads((out / STATE).read_text())
-    except (OSError, ValueError):
-        return None
-    return state if isinstance(state, dict) else None
+    return read_json_object(out / STATE)
 
 
 def _alive(state: dict[str, Any]) -> bool:
