@@ -270,23 +270,32 @@ def test_grade_all_stopped_cancels_its_slurm_tasks(
     (tmp_path / "class" / "slow").mkdir(parents=True)
     source = (KNOWN / "percell_c.py").read_text() + SLOW_SECOND_SCAN
     (tmp_path / "class" / "slow" / "mapping.py").write_text(source)
-    run = subprocess.Popen(
-        grade_command(tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
+    said = tmp_path / "stdout.txt"
+    with said.open("w") as stdout:
+        run = subprocess.Popen(
+            grade_command(tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"),
+            stdout=stdout,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+    # this run's own job (another test's last task may still be ending), once it runs
     deadline = time.monotonic() + 120
-    while not _running_tasks() and time.monotonic() < deadline and run.poll() is None:
+    job = None
+    while time.monotonic() < deadline and run.poll() is None:
+        found = re.search(r"submitted Slurm job array (\d+)", said.read_text())
+        job = found and found.group(1)
+        if job and _queued(job, "--states=RUNNING"):
+            break
         time.sleep(0.2)
-    assert _running_tasks(), "no array task started"
+    assert run.poll() is None and job, f"{said.read_text()}{run.communicate()[1]}"
     run.send_signal(stop)
     _, err = run.communicate(timeout=60)
     assert run.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[stop], err
     # the array goes with it: nothing keeps grading (or waits to) for a run nobody watches
     deadline = time.monotonic() + 40
-    while _queued() and time.monotonic() < deadline:
+    while _queued(job) and time.monotonic() < deadline:
         time.sleep(0.5)
-    assert _queued() == []
+    assert _queued(job) == []
 
 
 SLOW_SECOND_SCAN = """
@@ -307,14 +316,15 @@ Mapping.update_map = _slow_update_map
 """
 
 
-def _queued() -> list[str]:
+def _queued(job: str, *states: str) -> list[str]:
+    """The job's tasks squeue lists (pending, running, ending; `states` to choose)."""
     done = subprocess.run(
-        ["squeue", "--noheader", "--array", "--format=%i"],
+        ["squeue", "--noheader", "--array", f"--jobs={job}", "--format=%i", *states],
         capture_output=True,
         text=True,
         check=False,
     )
-    return done.stdout.split()
+    return done.stdout.split()  # a job Slurm no longer knows: an error, and nothing listed
 
 
 # -- faults -------------------------------------------------------------------------------------
