@@ -422,9 +422,10 @@ def slurm_task_id() -> str:
 
 def claim(folder: Path, task: str) -> bool:
     """Take a student for this task: true for the one task that creates the claim (O_EXCL, atomic
-    on NFS too), false when another has it or the student is already graded."""
-    if read_results(folder) is not None:
-        return False
+    on NFS too), false when another has it or the student is already graded.
+
+    The claim is tried first: every task walks the whole round, and a taken student (the most,
+    late in a round) then costs one failed open, not a read of its results.json."""
     folder.mkdir(parents=True, exist_ok=True)
     try:
         fd = os.open(folder / CLAIM, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -432,6 +433,9 @@ def claim(folder: Path, task: str) -> bool:
         return False
     with os.fdopen(fd, "w") as handle:
         json.dump({"task": task, "host": socket.gethostname(), "pid": os.getpid()}, handle)
+    if read_results(folder) is not None:  # graded in a round that has ended (its claim gone)
+        (folder / CLAIM).unlink(missing_ok=True)
+        return False
     return True
 
 
