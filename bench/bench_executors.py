@@ -21,6 +21,20 @@ grades.csv equals local's; and the machine's busy and idle CPU-seconds during ea
 grading (/proc/stat): idle is what the engine left unused of the cores (its start, its polls,
 the last students' tail), busy moves with the VM's own speed as much as with the engine. Slurm
 needs root and Debian's slurmctld, slurmd and munge (it is left out with the reason otherwise).
+
+The VM this was written on changes its own speed by up to 2x for tens of seconds at a time (the
+same student's grading alone on the machine: 2.4 s, then 5.6 s a minute later), which moves a
+2-minute round by more than the 10 % asked of an engine. So a probe process samples the CPU's
+speed all through each grading: every 0.5 s it times a fixed pure-Python loop by its own CPU
+clock (time.thread_time, which counts only the time it ran, not what it waited for a core: a
+vCPU the host runs slower makes the loop take more CPU time; here the loop takes either about
+3.7 or about 6.6 ms, so it is averaged). Each round prints its `slowness`, the probe's mean loop
+time over its mean on the idle machine at the start, and the summary
+adds each engine's median of wall / slowness beside the raw median. The probe costs about 1 % of
+one core, the same in every engine's round. `bench/bench_worker_cost.py` compares the engines'
+per-submission cost with batches a few seconds long instead, alternating, where the drift weighs
+on both alike.
+
 Measurements, not tests: nothing here asserts.
 """
 
@@ -31,6 +45,7 @@ import contextlib
 import os
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -65,20 +80,56 @@ def _cpu() -> tuple[float, float]:
     return (sum(ticks[:8]) - idle) / hz, idle / hz
 
 
+# a fixed loop timed by its own CPU clock, every 0.5 s, each time printed in seconds
+PROBE = """
+import sys, time
+while True:
+    start = time.thread_time()
+    sum(range(300_000))
+    print(time.thread_time() - start, flush=True)
+    time.sleep(0.5)
+"""
+
+
+@contextlib.contextmanager
+def _probe(samples: list[float]):
+    """Run the speed probe for the block's duration; its loop times are added to `samples`."""
+    probe = subprocess.Popen(
+        [sys.executable, "-c", PROBE], stdout=subprocess.PIPE, text=True, bufsize=1
+    )
+    try:
+        yield
+    finally:
+        probe.terminate()
+        out, _ = probe.communicate()
+        samples.extend(float(line) for line in out.split())
+
+
+def _idle_loop_time() -> float:
+    """The probe's mean loop time on the machine before any grading (20 samples, 10 s)."""
+    samples: list[float] = []
+    with _probe(samples):
+        time.sleep(10)
+    return statistics.mean(samples)
+
+
 def _grade(
     tmp: Path, name: str, base: list[str], extra: list[str], round_number: int
-) -> tuple[float, str, float, float]:
-    """A grading's wall time, grades.csv, and the busy and idle CPU-seconds of the machine
-    during it (idle: what the engine left unused of the cores)."""
+) -> tuple[float, str, float, float, float]:
+    """A grading's wall time, grades.csv, the busy and idle CPU-seconds of the machine during it
+    (idle: what the engine left unused of the cores) and the probe's mean loop time."""
     out = tmp / f"out-{name}-{round_number}"
-    busy0, idle0 = _cpu()
-    t0 = time.perf_counter()
-    status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
-    wall = time.perf_counter() - t0
-    busy1, idle1 = _cpu()
+    samples: list[float] = []
+    with _probe(samples):
+        busy0, idle0 = _cpu()
+        t0 = time.perf_counter()
+        status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
+        wall = time.perf_counter() - t0
+        busy1, idle1 = _cpu()
     if status != 0:
         raise SystemExit(f"{name}: grade-all exited with {status}")
-    return wall, (out / "grades.csv").read_text(), busy1 - busy0, idle1 - idle0
+    book = (out / "grades.csv").read_text()
+    return wall, book, busy1 - busy0, idle1 - idle0, statistics.mean(samples)
 
 
 def main() -> None:
@@ -96,6 +147,7 @@ def main() -> None:
     books: dict[str, list[str]] = {name: [] for name in args.executors}
     busy: dict[str, list[float]] = {name: [] for name in args.executors}
     idle: dict[str, list[float]] = {name: [] for name in args.executors}
+    slowness: dict[str, list[float]] = {name: [] for name in args.executors}
     with tempfile.TemporaryDirectory() as name, contextlib.ExitStack() as stack:
         tmp = Path(name)
         bag = tmp / "short.bag"
@@ -115,26 +167,35 @@ def main() -> None:
             else:  # one cluster for every round: its start is not the grading's
                 os.environ.update(stack.enter_context(local_slurm(tmp / "slurm")))
         engines = list(walls)
+        idle_loop = _idle_loop_time()
+        print(f"speed probe: {idle_loop * 1000:.2f} ms a loop on the idle machine")
         for round_number in range(args.rounds):
             # each round starts with the next engine: none always follows the same one
             turn = round_number % len(engines)
             for executor in engines[turn:] + engines[:turn]:
                 times = walls[executor]
                 extra = ["--per-task", str(args.per_task)] if executor == "slurm" else []
-                wall, book, used, unused = _grade(tmp, executor, base, extra, round_number)
+                wall, book, used, unused, loop = _grade(tmp, executor, base, extra, round_number)
+                slowness[executor].append(loop / idle_loop)
                 times.append(wall)
                 books[executor].append(book)
                 busy[executor].append(used)
                 idle[executor].append(unused)
                 print(
                     f"round {round_number + 1}: {executor} {wall:.1f} s, "
-                    f"CPU busy {used:.1f} s, idle {unused:.1f} s"
+                    f"CPU busy {used:.1f} s, idle {unused:.1f} s, "
+                    f"slowness {loop / idle_loop:.2f}"
                 )
     median = {executor: statistics.median(times) for executor, times in walls.items()}
     print(
         f"\n{args.copies} copies of {args.submission.name}, {args.duration:g} s of stage 4, "
         f"{args.rounds} rounds taking turns, Slurm --per-task {args.per_task}"
     )
+    # a round's wall time at the idle machine's speed
+    steady = {
+        executor: statistics.median(t / k for t, k in zip(times, slowness[executor], strict=True))
+        for executor, times in walls.items()
+    }
     local = median.get("local")
     for executor, wall in median.items():
         rounds = ", ".join(f"{t:.1f}" for t in walls[executor])
@@ -150,6 +211,13 @@ def main() -> None:
             f"idle {statistics.median(idle[executor]):.1f} s "
             f"(idle per round: {', '.join(f'{t:.1f}' for t in idle[executor])})"
         )
+        line = (
+            f"{'':6s} slowness per round {', '.join(f'{k:.2f}' for k in slowness[executor])}; "
+            f"median of wall / slowness {steady[executor]:.1f} s"
+        )
+        if local is not None:
+            line += f", throughput {steady['local'] / steady[executor]:.2f} x local's"
+        print(line)
 
 
 if __name__ == "__main__":
