@@ -24,16 +24,12 @@ needs root and Debian's slurmctld, slurmd and munge (it is left out with the rea
 
 The VM this was written on changes its own speed by up to 2x for tens of seconds at a time (the
 same student's grading alone on the machine: 2.4 s, then 5.6 s a minute later), which moves a
-2-minute round by more than the 10 % asked of an engine. So a probe process samples the CPU's
-speed all through each grading: every 0.5 s it times a fixed pure-Python loop by its own CPU
-clock (time.thread_time, which counts only the time it ran, not what it waited for a core: a
-vCPU the host runs slower makes the loop take more CPU time; here the loop takes either about
-3.7 or about 6.6 ms, so it is averaged). Each round prints its `slowness`, the probe's mean loop
-time over its mean on the idle machine at the start, and the summary
-adds each engine's median of wall / slowness beside the raw median. The probe costs about 1 % of
-one core, the same in every engine's round. `bench/bench_worker_cost.py` compares the engines'
-per-submission cost with batches a few seconds long instead, alternating, where the drift weighs
-on both alike.
+2-minute round by more than the 10 % asked of an engine. So bench/speed_probe.py samples the
+CPU's speed all through each grading; each round prints its `slowness` (1: the idle machine's
+speed at the start) and the summary adds each engine's median of wall / slowness beside the raw
+median. The probe costs about 1 % of one core, the same in every engine's round.
+`bench/bench_worker_cost.py` compares Dask's and local's per-submission cost in batches a few
+seconds long instead, taking turns.
 
 Measurements, not tests: nothing here asserts.
 """
@@ -45,7 +41,6 @@ import contextlib
 import os
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -53,6 +48,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from speed_probe import idle_loop_time, probing  # noqa: E402  # beside this file
 
 from occugrid.cli import main as occugrid  # noqa: E402
 from tests.slurm_local import local_slurm, why_not  # noqa: E402
@@ -80,39 +77,6 @@ def _cpu() -> tuple[float, float]:
     return (sum(ticks[:8]) - idle) / hz, idle / hz
 
 
-# a fixed loop timed by its own CPU clock, every 0.5 s, each time printed in seconds
-PROBE = """
-import sys, time
-while True:
-    start = time.thread_time()
-    sum(range(300_000))
-    print(time.thread_time() - start, flush=True)
-    time.sleep(0.5)
-"""
-
-
-@contextlib.contextmanager
-def _probe(samples: list[float]):
-    """Run the speed probe for the block's duration; its loop times are added to `samples`."""
-    probe = subprocess.Popen(
-        [sys.executable, "-c", PROBE], stdout=subprocess.PIPE, text=True, bufsize=1
-    )
-    try:
-        yield
-    finally:
-        probe.terminate()
-        out, _ = probe.communicate()
-        samples.extend(float(line) for line in out.split())
-
-
-def _idle_loop_time() -> float:
-    """The probe's mean loop time on the machine before any grading (20 samples, 10 s)."""
-    samples: list[float] = []
-    with _probe(samples):
-        time.sleep(10)
-    return statistics.mean(samples)
-
-
 def _grade(
     tmp: Path, name: str, base: list[str], extra: list[str], round_number: int
 ) -> tuple[float, str, float, float, float]:
@@ -120,7 +84,7 @@ def _grade(
     (idle: what the engine left unused of the cores) and the probe's mean loop time."""
     out = tmp / f"out-{name}-{round_number}"
     samples: list[float] = []
-    with _probe(samples):
+    with probing(samples):
         busy0, idle0 = _cpu()
         t0 = time.perf_counter()
         status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
@@ -167,7 +131,7 @@ def main() -> None:
             else:  # one cluster for every round: its start is not the grading's
                 os.environ.update(stack.enter_context(local_slurm(tmp / "slurm")))
         engines = list(walls)
-        idle_loop = _idle_loop_time()
+        idle_loop = idle_loop_time()
         print(f"speed probe: {idle_loop * 1000:.2f} ms a loop on the idle machine")
         for round_number in range(args.rounds):
             # each round starts with the next engine: none always follows the same one
