@@ -69,10 +69,12 @@ def grade(class_folder: Path, short_bag: Path, cache: Path) -> Callable[..., int
     return run
 
 
-# occugrid as a terminal runs it, Ctrl-C included: a shell's background job (CI's, perhaps)
-# ignores SIGINT, a child inherits that, and Python then leaves it ignored
+# occugrid as a terminal runs it, Ctrl-C and the session's hang-up included: a shell's
+# background job (CI's, perhaps) ignores SIGINT, a job under nohup SIGHUP, a child inherits that,
+# and Python then leaves it ignored
 CLI_AS_IN_A_TERMINAL = (
     "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "signal.signal(signal.SIGHUP, signal.SIG_DFL); "
     "from occugrid.cli import main; sys.exit(main(sys.argv[1:]))"
 )
 
@@ -261,24 +263,31 @@ def test_slurm_tasks_ahead_take_over_the_students_of_those_still_waiting(
         assert comparable(out / student) == comparable(local_out / student)
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_grade_all_stopped_cancels_its_slurm_tasks(
-    slurm: None, grade_command: Callable[..., list[str]], tmp_path: Path, stop: int
-) -> None:
-    # a student whose second scan takes minutes (within the run's wall limit, past its start-up
-    # limit): without the cancel, its task would outlive the test
+STOPS = {"ctrl-c": signal.SIGINT, "sigterm": signal.SIGTERM, "sighup": signal.SIGHUP}
+
+
+def _start_slow_class(
+    grade_command: Callable[..., list[str]], tmp_path: Path, nohup: bool = False
+) -> tuple[subprocess.Popen[bytes], str]:
+    """grade-all on the Slurm of a class whose one student's second scan takes minutes (within
+    the run's wall limit, past its start-up limit), as in a terminal or under `nohup`, and its
+    job's id once that job runs (another test's last task may still be ending)."""
     (tmp_path / "class" / "slow").mkdir(parents=True)
     source = (KNOWN / "percell_c.py").read_text() + SLOW_SECOND_SCAN
     (tmp_path / "class" / "slow" / "mapping.py").write_text(source)
     said = tmp_path / "stdout.txt"
     with said.open("w") as stdout:
+        command = grade_command(
+            tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"
+        )
+        if nohup:  # `nohup occugrid grade-all ...`
+            command = ["nohup", sys.executable, "-m", "occugrid", *command[3:]]
         run = subprocess.Popen(
-            grade_command(tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"),
+            command,
             stdout=stdout,
             stderr=subprocess.PIPE,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )
-    # this run's own job (another test's last task may still be ending), once it runs
     deadline = time.monotonic() + 120
     job = None
     while time.monotonic() < deadline and run.poll() is None:
@@ -288,14 +297,44 @@ def test_grade_all_stopped_cancels_its_slurm_tasks(
             break
         time.sleep(0.2)
     assert run.poll() is None and job, f"{said.read_text()}{run.communicate()[1]}"
-    run.send_signal(stop)
-    _, err = run.communicate(timeout=60)
-    assert run.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[stop], err
-    # the array goes with it: nothing keeps grading (or waits to) for a run nobody watches
+    return run, job
+
+
+def _array_leaves(job: str) -> list[str]:
+    """What squeue still lists of the job after 40 s at most."""
     deadline = time.monotonic() + 40
     while _queued(job) and time.monotonic() < deadline:
         time.sleep(0.5)
-    assert _queued(job) == []
+    return _queued(job)
+
+
+@pytest.mark.parametrize("stop", list(STOPS.values()), ids=list(STOPS))
+def test_grade_all_stopped_cancels_its_slurm_tasks(
+    slurm: None, grade_command: Callable[..., list[str]], tmp_path: Path, stop: int
+) -> None:
+    # without the cancel, the slow student's task would outlive the test
+    run, job = _start_slow_class(grade_command, tmp_path)
+    run.send_signal(stop)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 128 + stop, err
+    # the array goes with it: nothing keeps grading (or waits to) for a run nobody watches
+    assert _array_leaves(job) == []
+
+
+def test_grade_all_under_nohup_outlives_a_sighup(
+    slurm: None, grade_command: Callable[..., list[str]], tmp_path: Path
+) -> None:
+    # `nohup occugrid grade-all ...`, as the guide says to start a class that outlives the
+    # session: SIGHUP ignored, which grade-all keeps
+    run, job = _start_slow_class(grade_command, tmp_path, nohup=True)
+    run.send_signal(signal.SIGHUP)
+    time.sleep(3)
+    assert run.poll() is None
+    assert _queued(job, "--states=RUNNING")
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 143, err
+    assert _array_leaves(job) == []
 
 
 SLOW_SECOND_SCAN = """

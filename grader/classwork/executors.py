@@ -377,7 +377,7 @@ def _run_slurm(
         }
         unreported = {item[0]: item for item in pending}
         try:
-            with _sigterm_raises():
+            with _stop_signals_raise():
                 ended = _watch_round(
                     jobs, array_id, work_file=work_file, unreported=unreported, say=report
                 )
@@ -490,9 +490,11 @@ def _queued_tasks(array_id: str) -> set[str]:
 
 
 @contextlib.contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """A SIGTERM (kill, a login node's session ending) raises SystemExit(143) here, as Ctrl-C
-    raises KeyboardInterrupt, so that the array is cancelled on the way out."""
+def _stop_signals_raise() -> Iterator[None]:
+    """A SIGTERM (kill, scancel of an sbatch'ed grade-all) or a SIGHUP (the SSH session to the
+    login node closed) raises SystemExit(128 + signal) here, as Ctrl-C raises KeyboardInterrupt,
+    so that the array is cancelled on the way out. A SIGHUP that is ignored (grade-all started
+    under nohup, which is how to let it outlive the session) stays ignored."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -500,11 +502,15 @@ def _sigterm_raises() -> Iterator[None]:
     def stop(signum: int, _frame: Any) -> None:
         raise SystemExit(128 + signum)
 
-    before = signal.signal(signal.SIGTERM, stop)
+    caught = [signal.SIGTERM]
+    if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:
+        caught.append(signal.SIGHUP)
+    before = {number: signal.signal(number, stop) for number in caught}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, before)
+        for number, handler in before.items():
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)
 
 
 def _watch_round(
