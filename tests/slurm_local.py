@@ -110,6 +110,25 @@ def _pid(pid_file: Path) -> int | None:
         return None
 
 
+def _cancel_everything(env: dict[str, str]) -> None:
+    """Cancel every job still queued or running and wait (30 s at most) for their processes to
+    end: a job a failed test left (a submission that sleeps) would outlive the daemons by
+    minutes, its slurmstepd and sandbox with it."""
+    subprocess.run(["scancel", f"--user={os.getuid()}"], env=env, capture_output=True, check=False)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        queued = subprocess.run(
+            ["squeue", "--noheader", "--format=%i"],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if queued.returncode or not queued.stdout.strip():
+            return
+        time.sleep(0.5)
+
+
 @contextlib.contextmanager
 def local_slurm(folder: Path) -> Iterator[dict[str, str]]:
     """Start the cluster; yields the environment its clients need (SLURM_CONF)."""
@@ -120,6 +139,7 @@ def local_slurm(folder: Path) -> Iterator[dict[str, str]]:
     conf.write_text(_config(folder, host))
     env = {**os.environ, "SLURM_CONF": str(conf)}
     munged = _start_munge()
+    up = False
     try:
         subprocess.run(["slurmctld"], env=env, check=True, capture_output=True)
         subprocess.run(["slurmd"], env=env, check=True, capture_output=True)
@@ -138,8 +158,11 @@ def local_slurm(folder: Path) -> Iterator[dict[str, str]]:
         else:
             log = (folder / "ctld.log").read_text() if (folder / "ctld.log").exists() else ""
             raise RuntimeError(f"the Slurm node did not come up: {log[-500:]}")
+        up = True
         yield {"SLURM_CONF": str(conf)}
     finally:
+        if up:
+            _cancel_everything(env)
         _stop(_pid(folder / "d.pid"))
         _stop(_pid(folder / "ctld.pid"))
         _stop(munged)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from grader.classwork.executors import check_shared
+from grader.classwork.executors import check_shared, earlier_arrays
 from grader.classwork.status import class_status
 from occugrid.cli import main
 from occugrid.errors import OccugridError
@@ -335,6 +335,37 @@ def test_grade_all_under_nohup_outlives_a_sighup(
     _, err = run.communicate(timeout=60)
     assert run.returncode == 143, err
     assert _array_leaves(job) == []
+
+
+def test_grade_all_killed_leaves_its_array_to_the_next_one_to_cancel(
+    slurm: None, grade_command: Callable[..., list[str]], tmp_path: Path
+) -> None:
+    # kill -9 of grade-all (or the OOM killer, a lost login node): nothing cancels its array
+    run, job = _start_slow_class(grade_command, tmp_path)
+    run.kill()
+    run.communicate()
+    time.sleep(2)
+    assert _queued(job, "--states=RUNNING")  # its one task grades on
+    assert earlier_arrays(tmp_path / "stopped") == [job]
+    # a job of the same number is another folder's only if its batch script is there
+    other = tmp_path / "other" / ".submitit" / "20260101T000000"
+    other.mkdir(parents=True)
+    (other / f"{job}_submission.sh").write_text("#!/bin/sh\n")
+    assert earlier_arrays(tmp_path / "other") == []
+    # the student resubmits, and grade-all is run again on the same folder
+    shutil.copy(KNOWN / "percell_c.py", tmp_path / "class" / "slow" / "mapping.py")
+    again = subprocess.run(
+        grade_command(tmp_path / "stopped", "--executor", "slurm", folder=tmp_path / "class"),
+        capture_output=True,
+        text=True,
+        timeout=400,
+        check=False,
+    )
+    assert again.returncode == 0, again.stderr
+    assert f"cancelling Slurm job array {job}: an earlier grade-all of" in again.stdout
+    assert _queued(job) == []
+    assert grades_of(tmp_path / "stopped") == {"slow": ("C", "graded")}
+    assert not list((tmp_path / "stopped").glob("*/.claim"))
 
 
 SLOW_SECOND_SCAN = """

@@ -340,6 +340,7 @@ def _run_slurm(
     task is seen on a cluster without accounting (sacct) too."""
     import submitit  # noqa: PLC0415
 
+    _cancel_earlier_arrays(out)
     # a folder of this run's own: a restarted cluster numbers its jobs from 1 again
     executor = _slurm_executor(options, out / ".submitit" / time.strftime("%Y%m%dT%H%M%S"))
     pending = list(work)
@@ -410,6 +411,55 @@ def _run_slurm(
 # in a student's folder while a Slurm round runs: JSON {task, host, pid}, the array task that
 # took the student; removed when the round ends
 CLAIM = ".claim"
+
+
+# how long the tasks of an earlier grade-all get to leave the queue once cancelled
+EARLIER_CANCEL_SECONDS = 120.0
+
+
+def earlier_arrays(out: Path) -> list[str]:
+    """The job arrays earlier grade-alls of `out` submitted that Slurm still holds: one killed
+    where it could not cancel them (kill -9, the OOM killer, a login node lost). An array counts
+    only if squeue lists its batch script in that run's own folder (`out/.submitit/<time>/`):
+    a restarted cluster numbers its jobs from 1 again, and another user's job is never taken."""
+    found = []
+    for script in sorted((out / ".submitit").glob("*/*_submission.sh")):
+        array = script.name.split("_")[0]
+        done = subprocess.run(
+            ["squeue", "--noheader", f"--jobs={array}", "--format=%o"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        commands = {Path(line.strip()).parent.resolve() for line in done.stdout.splitlines()}
+        if not done.returncode and script.parent.resolve() in commands:
+            found.append(array)
+    return found
+
+
+def _cancel_earlier_arrays(out: Path) -> None:
+    """Cancel what an earlier grade-all of `out` left grading, and wait until it is gone: its
+    tasks would go on taking students of the new run (and, their claims cleared, grade them a
+    second time at once)."""
+    earlier = earlier_arrays(out)
+    if not earlier:
+        return
+    print(
+        f"cancelling Slurm job array {', '.join(earlier)}: an earlier grade-all of {out} "
+        "left it grading (that grade-all was stopped before it could cancel it)"
+    )
+    for array in earlier:
+        _cancel(array)
+    deadline = time.monotonic() + EARLIER_CANCEL_SECONDS
+    while any(_queued_tasks(array) for array in earlier):
+        if time.monotonic() > deadline:
+            msg = (
+                f"Slurm job array {', '.join(earlier)} of an earlier grade-all of {out} is still "
+                f"queued {EARLIER_CANCEL_SECONDS:g} s after scancel; run grade-all again once "
+                "squeue no longer lists it"
+            )
+            raise OccugridError(msg)
+        time.sleep(SLURM_POLL_SECONDS)
 
 
 def slurm_task_id() -> str:
