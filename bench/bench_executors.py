@@ -24,12 +24,13 @@ needs root and Debian's slurmctld, slurmd and munge (it is left out with the rea
 
 The VM this was written on changes its own speed by up to 2x for tens of seconds at a time (the
 same student's grading alone on the machine: 2.4 s, then 5.6 s a minute later), which moves a
-2-minute round by more than the 10 % asked of an engine. So bench/speed_probe.py samples the
-CPU's speed all through each grading; each round prints its `slowness` (1: the idle machine's
-speed at the start) and the summary adds each engine's median of wall / slowness beside the raw
-median. The probe costs about 1 % of one core, the same in every engine's round.
-`bench/bench_worker_cost.py` compares Dask's and local's per-submission cost in batches a few
-seconds long instead, taking turns.
+2-minute round by more than the 10 % asked of an engine. So bench/speed_probe.py samples the CPU's
+speed all through each grading; each round prints its `slowness` (1: the idle machine's speed at
+the start) and the summary adds each engine's median of wall / slowness beside the raw median, and
+each engine's wall at equal machine speed (a least-squares fit of every grading's wall on its
+slowness, one slope for all and one intercept per engine). The probe costs about 1 % of one core,
+the same in every engine's round. `bench/bench_worker_cost.py` compares Dask's and local's
+per-submission cost in batches a few seconds long instead, taking turns.
 
 Measurements, not tests: nothing here asserts.
 """
@@ -182,6 +183,35 @@ def main() -> None:
         if local is not None:
             line += f", throughput {steady['local'] / steady[executor]:.2f} x local's"
         print(line)
+    if local is not None and len(walls) > 1:
+        at_speed = _at_equal_speed(walls, slowness)
+        print(
+            "at equal machine speed (every grading's wall against its slowness, least squares "
+            "with one slope and one intercept per engine, at the runs' mean slowness): "
+            + ", ".join(
+                f"{executor} {wall:.1f} s ({at_speed['local'] / wall:.2f} x local's)"
+                for executor, wall in at_speed.items()
+            )
+        )
+
+
+def _at_equal_speed(
+    walls: dict[str, list[float]], slowness: dict[str, list[float]]
+) -> dict[str, float]:
+    """Each engine's wall time at the mean slowness of every grading of the run, from the fit
+    wall = slope * slowness + intercept[engine] (the machine's drift is the same for all, the
+    engine shifts it)."""
+    import numpy as np  # noqa: PLC0415
+
+    engines = list(walls)
+    rows, targets = [], []
+    for number, engine in enumerate(engines):
+        for wall, k in zip(walls[engine], slowness[engine], strict=True):
+            rows.append([k, *(float(number == other) for other in range(len(engines)))])
+            targets.append(wall)
+    fit, *_ = np.linalg.lstsq(np.array(rows), np.array(targets), rcond=None)
+    mean = float(np.mean([k for engine in engines for k in slowness[engine]]))
+    return {engine: float(fit[0] * mean + fit[1 + n]) for n, engine in enumerate(engines)}
 
 
 if __name__ == "__main__":

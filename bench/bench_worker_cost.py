@@ -7,8 +7,8 @@ bench_executors.py times whole gradings, two minutes each, one engine after the 
 was written on changes its own speed by up to 2x for tens of seconds at a time, more than the 10 %
 an engine is allowed (and within seconds: two batches of the same work, one after the other, took
 10.1 and 7.5 s). This one grades BATCH submissions two at a time, first in local's pool (two
-threads of this process, sandbox slots 0 and 1, as `--executor local --jobs 2`), then on a 2-worker
-Dask LocalCluster (with grade-all's settings, LOCAL_CLUSTER_CONFIG), and so on BATCHES times, each
+threads of this process, sandbox slots 0 and 1, as `--executor local --jobs 2`), then on grade-all's
+own 2-worker Dask LocalCluster (`--executor dask --jobs 2`), and so on BATCHES times, each
 batch a few seconds long: the machine's drift weighs on both alike. Both run the grader's own
 `grade_batch`; the cluster's start, the reference's load in each worker and the fan-out of a whole
 class are left out (bench_executors.py has them).
@@ -42,6 +42,7 @@ sys.path.insert(0, str(ROOT))
 from speed_probe import idle_loop_time, probing  # noqa: E402  # beside this file
 
 from grader.classwork import executors  # noqa: E402
+from grader.classwork.options import executor_options  # noqa: E402
 from occugrid.cli import build_parser  # noqa: E402
 from occugrid.cli import main as occugrid  # noqa: E402
 from occugrid.commands.grade_all import _absolute_paths  # noqa: E402
@@ -91,9 +92,6 @@ def main() -> None:
     args = parser.parse_args()
     os.environ["OCCUGRID_SANDBOX"] = args.sandbox  # the workers inherit it
 
-    import dask  # noqa: PLC0415  # the instructor extra
-    from distributed import Client, LocalCluster  # noqa: PLC0415
-
     engines = ("local", "dask")
     rows: dict[str, list[tuple[float, float, float, float, float]]] = {e: [] for e in engines}
     with tempfile.TemporaryDirectory() as name:
@@ -106,24 +104,15 @@ def main() -> None:
         names = _class(folder, args.submission, args.batches * args.batch * len(engines))
         out = tmp / "out"
         command = ["grade-all", "kth", str(folder), "--bags", str(bag), "--out", str(out)]
-        command += ["--cache", str(tmp / "cache")]
+        command += ["--cache", str(tmp / "cache"), "--executor", "dask", "--jobs", "2"]
         grade_args = _absolute_paths(build_parser().parse_args(command))
         plan = executors.GradingPlan("kth", FACTORY, grade_args, grade_args.retries)
         _warm(plan)  # the reference's runs, cached before either engine starts
         work = [(n, folder / n / "mapping.py", out / n) for n in names]
         with (
-            dask.config.set(executors.LOCAL_CLUSTER_CONFIG),
-            LocalCluster(
-                n_workers=2,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                host="127.0.0.1",
-            ) as cluster,
-            Client(cluster) as client,
+            executors._dask_client(executor_options(grade_args)) as client,  # grade-all's own
             ThreadPoolExecutor(max_workers=2) as pool,
         ):
-            client.wait_for_workers(2)
             client.run(_warm, plan)  # each worker loads the reference's runs once, untimed
             idle_loop = idle_loop_time()
 
