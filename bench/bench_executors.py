@@ -62,14 +62,15 @@ EXECUTOR_ARGS = {
 }
 
 
-def _class(folder: Path, submission: Path, copies: int) -> Path:
+def make_class(folder: Path, submission: Path, copies: int) -> Path:
+    """A class of `copies` students (student000, ...) handing in the same `submission`."""
     for k in range(copies):
         (folder / f"student{k:03d}").mkdir(parents=True)
         shutil.copy(submission, folder / f"student{k:03d}" / "mapping.py")
     return folder
 
 
-def _cpu() -> tuple[float, float]:
+def machine_cpu() -> tuple[float, float]:
     """The machine's busy and idle CPU-seconds so far, over every core (/proc/stat)."""
     with open("/proc/stat") as handle:
         ticks = [int(t) for t in handle.readline().split()[1:]]
@@ -86,11 +87,11 @@ def _grade(
     out = tmp / f"out-{name}-{round_number}"
     samples: list[float] = []
     with probing(samples):
-        busy0, idle0 = _cpu()
+        busy0, idle0 = machine_cpu()
         t0 = time.perf_counter()
         status = occugrid([*base, "--out", str(out), *EXECUTOR_ARGS[name], *extra])
         wall = time.perf_counter() - t0
-        busy1, idle1 = _cpu()
+        busy1, idle1 = machine_cpu()
     if status != 0:
         raise SystemExit(f"{name}: grade-all exited with {status}")
     book = (out / "grades.csv").read_text()
@@ -119,7 +120,7 @@ def main() -> None:
         occugrid(
             ["sim", "kth", "--stage", "4", "--duration", str(args.duration), "--out", str(bag)]
         )
-        folder = _class(tmp / "class", args.submission, args.copies)
+        folder = make_class(tmp / "class", args.submission, args.copies)
         cache = tmp / "cache"
         base = ["grade-all", "kth", str(folder), "--bags", str(bag), "--cache", str(cache)]
         # the reference's runs, once, outside every timing

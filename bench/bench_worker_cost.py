@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import resource
-import shutil
 import statistics
 import sys
 import tempfile
@@ -39,7 +38,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from speed_probe import idle_loop_time, probing  # noqa: E402  # beside this file
+from bench_executors import machine_cpu, make_class  # noqa: E402  # beside this file
+from speed_probe import idle_loop_time, probing  # noqa: E402
 
 from grader.classwork import executors  # noqa: E402
 from grader.classwork.options import executor_options  # noqa: E402
@@ -50,14 +50,7 @@ from occugrid.commands.grade_all import _absolute_paths  # noqa: E402
 FACTORY = "occugrid.commands.grade_all:kth_grader"
 
 
-def _busy() -> float:
-    """The machine's busy CPU-seconds so far, over every core (/proc/stat)."""
-    with open("/proc/stat") as handle:
-        ticks = [int(t) for t in handle.readline().split()[1:]]
-    return (sum(ticks[:8]) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
-
-
-def _cpu() -> tuple[float, float]:
+def _process_cpu() -> tuple[float, float]:
     """This process's children's CPU-seconds (the sandboxed runs it waited for) and its own."""
     children = resource.getrusage(resource.RUSAGE_CHILDREN)
     own = resource.getrusage(resource.RUSAGE_SELF)
@@ -70,14 +63,6 @@ def _warm(plan: executors.GradingPlan) -> None:
 
 def _grade_one(plan: executors.GradingPlan, item: executors.Work, slot: int) -> str:
     return executors.grade_batch(plan, [item], slot)[0].verdict
-
-
-def _class(folder: Path, submission: Path, copies: int) -> list[str]:
-    names = [f"student{k:03d}" for k in range(copies)]
-    for name in names:
-        (folder / name).mkdir(parents=True)
-        shutil.copy(submission, folder / name / "mapping.py")
-    return names
 
 
 def main() -> None:
@@ -101,7 +86,8 @@ def main() -> None:
             ["sim", "kth", "--stage", "4", "--duration", str(args.duration), "--out", str(bag)]
         )
         folder = tmp / "class"
-        names = _class(folder, args.submission, args.batches * args.batch * len(engines))
+        make_class(folder, args.submission, args.batches * args.batch * len(engines))
+        names = sorted(path.name for path in folder.iterdir())
         out = tmp / "out"
         command = ["grade-all", "kth", str(folder), "--bags", str(bag), "--out", str(out)]
         command += ["--cache", str(tmp / "cache"), "--executor", "dask", "--jobs", "2"]
@@ -118,14 +104,14 @@ def main() -> None:
 
             def cpu(engine: str) -> tuple[float, float]:
                 if engine == "local":
-                    return _cpu()
-                both = client.run(_cpu).values()
+                    return _process_cpu()
+                both = client.run(_process_cpu).values()
                 return sum(c for c, _ in both), sum(o for _, o in both)
 
             for number in range(args.batches):
                 for engine in engines if number % 2 == 0 else engines[::-1]:
                     batch, work = work[: args.batch], work[args.batch :]
-                    (children0, own0), busy0 = cpu(engine), _busy()
+                    (children0, own0), busy0 = cpu(engine), machine_cpu()[0]
                     samples: list[float] = []
                     with probing(samples):
                         start = time.perf_counter()
@@ -139,7 +125,7 @@ def main() -> None:
                             ]
                             verdicts = client.gather(futures)
                         wall = time.perf_counter() - start
-                        busy = _busy() - busy0
+                        busy = machine_cpu()[0] - busy0
                         # before the probe, this process's child too, ends and is counted
                         children1, own1 = cpu(engine)
                     slowness = statistics.mean(samples) / idle_loop
