@@ -32,8 +32,8 @@ BASE_SITE = site.getsitepackages([sys.base_prefix]) if sys.prefix != sys.base_pr
 def importable(name: str) -> bool:
     try:
         __import__(name)
-    except ImportError:
-        return False
+    except (ImportError, PermissionError):  # denied: an editable install's finder points into
+        return False  # a checkout under a folder this uid cannot enter (a 0700 mktemp -d)
     return True
 
 
